@@ -1,0 +1,34 @@
+//! Gravity term g(q): the joint torques that hold the robot still.
+#![allow(non_snake_case)]
+
+use nalgebra::Vector6;
+
+use crate::data::{check, Data};
+use crate::kinematics::{s_dot, update_joint_transforms};
+use crate::model::Model;
+
+/// g(q) into `data.g` (full coordinates). A Newton–Euler pass with zero
+/// velocity and acceleration: each body's gravity wrench, accumulated to the root.
+pub fn gravity(model: &Model, data: &mut Data, q: &[f64]) {
+    let n = model.nq_full();
+    check(model, data, &[("q", q.len(), n)]);
+    update_joint_transforms(model, data, q);
+    let g = model.gravity;
+    let a0 = Vector6::new(0.0, 0.0, 0.0, -g.x, -g.y, -g.z);
+    for (i, body) in model.bodies.iter().enumerate() {
+        let ap = match body.parent {
+            Some(p) => data.a[p],
+            None => a0,
+        };
+        data.a[i] = data.X_up[i].apply_motion(&ap);
+        data.f[i] = body.inertia.mul_motion(&data.a[i]);
+    }
+    for i in (0..n).rev() {
+        let body = &model.bodies[i];
+        data.g[i] = s_dot(body, &data.f[i]);
+        if let Some(p) = body.parent {
+            let fp = data.X_up[i].tr_apply_force(&data.f[i]);
+            data.f[p] += fp;
+        }
+    }
+}

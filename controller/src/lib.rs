@@ -12,6 +12,7 @@
 //! [`forward_dynamics`], and [`coupling`] for independent coordinates.
 
 pub mod cholesky;
+pub mod control;
 pub mod coupling;
 pub mod crba;
 pub mod data;

@@ -1,1 +1,48 @@
-fn main() {}
+//! The project's command line: `cargo xtask <command>` (alias in
+//! `.cargo/config.toml`). Subcommands are declared here, one module each.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod dynamics;
+mod verify;
+
+#[derive(Parser)]
+#[command(name = "xtask", about = "Reactionless motion control: scenarios, dynamics and checks")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run every check and scenario (the main job; CI runs it).
+    Verify(verify::Args),
+    /// Print H, c, g, mass, centre of mass and the partition blocks of a model at a configuration.
+    Dynamics(dynamics::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Verify(args) => verify::run(args),
+        Command::Dynamics(args) => dynamics::run(args),
+    }
+}
+
+/// Path of the workspace root (xtask's parent folder), so commands work from any directory.
+pub fn workspace_root() -> std::path::PathBuf {
+    let manifest = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    manifest.parent().unwrap_or(manifest).to_path_buf()
+}
+
+/// A robot name (`justin` → `models/justin.toml`) or a path to a variant file.
+pub fn resolve_model(name: &str) -> std::path::PathBuf {
+    let p = std::path::Path::new(name);
+    if p.extension().is_some() || p.components().count() > 1 {
+        p.to_path_buf()
+    } else {
+        workspace_root().join("models").join(format!("{name}.toml"))
+    }
+}

@@ -11,6 +11,9 @@
 //! [`velocity_term`] (c = C(q, q̇) q̇_ref with Ḣ − 2C skew),
 //! [`forward_dynamics`], and [`coupling`] for independent coordinates.
 
+// Index loops read like the equations in numeric code.
+#![allow(clippy::needless_range_loop)]
+
 pub mod cholesky;
 pub mod control;
 pub mod coupling;

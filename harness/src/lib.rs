@@ -1,4 +1,24 @@
 //! `rns-harness`: scenario specs, simulated plants, the closed loop,
 //! metrics and criteria, golden snapshots, MCAP logs and reports.
+//!
+//! Flow: [`validate::load`] (spec file → checked [`validate::Scenario`]s) →
+//! [`runner::run_all`] (closed loop per scenario and mode → [`trace::Trace`]) →
+//! [`runner::evaluate`] (metrics, criteria) → [`golden`] (snapshot check) →
+//! [`report`], [`record`], [`plot`] (matrix, results.json, junit.xml, MCAP, SVG).
 
+pub mod criteria;
+pub mod diagnostic;
+pub mod golden;
+pub mod metrics;
+pub mod overrides;
+pub mod pipeline;
 pub mod plant;
+pub mod plot;
+pub mod record;
+pub mod report;
+pub mod runner;
+pub mod spec;
+pub mod sweep;
+pub mod trace;
+pub mod trajectory;
+pub mod validate;

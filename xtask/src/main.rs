@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod dynamics;
+mod scenarios;
 mod verify;
 
 #[derive(Parser)]
@@ -19,6 +20,16 @@ struct Cli {
 enum Command {
     /// Run every check and scenario (the main job; CI runs it).
     Verify(verify::Args),
+    /// Run one spec verbosely: verdicts, metrics, where its MCAP and SVG are.
+    Run(scenarios::RunArgs),
+    /// Accept the current results as goldens (never in CI).
+    Bless(scenarios::BlessArgs),
+    /// Scaffold specs/NAME.toml from a commented template.
+    New(scenarios::NewArgs),
+    /// Write specs/scenario.schema.json from the spec types.
+    Schema(scenarios::SchemaArgs),
+    /// Join shard outputs (folders with results.json) into one matrix.
+    Merge(scenarios::MergeArgs),
     /// Print H, c, g, mass, centre of mass and the partition blocks of a model at a configuration.
     Dynamics(dynamics::Args),
 }
@@ -27,6 +38,11 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Verify(args) => verify::run(args),
+        Command::Run(args) => scenarios::run(args),
+        Command::Bless(args) => scenarios::bless(args),
+        Command::New(args) => scenarios::new(args),
+        Command::Schema(args) => scenarios::schema(args),
+        Command::Merge(args) => scenarios::merge(args),
         Command::Dynamics(args) => dynamics::run(args),
     }
 }

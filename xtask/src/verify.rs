@@ -1,7 +1,10 @@
-//! `cargo xtask verify`: the main job. Until the scenario harness lands it
-//! checks every robot model in models/: it loads, its inertia matrix is
-//! symmetric positive definite at every named pose, and inverse dynamics
-//! agrees with H q̈ + c + g there.
+//! `cargo xtask verify`: the main job, what CI runs. It checks every robot
+//! model in models/ (loads; H symmetric positive definite at every named
+//! pose; RNEA = H q̈ + c + g), that `specs/scenario.schema.json` is current,
+//! then runs every scenario (or those matching FILTER / in shard K/N),
+//! evaluates the criteria, compares with the goldens (never writes them)
+//! and writes the reports. Exit code: 0 all pass, 1 a criterion, a run or a
+//! golden failed, 2 bad input.
 #![allow(non_snake_case)]
 
 use std::process::ExitCode;
@@ -10,9 +13,25 @@ use nalgebra::DVector;
 use rns_controller::{coupling, crba, gravity, rnea, velocity_term, Data, Model};
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    #[command(flatten)]
+    pub common: crate::scenarios::Common,
+    /// Run only shard K of N (1-based), e.g. `--shard 2/4`.
+    #[arg(long, value_parser = crate::scenarios::parse_shard)]
+    pub shard: Option<(usize, usize)>,
+}
 
-pub fn run(_args: Args) -> ExitCode {
+pub fn run(args: Args) -> ExitCode {
+    let models_failed = check_models();
+    let code = crate::scenarios::verify(&args.common, args.shard, false);
+    if models_failed > 0 && code == ExitCode::SUCCESS {
+        return ExitCode::from(1);
+    }
+    code
+}
+
+/// Model checks of every variant in models/; prints one line, returns the number of failures.
+fn check_models() -> usize {
     let dir = crate::workspace_root().join("models");
     let mut entries: Vec<_> = match std::fs::read_dir(&dir) {
         Ok(rd) => {
@@ -20,30 +39,23 @@ pub fn run(_args: Args) -> ExitCode {
         }
         Err(e) => {
             eprintln!("error: {}: {e}", dir.display());
-            return ExitCode::from(2);
+            return 1;
         }
     };
     entries.sort();
     let mut failed = 0;
+    let mut checks = 0;
     for path in &entries {
         match check_model(path) {
-            Ok(lines) => {
-                for l in lines {
-                    println!("PASS {l}");
-                }
-            }
+            Ok(lines) => checks += lines.len(),
             Err(e) => {
                 failed += 1;
                 println!("FAIL {}: {e}", path.display());
             }
         }
     }
-    println!("{} model(s) checked, {failed} failed", entries.len());
-    if failed > 0 {
-        ExitCode::from(1)
-    } else {
-        ExitCode::SUCCESS
-    }
+    println!("models: {} checked at {checks} poses, {failed} failed", entries.len());
+    failed
 }
 
 /// Model checks at every named pose, with a moving state to exercise c.

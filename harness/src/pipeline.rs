@@ -1,0 +1,223 @@
+//! The whole job, shared by `cargo xtask verify|run|bless` and the golden
+//! test: discover specs, load and select cases, run, evaluate, compare with
+//! goldens, write the outputs.
+
+use std::path::{Path, PathBuf};
+
+use crate::diagnostic::SpecErrors;
+use crate::golden::{self, Status};
+use crate::overrides::Set;
+use crate::report::{CriterionReport, ModeReport, Results, ScenarioReport};
+use crate::runner::{self, Evaluated, Run};
+use crate::spec::Mode;
+use crate::validate::{self, Scenario};
+
+/// `specs/*.toml`, sorted.
+pub fn discover(specs_dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let rd = std::fs::read_dir(specs_dir).map_err(|e| format!("{}: {e}", specs_dir.display()))?;
+    let mut v: Vec<PathBuf> =
+        rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "toml")).collect();
+    v.sort();
+    Ok(v)
+}
+
+/// Load every spec; all errors of all files are collected. Case names must be unique.
+pub fn load_all(files: &[PathBuf], sets: &[Set]) -> Result<Vec<Scenario>, SpecErrors> {
+    let mut out: Vec<Scenario> = Vec::new();
+    let mut errors = Vec::new();
+    for f in files {
+        match validate::load(f, sets) {
+            Ok(v) => {
+                for s in v {
+                    if let Some(prev) = out.iter().find(|x| x.name == s.name) {
+                        errors.push(crate::diagnostic::SpecError::plain(
+                            f,
+                            "scenario.name",
+                            format!("scenario `{}` is also defined in {}", s.name, prev.file.display()),
+                        ));
+                    } else {
+                        out.push(s);
+                    }
+                }
+            }
+            Err(e) => errors.extend(e.0),
+        }
+    }
+    if errors.is_empty() {
+        Ok(out)
+    } else {
+        Err(SpecErrors(errors))
+    }
+}
+
+/// Keep the cases whose name contains `filter`, then shard `k` of `n` (1-based):
+/// the i-th selected case (by sorted name) belongs to shard i mod n + 1.
+pub fn select(mut all: Vec<Scenario>, filter: Option<&str>, shard: Option<(usize, usize)>) -> Vec<Scenario> {
+    all.sort_by(|a, b| a.name.cmp(&b.name));
+    let filtered: Vec<Scenario> = all.into_iter().filter(|s| filter.is_none_or(|f| s.name.contains(f))).collect();
+    match shard {
+        Some((k, n)) => filtered.into_iter().enumerate().filter(|(i, _)| i % n + 1 == k).map(|(_, s)| s).collect(),
+        None => filtered,
+    }
+}
+
+/// One scenario's complete outcome.
+pub struct Outcome {
+    pub scenario: Scenario,
+    pub runs: Vec<Run>,
+    pub evaluated: Evaluated,
+    pub summary: String,
+    pub golden: Option<Status>,
+}
+
+impl Outcome {
+    pub fn pass(&self) -> bool {
+        self.evaluated.pass() && self.golden.as_ref().is_none_or(|g| *g == Status::Match)
+    }
+
+    pub fn report(&self) -> ScenarioReport {
+        let sc = &self.scenario;
+        let key: Vec<String> = sc
+            .layout
+            .key_signals()
+            .into_iter()
+            .filter(|s| s.ends_with("_torque") && !s.contains("norm"))
+            .flat_map(|s| {
+                let phases: Vec<String> = ["acceleration", "deceleration", "settling"]
+                    .iter()
+                    .filter(|p| sc.phases.get(p).is_some())
+                    .map(|p| format!("{s}.peak_abs.{p}"))
+                    .collect();
+                if phases.is_empty() {
+                    vec![format!("{s}.peak_abs.all")]
+                } else {
+                    phases
+                }
+            })
+            .collect();
+        ScenarioReport {
+            name: sc.name.clone(),
+            file: sc.file.display().to_string(),
+            spec_hash: sc.spec_hash.clone(),
+            overrides: sc.sets.clone(),
+            pass: self.pass(),
+            golden: self.golden.as_ref().map(|g| g.label().to_string()).unwrap_or_else(|| "not_checked".into()),
+            modes: self
+                .evaluated
+                .modes
+                .iter()
+                .map(|m| {
+                    (
+                        m.mode.to_string(),
+                        ModeReport { error: m.error.clone(), wall_s: m.wall_s, metrics: m.metrics.clone() },
+                    )
+                })
+                .collect(),
+            criteria: self
+                .evaluated
+                .verdicts
+                .iter()
+                .map(|v| CriterionReport {
+                    name: v.name.clone(),
+                    metric: v.metric.clone(),
+                    subject: v.subject.clone(),
+                    actual: v.actual,
+                    bound: v.bound.clone(),
+                    margin: v.margin,
+                    pass: v.pass,
+                    reason: v.reason.clone(),
+                })
+                .collect(),
+            key_metrics: key,
+        }
+    }
+}
+
+/// Run and evaluate; compare with the goldens in `golden_dir` if given (never writes).
+pub fn run(scenarios: Vec<Scenario>, jobs: usize, quiet: bool, golden_dir: Option<&Path>) -> Vec<Outcome> {
+    let runs = runner::run_all(&scenarios, jobs, quiet);
+    scenarios
+        .into_iter()
+        .zip(runs)
+        .map(|(sc, runs)| {
+            let evaluated = runner::evaluate(&sc, &runs);
+            let summary = golden::summary(&sc, &evaluated, &runs);
+            let golden = golden_dir.map(|d| golden::check(d, &sc.name, &summary));
+            Outcome { scenario: sc, runs, evaluated, summary, golden }
+        })
+        .collect()
+}
+
+/// `git rev-parse --short HEAD` (+ `-dirty`), or `unknown`.
+pub fn git_revision(root: &Path) -> String {
+    let out = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .current_dir(root)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    match out(&["rev-parse", "--short=12", "HEAD"]) {
+        Some(rev) => {
+            let dirty = out(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+            if dirty {
+                format!("{rev}-dirty")
+            } else {
+                rev
+            }
+        }
+        None => "unknown".into(),
+    }
+}
+
+/// Paths written by [`write_outputs`] per scenario.
+pub struct Written {
+    pub mcap: Option<PathBuf>,
+    pub svg: Option<PathBuf>,
+}
+
+/// Write `<out>/<scenario>.mcap`, `<out>/<scenario>.svg`; returns the paths (errors are reported as strings).
+pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str) -> (Written, Vec<String>) {
+    let mut errs = Vec::new();
+    let traces: Vec<(Mode, &crate::trace::Trace)> =
+        o.runs.iter().filter_map(|r| r.trace.as_ref().ok().map(|t| (r.mode, t))).collect();
+    let mut w = Written { mcap: None, svg: None };
+    if traces.is_empty() {
+        return (w, errs);
+    }
+    let mcap_path = out.join(format!("{}.mcap", o.scenario.name));
+    match std::fs::File::create(&mcap_path) {
+        Ok(f) => match crate::record::write(std::io::BufWriter::new(f), &o.scenario, &traces, rev) {
+            Ok(()) => w.mcap = Some(mcap_path),
+            Err(e) => errs.push(format!("{}: {e}", mcap_path.display())),
+        },
+        Err(e) => errs.push(format!("{}: {e}", mcap_path.display())),
+    }
+    let svg_path = out.join(format!("{}.svg", o.scenario.name));
+    match crate::plot::svg(&o.scenario, &traces).and_then(|s| std::fs::write(&svg_path, s).map_err(|e| e.to_string())) {
+        Ok(()) => w.svg = Some(svg_path),
+        Err(e) => errs.push(format!("{}: {e}", svg_path.display())),
+    }
+    (w, errs)
+}
+
+/// Write matrix.md (and append it to $GITHUB_STEP_SUMMARY), results.json, junit.xml.
+pub fn write_reports(results: &Results, out: &Path) -> Result<String, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let md = crate::report::matrix_md(results);
+    let w = |name: &str, text: &str| std::fs::write(out.join(name), text).map_err(|e| format!("{name}: {e}"));
+    w("matrix.md", &md)?;
+    w("results.json", &(serde_json::to_string_pretty(results).map_err(|e| e.to_string())? + "\n"))?;
+    w("junit.xml", &crate::report::junit_xml(results))?;
+    if let Ok(p) = std::env::var("GITHUB_STEP_SUMMARY") {
+        if !p.is_empty() {
+            use std::io::Write;
+            if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(&p) {
+                let _ = writeln!(f, "{md}");
+            }
+        }
+    }
+    Ok(md)
+}

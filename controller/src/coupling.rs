@@ -11,7 +11,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::cholesky;
 use crate::crba::crba;
-use crate::data::{check, Data};
+use crate::data::Data;
 use crate::forward_dynamics::NotPositiveDefinite;
 use crate::gravity::gravity;
 use crate::model::Model;
@@ -60,9 +60,10 @@ pub fn independent_of(model: &Model, q_full: &[f64], out: &mut DVector<f64>) {
 }
 
 fn checked(model: &Model, data: &Data, v: &[(&str, usize)]) {
-    let m = model.nq();
-    let v: Vec<(&str, usize, usize)> = v.iter().map(|&(n, l)| (n, l, m)).collect::<Vec<_>>();
-    check(model, data, &v);
+    assert!(data.fits(model), "Data does not fit model `{}`: build it with Data::new(&model)", model.name);
+    for &(name, len) in v {
+        assert!(len == model.nq(), "{name} has length {len}, model `{}` expects {}", model.name, model.nq());
+    }
 }
 
 macro_rules! with_full {

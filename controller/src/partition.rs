@@ -132,3 +132,25 @@ impl Partition {
         self.block(H, Set::C, Set::C)
     }
 }
+
+/// The paper's vector blocks c_b, c_r, c_c (velocity term) and g_b, g_r, g_c (gravity).
+impl Partition {
+    pub fn c_b(&self, c: &DVector<f64>) -> DVector<f64> {
+        self.sub(c, Set::B)
+    }
+    pub fn c_r(&self, c: &DVector<f64>) -> DVector<f64> {
+        self.sub(c, Set::R)
+    }
+    pub fn c_c(&self, c: &DVector<f64>) -> DVector<f64> {
+        self.sub(c, Set::C)
+    }
+    pub fn g_b(&self, g: &DVector<f64>) -> DVector<f64> {
+        self.sub(g, Set::B)
+    }
+    pub fn g_r(&self, g: &DVector<f64>) -> DVector<f64> {
+        self.sub(g, Set::R)
+    }
+    pub fn g_c(&self, g: &DVector<f64>) -> DVector<f64> {
+        self.sub(g, Set::C)
+    }
+}

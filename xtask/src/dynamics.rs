@@ -31,9 +31,10 @@ pub struct Args {
     /// Named pose from the variant (default: zero); `--q` overrides it.
     #[arg(long)]
     pose: Option<String>,
-    /// Independent coordinates, comma-separated (length nq).
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
-    q: Option<Vec<f64>>,
+    /// Coordinates, comma-separated, in the printed joint order (independent
+    /// coordinates, length nq), or the name of a pose from the variant.
+    #[arg(long, allow_hyphen_values = true)]
+    q: Option<String>,
     /// Independent velocities, comma-separated (default zero); c is C(q, q̇) q̇.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     qd: Option<Vec<f64>>,
@@ -70,7 +71,14 @@ fn report(args: &Args) -> Result<String, String> {
     let model = Model::load(&path).map_err(|e| e.to_string())?;
     let nq = model.nq();
     let scale = if args.unit == Unit::Deg { std::f64::consts::PI / 180.0 } else { 1.0 };
-    let q: DVector<f64> = match (&args.q, &args.pose) {
+    let (q_values, pose) = match &args.q {
+        Some(text) => match parse_values(text) {
+            Some(v) => (Some(v), args.pose.clone()),
+            None => (None, Some(text.clone())),
+        },
+        None => (None, args.pose.clone()),
+    };
+    let q: DVector<f64> = match (&q_values, &pose) {
         (Some(v), _) => {
             if v.len() != nq {
                 return Err(format!(
@@ -204,6 +212,11 @@ const BLOCKS: &[(&str, Set, Set)] = &[
     ("H_rc", Set::R, Set::C),
     ("H_cc", Set::C, Set::C),
 ];
+
+/// `1, -0.5,2` → values; None if any part is not a number (then it names a pose).
+fn parse_values(text: &str) -> Option<Vec<f64>> {
+    text.split(',').map(|p| p.trim().parse::<f64>().ok()).collect()
+}
 
 fn rows(M: &DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..M.nrows()).map(|i| M.row(i).iter().copied().collect()).collect()

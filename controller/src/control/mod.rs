@@ -1,18 +1,60 @@
 //! The control law: augmented PD (mode `off`), the paper's Reaction Null
 //! Space feedforward (mode `rns`, eqs. (7)-(14)), and `rns_feedback`.
 //!
-//! INTERFACE CONTRACT (written before the implementation; the controller
-//! work fills it in and may extend it, but keeps these names and meanings
-//! so the harness can be written against them).
-//!
 //! "Actuated joints" are the model's independent coordinates without the
 //! base coordinates, in independent order (`model.independent_names()[nb..]`).
+//! Index sets (see [`crate::Partition`]): b base, r driven, c compensating,
+//! o held (actuated, neither driven nor compensating), a = r ∪ c ∪ o.
+//!
+//! One concept per file: this file holds the types (the interface the
+//! harness is written against), [`law`] the tick ([`Controller`]),
+//! [`config`] validation, [`pinv`] H_bc⁺ with the damped fallback,
+//! [`gains`] the double diagonalisation, [`eigen`] the in-place Jacobi
+//! eigen-solver both use, [`rns_feedback`] the feedback law beyond the paper
+//! and its derivation.
+//!
+//! # The law, all modes (paper notation)
+//!
+//! With measured q (base coordinates measured or assumed zero) and the
+//! desired velocity q̇ᵈ = [0; q̇_rᵈ; q̇_cᵈ; 0] (q̇_cᵈ = 0 under `Regulate`):
+//!
+//! ```text
+//! c = C(q, q̇) q̇ᵈ    (VelocityTerm::Desired, the paper)   or C(q, q̇) q̇ (Measured)
+//! q̈_cᵈ = −H_bc⁺ (H_br q̈_rᵈ + c_b)                          (10); 0 in `off`
+//! q̈ᵈ = [0; q̈_rᵈ; q̈_cᵈ; 0]
+//! τ_ff = [H q̈ᵈ + c + g]_a                                   (11), = (13), (14)
+//! τ_PD = −K_d ė − K_p e,   e = q_a − q_aᵈ,  ė = q̇_a − q̇_aᵈ
+//! τ_fb = τ_PD                          (off, rns)
+//! τ_fb = τ_PD − H_ac H_bc⁺ ν           (rns_feedback, see [`rns_feedback`])
+//! τ = τ_ff + τ_fb
+//! ```
+//!
+//! q_aᵈ: the driven reference for r; the initial pose for o and, under
+//! `Regulate`, for c; under `Track` q_cᵈ, q̇_cᵈ integrate q̈_cᵈ (semi-implicit
+//! Euler with `period`). The base rows of eq. (11) are not actuated and are
+//! dropped (e_b = Δξ only enters them).
+//!
+//! Diagnostics: the predicted base reaction is `H_ba q̈*_a + c_b` with the
+//! accelerations q̈*_a = H_aa⁻¹ (τ − c_a − g_a) that the commanded torque
+//! produces on the controller's model with the base held still (ν_b = 0,
+//! ν̇_b = 0): feedforward *and* feedback. `base_reaction_ff` is the same with
+//! the feedforward accelerations q̈ᵈ only (zero in `rns` unless H_bc is
+//! damped or cannot span the base reactions).
 #![allow(non_snake_case)]
+
+pub mod config;
+pub mod eigen;
+pub mod gains;
+pub mod law;
+pub mod pinv;
+pub mod rns_feedback;
+
+pub use gains::DoubleDiagonalization;
+pub use law::Controller;
+pub use pinv::CouplingInverse;
 
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
-
-use crate::model::Model;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -79,6 +121,28 @@ pub struct ControllerConfig {
     pub sigma_threshold: f64,
     /// Control period, s (for `Track` integration).
     pub period: f64,
+    /// Tuning of `rns_feedback` (ignored by the other modes).
+    pub feedback: FeedbackTuning,
+}
+
+/// Tuning of `rns_feedback` (see [`rns_feedback`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FeedbackTuning {
+    /// ω_ret, rad/s: natural frequency of the critically damped range-space
+    /// return of the compensating subsystem to its desired pose. It is the
+    /// only feedback allowed to cause a base reaction (H_bc r, bounded by
+    /// ω_ret² |e_c| + 2 ω_ret |ė_c|). 0 = regulate in the null space only.
+    pub range_return_omega: f64,
+    /// k_m, 1/s: coupling-momentum feedback, drives p = H_ba q̇_a (measured)
+    /// back to its value at reset with ṗ = −k_m (p − p₀). 0 = off.
+    pub momentum_gain: f64,
+}
+
+impl Default for FeedbackTuning {
+    fn default() -> Self {
+        FeedbackTuning { range_return_omega: 1.0, momentum_gain: 0.0 }
+    }
 }
 
 /// The measured state (all slices; actuated joints in independent order).
@@ -106,8 +170,12 @@ pub struct Diagnostics {
     pub damped: bool,
     /// Model-predicted base reaction H_bb ν̇_b + H_br q̈_r + H_bc q̈_c + c_b (nb).
     pub predicted_base_reaction: DVector<f64>,
-    /// Commanded compensating acceleration q̈_c^d (len c).
+    /// Commanded compensating acceleration q̈_c^d of eq. (10) (len c; 0 in `off`).
     pub qdd_c: DVector<f64>,
+    /// H_br q̈_rᵈ + H_bc q̈_cᵈ + c_b: the feedforward part of the prediction.
+    pub base_reaction_ff: DVector<f64>,
+    /// Largest singular value of H_bc.
+    pub sigma_max: f64,
 }
 
 /// Output of one tick, per actuated joint: tau = tau_ff + tau_fb.
@@ -130,27 +198,4 @@ pub enum ControlError {
     Model(#[from] crate::error::ModelError),
     #[error("controller: t = {t:.6} s: {message}")]
     Runtime { t: f64, message: String },
-}
-
-/// The controller: owns its Model (the belief) and a preallocated workspace.
-pub struct Controller {
-    pub model: Model,
-    pub config: ControllerConfig,
-}
-
-impl Controller {
-    pub fn new(model: Model, config: ControllerConfig) -> Result<Controller, ControlError> {
-        let _ = (&model, &config);
-        Err(ControlError::Config { field: "controller".into(), message: "not implemented yet (issue #5)".into() })
-    }
-    /// Capture the initial measured state: the compensating (and held)
-    /// joints' desired pose is their initial one.
-    pub fn reset(&mut self, measured: &Measured) {
-        let _ = measured;
-    }
-    /// One control tick; allocation-free.
-    pub fn tick(&mut self, t: f64, measured: &Measured, reference: &Reference) -> Result<&Output, ControlError> {
-        let _ = (t, measured, reference);
-        Err(ControlError::Runtime { t, message: "not implemented yet (issue #5)".into() })
-    }
 }

@@ -241,7 +241,7 @@ fn singular_H_bc_is_detected_and_damped_not_inverted() {
     let m = justin();
     let q_a: Vec<f64> = m.pose("arms_extended").unwrap().as_slice()[2..].to_vec();
     let mut ctl = Controller::new(m.clone(), justin_config(&m, Mode::Rns, &["right_arm"], &["left_arm"])).unwrap();
-    let meas = Measured { q: &q_a, qd: &vec![0.0; 17], base_q: &[0.0; 2], base_qd: &[0.0; 2] };
+    let meas = Measured { q: &q_a, qd: &[0.0; 17], base_q: &[0.0; 2], base_qd: &[0.0; 2] };
     let q_r: Vec<f64> = actuated_of(&m, &["right_arm"]).iter().map(|&k| q_a[k]).collect();
     let out = ctl.tick(0.0, &meas, &Reference { q_r: &q_r, qd_r: &[0.0; 7], qdd_r: &[1.0; 7] }).unwrap();
     println!("justin left_arm: sigma_min {:.4}, condition {:.2}", out.diagnostics.sigma_min, out.diagnostics.condition);

@@ -1,0 +1,90 @@
+//! `Controller::tick` allocates nothing after its first call, in every mode
+//! and Kd policy: a counting global allocator proves it. Its own test binary
+//! with a single test, so no other test's allocations count.
+
+mod control_common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use control_common::*;
+use rns_controller::control::{
+    BaseState, CompensatingReference, Controller, FeedbackTuning, KdPolicy, Measured, Mode, Reference, VelocityTerm,
+};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn tick_does_not_allocate_after_the_first_call() {
+    let m = justin();
+    let nb = m.nb();
+    let q_a0: Vec<f64> = m.pose("arms_extended").unwrap().as_slice()[nb..].to_vec();
+    let na = q_a0.len();
+    let r_idx = actuated_of(&m, &["right_arm"]);
+    let mut checked = 0;
+    for mode in [Mode::Off, Mode::Rns, Mode::RnsFeedback] {
+        for dd in [false, true] {
+            for (vt, cr, bs) in [
+                (VelocityTerm::Desired, CompensatingReference::Regulate, BaseState::Measured),
+                (VelocityTerm::Measured, CompensatingReference::Track, BaseState::AssumedZero),
+            ] {
+                let mut cfg = justin_config(&m, mode, &["right_arm"], &["torso", "left_arm"]);
+                if dd {
+                    cfg.kd = KdPolicy::DoubleDiagonalization { zeta: 0.7 };
+                }
+                cfg.velocity_term = vt;
+                cfg.compensating_reference = cr;
+                cfg.base_state = bs;
+                cfg.feedback = FeedbackTuning { range_return_omega: 1.0, momentum_gain: 2.0 };
+                let mut ctl = Controller::new(m.clone(), cfg).unwrap();
+                // States and references prepared before counting.
+                let states: Vec<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)> = (0..50)
+                    .map(|s| {
+                        let t = s as f64 * 1e-3;
+                        let q: Vec<f64> = (0..na).map(|k| q_a0[k] + 0.01 * (t * 20.0 + k as f64).sin()).collect();
+                        let qd: Vec<f64> = (0..na).map(|k| 0.2 * (t * 20.0 + k as f64).cos()).collect();
+                        let q_r: Vec<f64> = r_idx.iter().map(|&k| q_a0[k] + t).collect();
+                        let qd_r = vec![1.0; 7];
+                        let qdd_r: Vec<f64> = (0..7).map(|i| 10.0 - i as f64).collect();
+                        (q, qd, q_r, qd_r, qdd_r)
+                    })
+                    .collect();
+                let base = [1e-3, -1e-3];
+                let tick = |ctl: &mut Controller, s: &(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>), t: f64| {
+                    let meas = Measured { q: &s.0, qd: &s.1, base_q: &base, base_qd: &base };
+                    let r = Reference { q_r: &s.2, qd_r: &s.3, qdd_r: &s.4 };
+                    ctl.tick(t, &meas, &r).map(|o| o.tau[0]).unwrap()
+                };
+                tick(&mut ctl, &states[0], 0.0);
+                let before = ALLOCS.load(Ordering::SeqCst);
+                let mut sink = 0.0;
+                for (i, s) in states.iter().enumerate() {
+                    sink += tick(&mut ctl, s, i as f64 * 1e-3);
+                }
+                let n = ALLOCS.load(Ordering::SeqCst) - before;
+                assert!(sink.is_finite());
+                assert_eq!(n, 0, "{mode:?} dd={dd} {vt:?} {cr:?} {bs:?}: {n} allocations in 50 ticks");
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 12, "every combination exercised");
+}

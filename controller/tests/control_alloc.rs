@@ -29,6 +29,9 @@ unsafe impl GlobalAlloc for Counting {
     }
 }
 
+/// (q, q̇, q_r, q̇_r, q̈_r) of one tick.
+type State = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
@@ -56,7 +59,7 @@ fn tick_does_not_allocate_after_the_first_call() {
                 cfg.feedback = FeedbackTuning { range_return_omega: 1.0, momentum_gain: 2.0 };
                 let mut ctl = Controller::new(m.clone(), cfg).unwrap();
                 // States and references prepared before counting.
-                let states: Vec<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)> = (0..50)
+                let states: Vec<State> = (0..50)
                     .map(|s| {
                         let t = s as f64 * 1e-3;
                         let q: Vec<f64> = (0..na).map(|k| q_a0[k] + 0.01 * (t * 20.0 + k as f64).sin()).collect();
@@ -68,7 +71,7 @@ fn tick_does_not_allocate_after_the_first_call() {
                     })
                     .collect();
                 let base = [1e-3, -1e-3];
-                let tick = |ctl: &mut Controller, s: &(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>), t: f64| {
+                let tick = |ctl: &mut Controller, s: &State, t: f64| {
                     let meas = Measured { q: &s.0, qd: &s.1, base_q: &base, base_qd: &base };
                     let r = Reference { q_r: &s.2, qd_r: &s.3, qdd_r: &s.4 };
                     ctl.tick(t, &meas, &r).map(|o| o.tau[0]).unwrap()

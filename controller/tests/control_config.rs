@@ -6,6 +6,8 @@ mod control_common;
 use control_common::*;
 use rns_controller::control::{ControlError, Controller, ControllerConfig, KdPolicy, Measured, Mode, Reference};
 
+type Mutation = Box<dyn Fn(&mut ControllerConfig)>;
+
 fn field_of(m: &rns_controller::Model, cfg: ControllerConfig) -> (String, String) {
     let v = Controller::validate(m, &cfg);
     match Controller::new(m.clone(), cfg) {
@@ -23,7 +25,7 @@ fn config_errors_name_the_field() {
     let m = justin();
     let ok = justin_config(&m, Mode::Rns, &["right_arm"], &["left_arm"]);
     assert!(Controller::validate(&m, &ok).is_ok());
-    let cases: Vec<(&str, Box<dyn Fn(&mut ControllerConfig)>, &str)> = vec![
+    let cases: Vec<(&str, Mutation, &str)> = vec![
         ("kp", Box::new(|c| c.kp.pop().map(|_| ()).unwrap()), "16 values"),
         ("kp[3]", Box::new(|c| c.kp[3] = f64::NAN), "finite"),
         ("kp[0]", Box::new(|c| c.kp[0] = -1.0), ">= 0"),

@@ -11,11 +11,24 @@
 //! Justin 17 joints (torso 1-3, right arm 1-7, left arm 1-7). The coupled
 //! torso joint 4 is not actuated; the plant realises its coupling with the
 //! variant's cable.
+//!
+//! DOC_PLACEHOLDER
 #![allow(non_snake_case)]
+// Index loops over several parallel arrays read like the math here.
+#![allow(clippy::needless_range_loop)]
 
-use nalgebra::DVector;
+mod actuation;
+mod passive;
+pub mod rapier;
+pub mod reference;
+mod sensors;
+mod simulated;
+
+use nalgebra::{DVector, Vector6};
 use rns_controller::Model;
 use serde::{Deserialize, Serialize};
+
+pub use simulated::Simulated;
 
 /// Which simulator.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -70,10 +83,85 @@ pub struct PlantOptions {
     /// Encoder resolution, rad (0 = none): positions are quantised to it.
     #[serde(default)]
     pub encoder_resolution: f64,
+    /// Coulomb friction is smoothed as `-F_c tanh(q̇ / v_c)`; `v_c` in rad/s
+    /// (default 0.05). It adds an effective damping `F_c / v_c` near rest that
+    /// the explicit integrators must resolve: keep `dt · F_c / (v_c · I) < 1`.
+    #[serde(default = "default_coulomb_velocity")]
+    pub coulomb_velocity: f64,
 }
 
 fn one() -> usize {
     1
+}
+
+fn default_coulomb_velocity() -> f64 {
+    0.05
+}
+
+impl Default for PlantOptions {
+    /// The scenario suite's default: rapier at dt = DEFAULT_DT, 1 substep, no friction, limits, noise.
+    fn default() -> Self {
+        PlantOptions {
+            kind: PlantKind::Rapier,
+            dt: DEFAULT_DT,
+            substeps: DEFAULT_SUBSTEPS,
+            viscous_friction: Vec::new(),
+            coulomb_friction: Vec::new(),
+            torque_limits: false,
+            noise: None,
+            encoder_resolution: 0.0,
+            coulomb_velocity: default_coulomb_velocity(),
+        }
+    }
+}
+
+/// The plant step the scenario suite uses (see the convergence table in the module doc).
+pub const DEFAULT_DT: f64 = 2.5e-4;
+/// rapier substeps per plant step for the scenario suite.
+pub const DEFAULT_SUBSTEPS: usize = 1;
+
+impl PlantOptions {
+    /// Check the options against a model with `n_actuated` actuated joints.
+    /// The error names the offending field.
+    pub fn validate(&self, n_actuated: usize) -> Result<(), String> {
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(format!("plant.dt: expected a finite time step > 0 s, found {}", self.dt));
+        }
+        if self.substeps == 0 || self.substeps > 1000 {
+            return Err(format!("plant.substeps: expected 1..=1000, found {}", self.substeps));
+        }
+        for (field, v) in [("viscous_friction", &self.viscous_friction), ("coulomb_friction", &self.coulomb_friction)] {
+            if !(v.is_empty() || v.len() == 1 || v.len() == n_actuated) {
+                return Err(format!(
+                    "plant.{field}: expected 0, 1 or {n_actuated} values (one per actuated joint), found {}",
+                    v.len()
+                ));
+            }
+            if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !(x.is_finite() && **x >= 0.0)) {
+                return Err(format!("plant.{field}[{i}]: expected a finite value >= 0, found {x}"));
+            }
+        }
+        if !(self.coulomb_velocity.is_finite() && self.coulomb_velocity > 0.0) {
+            return Err(format!(
+                "plant.coulomb_velocity: expected a finite value > 0 rad/s, found {}",
+                self.coulomb_velocity
+            ));
+        }
+        if !(self.encoder_resolution.is_finite() && self.encoder_resolution >= 0.0) {
+            return Err(format!(
+                "plant.encoder_resolution: expected a finite value >= 0 rad, found {}",
+                self.encoder_resolution
+            ));
+        }
+        if let Some(n) = &self.noise {
+            for (field, x) in [("q_std", n.q_std), ("qd_std", n.qd_std), ("base_torque_std", n.base_torque_std)] {
+                if !(x.is_finite() && x >= 0.0) {
+                    return Err(format!("plant.noise.{field}: expected a finite value >= 0, found {x}"));
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// What the controller may see, plus truth for logs.
@@ -95,6 +183,8 @@ pub struct Sensors {
     pub tau_applied: DVector<f64>,
     /// How many actuated-joint torques were saturated in the last period.
     pub saturated: usize,
+    /// How many (joint, period) saturations since the start.
+    pub saturated_total: usize,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -105,6 +195,8 @@ pub enum PlantError {
     NonFiniteInput { joint: String, t: f64 },
     #[error("plant: simulation diverged at t = {t:.6} s: {what}")]
     Diverged { t: f64, what: String },
+    #[error("plant: bad input at t = {t:.6} s: {what}")]
+    BadInput { t: f64, what: String },
 }
 
 /// A simulated robot.
@@ -115,11 +207,22 @@ pub trait Plant: Send {
     fn sensors(&self) -> &Sensors;
     /// The true full-coordinate state (q_full, qd_full) in the model's full order.
     fn state_full(&self) -> (DVector<f64>, DVector<f64>);
+    /// Simulated time, s (an integer number of plant steps times dt).
+    fn time(&self) -> f64;
+    /// Total mechanical energy: kinetic + gravity + base springs + cables, J,
+    /// computed from the simulator's own state (rapier: its bodies' velocities
+    /// and mass properties; reference: ½ q̇ᵀH q̇ from our CRBA).
+    fn energy(&mut self) -> f64;
+    /// Spatial momentum of all bodies in the world frame, `[angular about the
+    /// world origin; linear]`.
+    fn momentum(&mut self) -> Vector6<f64>;
 }
 
 /// Build a plant from the truth model, starting at rest at the independent
 /// configuration `q0` (length `model.nq()`, base coordinates first).
 pub fn build(model: &Model, options: &PlantOptions, q0: &[f64]) -> Result<Box<dyn Plant>, PlantError> {
-    let _ = (model, options, q0);
-    Err(PlantError::Build("not implemented yet (issue #3)".into()))
+    Ok(match options.kind {
+        PlantKind::Rapier => Box::new(rapier::build(model, options, q0)?),
+        PlantKind::Reference => Box::new(reference::build(model, options, q0)?),
+    })
 }

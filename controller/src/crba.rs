@@ -20,7 +20,8 @@ pub fn crba(model: &Model, data: &mut Data, q: &[f64]) {
             data.IC[p] += Ic;
         }
     }
-    data.H.fill(0.0);
+    // memset; DMatrix::fill goes through a slower element iterator.
+    data.H.as_mut_slice().fill(0.0);
     for i in 0..n {
         let bi = &model.bodies[i];
         let mut F = data.IC[i].mul_motion(&bi.S());

@@ -10,6 +10,22 @@
 
 use nalgebra::{Matrix3, Matrix6, Rotation3, Unit, Vector3, Vector6};
 
+/// `a × b`, scalar (nalgebra's generic componentwise ops cost more in hot loops).
+#[inline(always)]
+pub fn cross3(a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x)
+}
+
+#[inline(always)]
+fn add3(a: Vector3<f64>, b: Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(a.x + b.x, a.y + b.y, a.z + b.z)
+}
+
+#[inline(always)]
+fn sub3(a: Vector3<f64>, b: Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(a.x - b.x, a.y - b.y, a.z - b.z)
+}
+
 /// 3×3 cross-product matrix `a×`.
 #[inline]
 pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
@@ -34,7 +50,7 @@ fn join(a: Vector3<f64>, b: Vector3<f64>) -> Vector6<f64> {
 pub fn cross_motion(m1: &Vector6<f64>, m2: &Vector6<f64>) -> Vector6<f64> {
     let (w1, v1) = (ang(m1), lin(m1));
     let (w2, v2) = (ang(m2), lin(m2));
-    join(w1.cross(&w2), w1.cross(&v2) + v1.cross(&w2))
+    join(cross3(&w1, &w2), add3(cross3(&w1, &v2), cross3(&v1, &w2)))
 }
 
 /// Spatial force cross product `m × f` (`crf(m) f = -crm(m)ᵀ f`).
@@ -42,7 +58,40 @@ pub fn cross_motion(m1: &Vector6<f64>, m2: &Vector6<f64>) -> Vector6<f64> {
 pub fn cross_force(m: &Vector6<f64>, f: &Vector6<f64>) -> Vector6<f64> {
     let (w, v) = (ang(m), lin(m));
     let (n, fl) = (ang(f), lin(f));
-    join(w.cross(&n) + v.cross(&fl), w.cross(&fl))
+    join(add3(cross3(&w, &n), cross3(&v, &fl)), cross3(&w, &fl))
+}
+
+/// `a b` for 3×3 matrices, unrolled (nalgebra's generic small-matrix product
+/// costs several times more instructions in these hot loops).
+#[inline(always)]
+pub fn mul3(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| a[(i, 0)] * b[(0, j)] + a[(i, 1)] * b[(1, j)] + a[(i, 2)] * b[(2, j)])
+}
+
+/// `aᵀ b` for 3×3 matrices, unrolled.
+#[inline(always)]
+pub fn tr_mul3(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| a[(0, i)] * b[(0, j)] + a[(1, i)] * b[(1, j)] + a[(2, i)] * b[(2, j)])
+}
+
+/// `a v`, unrolled.
+#[inline(always)]
+pub fn mul3v(a: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        a[(0, 0)] * v.x + a[(0, 1)] * v.y + a[(0, 2)] * v.z,
+        a[(1, 0)] * v.x + a[(1, 1)] * v.y + a[(1, 2)] * v.z,
+        a[(2, 0)] * v.x + a[(2, 1)] * v.y + a[(2, 2)] * v.z,
+    )
+}
+
+/// `aᵀ v`, unrolled.
+#[inline(always)]
+pub fn tr_mul3v(a: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        a[(0, 0)] * v.x + a[(1, 0)] * v.y + a[(2, 0)] * v.z,
+        a[(0, 1)] * v.x + a[(1, 1)] * v.y + a[(2, 1)] * v.z,
+        a[(0, 2)] * v.x + a[(1, 2)] * v.y + a[(2, 2)] * v.z,
+    )
 }
 
 /// A Plücker transform `X_BA` from frame A to frame B, stored as (E, r).
@@ -90,7 +139,7 @@ impl Transform {
     /// Composition `X_CA = self · X_BA` where `self = X_CB`.
     #[inline]
     pub fn compose(&self, X_BA: &Transform) -> Transform {
-        Transform { E: self.E * X_BA.E, r: X_BA.r + X_BA.E.transpose() * self.r }
+        Transform { E: mul3(&self.E, &X_BA.E), r: add3(X_BA.r, tr_mul3v(&X_BA.E, &self.r)) }
     }
 
     /// `X_AB`, the inverse.
@@ -104,23 +153,23 @@ impl Transform {
     pub fn apply_motion(&self, m: &Vector6<f64>) -> Vector6<f64> {
         let w = ang(m);
         let v = lin(m);
-        join(self.E * w, self.E * (v - self.r.cross(&w)))
+        join(mul3v(&self.E, &w), mul3v(&self.E, &sub3(v, cross3(&self.r, &w))))
     }
 
     /// `X⁻¹ m`: a motion vector from B to A coordinates.
     #[inline]
     pub fn inv_apply_motion(&self, m: &Vector6<f64>) -> Vector6<f64> {
-        let w = self.E.tr_mul(&ang(m));
-        let v = self.E.tr_mul(&lin(m));
-        join(w, v + self.r.cross(&w))
+        let w = tr_mul3v(&self.E, &ang(m));
+        let v = tr_mul3v(&self.E, &lin(m));
+        join(w, add3(v, cross3(&self.r, &w)))
     }
 
     /// `Xᵀ f`: a force vector from B to A coordinates.
     #[inline]
     pub fn tr_apply_force(&self, f: &Vector6<f64>) -> Vector6<f64> {
-        let n = self.E.tr_mul(&ang(f));
-        let fl = self.E.tr_mul(&lin(f));
-        join(n + self.r.cross(&fl), fl)
+        let n = tr_mul3v(&self.E, &ang(f));
+        let fl = tr_mul3v(&self.E, &lin(f));
+        join(add3(n, cross3(&self.r, &fl)), fl)
     }
 
     /// The 6×6 motion transform matrix (for tests and reports).
@@ -187,19 +236,28 @@ impl SpatialInertia {
     pub fn mul_motion(&self, m: &Vector6<f64>) -> Vector6<f64> {
         let w = ang(m);
         let v = lin(m);
-        join(self.I * w + self.h.cross(&v), self.m * v - self.h.cross(&w))
+        let hw = cross3(&self.h, &w);
+        join(
+            add3(mul3v(&self.I, &w), cross3(&self.h, &v)),
+            Vector3::new(self.m * v.x - hw.x, self.m * v.y - hw.y, self.m * v.z - hw.z),
+        )
     }
 
     /// `Xᵀ I X`: this inertia, given in B coordinates, expressed in A
     /// coordinates, where `X = X_BA` (Featherstone Table 2.8).
     #[inline]
     pub fn transform_to_parent(&self, X: &Transform) -> SpatialInertia {
-        let ET = X.E.transpose();
-        let y = ET * self.h;
-        let h = y + self.m * X.r;
-        let rx = skew(&X.r);
-        let yx = skew(&y);
-        let I = ET * self.I * X.E - rx * yx - skew(&h) * rx;
+        // With y = Eᵀh and h' = y + m r: I' = Eᵀ I E − r× y× − h'× r×, and
+        // a× b× = b aᵀ − (a·b) 1 turns the two skew products into outer products.
+        let y = tr_mul3v(&X.E, &self.h);
+        let r = X.r;
+        let h = Vector3::new(y.x + self.m * r.x, y.y + self.m * r.y, y.z + self.m * r.z);
+        let IE = mul3(&self.I, &X.E);
+        let d = r.dot(&y) + h.dot(&r);
+        let I = Matrix3::from_fn(|i, j| {
+            let rot = X.E[(0, i)] * IE[(0, j)] + X.E[(1, i)] * IE[(1, j)] + X.E[(2, i)] * IE[(2, j)];
+            rot - y[i] * r[j] - r[i] * h[j] + if i == j { d } else { 0.0 }
+        });
         SpatialInertia { m: self.m, h, I }
     }
 

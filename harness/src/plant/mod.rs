@@ -116,7 +116,7 @@ impl Default for PlantOptions {
 }
 
 /// The plant step the scenario suite uses (see the convergence table in the module doc).
-pub const DEFAULT_DT: f64 = 2.5e-4;
+pub const DEFAULT_DT: f64 = 5e-4;
 /// rapier substeps per plant step for the scenario suite.
 pub const DEFAULT_SUBSTEPS: usize = 1;
 

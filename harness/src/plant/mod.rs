@@ -12,7 +12,40 @@
 //! torso joint 4 is not actuated; the plant realises its coupling with the
 //! variant's cable.
 //!
-//! DOC_PLACEHOLDER
+//! Two plants share all but the integrator (`simulated.rs`): input checks,
+//! torque saturation (counted), friction (`actuation.rs`), base spring-dampers
+//! and coupling cables (`passive.rs`), the sensor model with its sign
+//! conventions (`sensors.rs`) and divergence detection. [`rapier`] is the
+//! default "real robot"; [`reference`] (our dynamics, RK4) is its yardstick.
+//! Bad input (NaN torque, wrong lengths, a period that is not a whole number
+//! of plant steps, bad options) is a [`PlantError`] with the simulation time,
+//! never a panic; so is a non-finite state or a joint speed above 1000 rad/s.
+//!
+//! ## Convergence (measured; `tests/plant_agreement.rs`, `convergence_table`)
+//!
+//! Paper-like motion on Justin: from `arms_extended`, right_arm_joint_2
+//! moves 30° in 0.55 s (cubic) under a joint PD + gravity compensation at
+//! 1 kHz; base roll torque τ_b compared with the reference plant at RK4
+//! dt = 1.25e-4 (itself within 2.4e-7 Nm of RK4 at 2.5e-4). Peak 201.58 Nm.
+//!
+//! | rapier dt | substeps | peak τ_roll rel. diff | max abs diff (Nm) | max diff / peak |
+//! |---|---|---|---|---|
+//! | 1e-3    | 1 | 4.76e-3 | 1.195 | 5.93e-3 |
+//! | 5e-4    | 1 | 2.39e-3 | 0.599 | 2.97e-3 |
+//! | 2.5e-4  | 1 | 1.20e-3 | 0.300 | 1.49e-3 |
+//! | 1.25e-4 | 1 | 5.99e-4 | 0.150 | 7.43e-4 |
+//! | 1e-3    | 4 | 1.04e-4 | 1.227 | 6.09e-3 |
+//! | 5e-4    | 4 | 5.16e-5 | 0.613 | 3.04e-3 |
+//!
+//! First order: the error halves with dt. Substeps do not reduce the
+//! trajectory error (the explicit spring, cable and friction forces are
+//! sampled once per dt), they only move the peak. The scenario suite uses
+//! [`DEFAULT_DT`] = 5e-4 s with [`DEFAULT_SUBSTEPS`] = 1: peak within 0.24 %
+//! (bound 1 %), two plant steps per 1 kHz control period.
+//!
+//! Justin's stiffest mode is the torso cable at ~450 rad/s (not the 16 Hz
+//! the variant's comment estimates: the cable's effective inertia is ~0.5
+//! kg·m²); keep `dt · 450 ≪ 1`.
 #![allow(non_snake_case)]
 // Index loops over several parallel arrays read like the math here.
 #![allow(clippy::needless_range_loop)]

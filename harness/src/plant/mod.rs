@@ -16,7 +16,7 @@
 //! torque saturation (counted), friction (`actuation.rs`), base spring-dampers
 //! and coupling cables (`passive.rs`), the sensor model with its sign
 //! conventions (`sensors.rs`) and divergence detection. [`rapier`] is the
-//! default "real robot"; [`reference`] (our dynamics, RK4) is its yardstick.
+//! default "real robot"; [`reference`](mod@reference) (our dynamics, RK4) is its yardstick.
 //! Bad input (NaN torque, wrong lengths, a period that is not a whole number
 //! of plant steps, bad options) is a [`PlantError`] with the simulation time,
 //! never a panic; so is a non-finite state or a joint speed above 1000 rad/s.

@@ -47,7 +47,7 @@ pub trait Engine: Send {
     fn momentum(&mut self) -> Vector6<f64>;
 }
 
-/// A plant: an [`Engine`] plus the shared machinery.
+/// A plant: an `Engine` (the integrator) plus the shared machinery.
 pub struct Simulated<E: Engine> {
     pub(crate) engine: E,
     forces: Forces,

@@ -10,6 +10,8 @@
 
 use nalgebra::DMatrix;
 
+use super::dense;
+
 /// Most sweeps before giving up (a cold start on 17×17 needs about 8).
 pub const MAX_SWEEPS: usize = 60;
 
@@ -23,43 +25,26 @@ pub const MAX_SWEEPS: usize = 60;
 /// still an orthogonal similarity of `A`).
 pub fn jacobi(A: &mut DMatrix<f64>, V: &mut DMatrix<f64>, scratch: &mut DMatrix<f64>, warm: bool) -> Option<usize> {
     let n = A.nrows();
-    debug_assert!(A.ncols() == n && V.nrows() == n && V.ncols() == n);
+    debug_assert!(A.ncols() == n && V.nrows() == n && V.ncols() == n && scratch.nrows() == n);
+    let a = A.as_mut_slice();
+    let v = V.as_mut_slice();
     if warm {
-        // scratch = A V, then A = Vᵀ scratch (lower triangle, mirrored).
-        // Plain loops: nalgebra's gemm hands large dynamic products to
-        // matrixmultiply, which allocates packing buffers.
-        for j in 0..n {
-            for i in 0..n {
-                let mut s = 0.0;
-                for k in 0..n {
-                    s += A[(i, k)] * V[(k, j)];
-                }
-                scratch[(i, j)] = s;
-            }
-        }
-        for j in 0..n {
-            for i in j..n {
-                let mut s = 0.0;
-                for k in 0..n {
-                    s += V[(k, i)] * scratch[(k, j)];
-                }
-                A[(i, j)] = s;
-                A[(j, i)] = s;
-            }
-        }
+        // scratch = A V, then A = Vᵀ scratch (symmetric).
+        let s = scratch.as_mut_slice();
+        dense::mul(a, v, s, n);
+        dense::mul_tr_sym(v, s, a, n);
     } else {
-        V.fill_with_identity();
+        v.fill(0.0);
+        for i in 0..n {
+            v[i + i * n] = 1.0;
+        }
     }
     let mut scale = 0.0_f64;
     for i in 0..n {
-        scale = scale.max(A[(i, i)].abs());
+        scale = scale.max(a[i + i * n].abs());
     }
     if scale == 0.0 {
-        for i in 0..n {
-            for j in 0..n {
-                scale = scale.max(A[(i, j)].abs());
-            }
-        }
+        scale = a.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
         if scale == 0.0 {
             return Some(0);
         }
@@ -71,37 +56,27 @@ pub fn jacobi(A: &mut DMatrix<f64>, V: &mut DMatrix<f64>, scratch: &mut DMatrix<
         let mut rotated = false;
         for p in 0..n {
             for q in (p + 1)..n {
-                let apq = A[(p, q)];
+                let apq = a[p + q * n];
                 if apq.abs() <= tol {
                     continue;
                 }
                 rotated = true;
-                let theta = (A[(q, q)] - A[(p, p)]) / (2.0 * apq);
+                let (app, aqq) = (a[p + p * n], a[q + q * n]);
+                let theta = (aqq - app) / (2.0 * apq);
                 let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
                 let c = 1.0 / (t * t + 1.0).sqrt();
                 let s = t * c;
-                A[(p, p)] -= t * apq;
-                A[(q, q)] += t * apq;
-                A[(p, q)] = 0.0;
-                A[(q, p)] = 0.0;
+                // Columns p and q (contiguous), then rows by symmetry.
+                rotate_columns(a, n, p, q, c, s);
                 for r in 0..n {
-                    if r != p && r != q {
-                        let arp = A[(r, p)];
-                        let arq = A[(r, q)];
-                        let np = c * arp - s * arq;
-                        let nq = s * arp + c * arq;
-                        A[(r, p)] = np;
-                        A[(p, r)] = np;
-                        A[(r, q)] = nq;
-                        A[(q, r)] = nq;
-                    }
+                    a[p + r * n] = a[r + p * n];
+                    a[q + r * n] = a[r + q * n];
                 }
-                for r in 0..n {
-                    let vrp = V[(r, p)];
-                    let vrq = V[(r, q)];
-                    V[(r, p)] = c * vrp - s * vrq;
-                    V[(r, q)] = s * vrp + c * vrq;
-                }
+                a[p + p * n] = app - t * apq;
+                a[q + q * n] = aqq + t * apq;
+                a[p + q * n] = 0.0;
+                a[q + p * n] = 0.0;
+                rotate_columns(v, n, p, q, c, s);
             }
         }
         if !rotated {
@@ -109,6 +84,19 @@ pub fn jacobi(A: &mut DMatrix<f64>, V: &mut DMatrix<f64>, scratch: &mut DMatrix<
         }
     }
     None
+}
+
+/// Columns p < q of an n-row column-major matrix: (x_p, x_q) ← (c x_p − s x_q, s x_p + c x_q).
+#[inline]
+fn rotate_columns(m: &mut [f64], n: usize, p: usize, q: usize, c: f64, s: f64) {
+    let (left, right) = m.split_at_mut(q * n);
+    let xp = &mut left[p * n..(p + 1) * n];
+    let xq = &mut right[..n];
+    for (u, w) in xp.iter_mut().zip(xq.iter_mut()) {
+        let (a, b) = (*u, *w);
+        *u = c * a - s * b;
+        *w = s * a + c * b;
+    }
 }
 
 #[cfg(test)]

@@ -20,6 +20,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::dense;
 use super::eigen::jacobi;
 use crate::cholesky;
 
@@ -69,31 +70,22 @@ impl DoubleDiagonalization {
     ) -> Result<(), usize> {
         let n = M.nrows();
         cholesky::factor(M, &mut self.L)?;
-        let L = &self.L;
-        // Y = L⁻¹ diag(√kp) (lower triangular), column by column.
-        self.Y.fill(0.0);
+        let L = self.L.as_slice();
+        // Y = L⁻¹ diag(√kp): column-oriented forward substitution.
+        let y = self.Y.as_mut_slice();
+        y.fill(0.0);
         for j in 0..n {
-            let kj = kp[j].max(0.0).sqrt();
-            self.Y[(j, j)] = kj / L[(j, j)];
-            for i in (j + 1)..n {
-                let mut s = 0.0;
-                for k in j..i {
-                    s += L[(i, k)] * self.Y[(k, j)];
+            let yj = dense::col_mut(y, n, j);
+            yj[j] = kp[j].max(0.0).sqrt();
+            for k in j..n {
+                let yk = yj[k] / L[k + k * n];
+                yj[k] = yk;
+                if yk != 0.0 {
+                    dense::axpy(-yk, &dense::col(L, n, k)[k + 1..], &mut yj[k + 1..]);
                 }
-                self.Y[(i, j)] = -s / L[(i, i)];
             }
         }
-        // B = Y Yᵀ
-        for i in 0..n {
-            for j in 0..=i {
-                let mut s = 0.0;
-                for k in 0..=j {
-                    s += self.Y[(i, k)] * self.Y[(j, k)];
-                }
-                self.B[(i, j)] = s;
-                self.B[(j, i)] = s;
-            }
-        }
+        dense::mul_aat(1.0, y, self.B.as_mut_slice(), n);
         match jacobi(&mut self.B, &mut self.W, &mut self.scratch, self.warm) {
             Some(s) => {
                 self.sweeps = s;
@@ -104,31 +96,18 @@ impl DoubleDiagonalization {
                 self.warm = false;
             }
         }
-        // Y = L W diag(ωᵢ^{1/2})
+        // Y = L W diag(ωᵢ^{1/2}), Kd = 2ζ Y Yᵀ.
+        let y = self.Y.as_mut_slice();
+        dense::mul(L, self.W.as_slice(), y, n);
         for j in 0..n {
             let w2 = self.B[(j, j)].max(0.0);
             self.omega_sq[j] = w2;
             let f = w2.sqrt().sqrt();
-            for i in 0..n {
-                let mut s = 0.0;
-                for k in 0..=i {
-                    s += self.L[(i, k)] * self.W[(k, j)];
-                }
-                self.Y[(i, j)] = s * f;
+            for x in dense::col_mut(y, n, j) {
+                *x *= f;
             }
         }
-        // Kd = 2ζ Y Yᵀ
-        for i in 0..n {
-            for j in 0..=i {
-                let mut s = 0.0;
-                for k in 0..n {
-                    s += self.Y[(i, k)] * self.Y[(j, k)];
-                }
-                let v = 2.0 * zeta * s;
-                Kd[(i, j)] = v;
-                Kd[(j, i)] = v;
-            }
-        }
+        dense::mul_aat(2.0 * zeta, y, Kd.as_mut_slice(), n);
         Ok(())
     }
 }

@@ -43,6 +43,7 @@
 #![allow(non_snake_case)]
 
 pub mod config;
+pub mod dense;
 pub mod eigen;
 pub mod gains;
 pub mod law;

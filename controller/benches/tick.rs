@@ -1,0 +1,92 @@
+//! One full control tick on the Justin model: H, c, g, the Gram-eigen SVD of
+//! the 2×10 H_bc, the law, the predicted base reaction, with constant and
+//! with double-diagonalised Kd. The measured state moves along a 3 kHz
+//! trajectory (a new state every iteration), so the warm start of the
+//! double diagonalisation sees realistic tick-to-tick changes; the `cold`
+//! case resets it every tick.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use rns_controller::control::{Controller, ControllerConfig, KdPolicy, Measured, Mode, Reference};
+use rns_controller::Model;
+use std::hint::black_box;
+
+const N: usize = 3000;
+
+struct States {
+    q: Vec<Vec<f64>>,
+    qd: Vec<Vec<f64>>,
+    q_r: Vec<Vec<f64>>,
+}
+
+fn setup(mode: Mode, kd: KdPolicy) -> (Controller, States) {
+    let m = Model::load(format!("{}/../models/justin.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let nb = m.nb();
+    let q0: Vec<f64> = m.pose("arms_extended").unwrap().as_slice()[nb..].to_vec();
+    let na = q0.len();
+    let cfg = ControllerConfig {
+        mode,
+        driven: vec!["right_arm".into()],
+        compensating: vec!["torso".into(), "left_arm".into()],
+        kp: vec![300.0; na],
+        kd,
+        ..Default::default()
+    };
+    let ctl = Controller::new(m, cfg).unwrap();
+    let h = 1.0 / 3000.0;
+    let mut s = States { q: Vec::new(), qd: Vec::new(), q_r: Vec::new() };
+    for i in 0..N {
+        let t = i as f64 * h;
+        s.q.push((0..na).map(|k| q0[k] + 0.3 * (2.0 * t + 0.3 * k as f64).sin()).collect());
+        s.qd.push((0..na).map(|k| 0.6 * (2.0 * t + 0.3 * k as f64).cos()).collect());
+        s.q_r.push((3..10).map(|k| q0[k] + 0.3 * (2.0 * t).sin()).collect());
+    }
+    (ctl, s)
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("tick");
+    let cases = [
+        ("justin_rns_constant_kd", Mode::Rns, KdPolicy::Constant { kd: vec![20.0; 17] }, false),
+        ("justin_rns_double_diag", Mode::Rns, KdPolicy::DoubleDiagonalization { zeta: 0.7 }, false),
+        ("justin_rns_double_diag_cold", Mode::Rns, KdPolicy::DoubleDiagonalization { zeta: 0.7 }, true),
+        ("justin_rns_feedback_double_diag", Mode::RnsFeedback, KdPolicy::DoubleDiagonalization { zeta: 0.7 }, false),
+    ];
+    for (name, mode, kd, cold) in cases {
+        let (mut ctl, s) = setup(mode, kd);
+        let base = [1e-4, -2e-4];
+        let qd_r = [0.5; 7];
+        let qdd_r = [3.0; 7];
+        let mut i = 0;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                i = (i + 1) % N;
+                let meas = Measured { q: &s.q[i], qd: &s.qd[i], base_q: &base, base_qd: &base };
+                if cold {
+                    ctl.reset(&meas);
+                }
+                let r = Reference { q_r: &s.q_r[i], qd_r: &qd_r, qdd_r: &qdd_r };
+                black_box(ctl.tick(i as f64, black_box(&meas), &r).unwrap().tau[0])
+            })
+        });
+    }
+    // For scale: the model dynamics alone (H, c, g), which every tick needs.
+    let (ctl, s) = setup(Mode::Rns, KdPolicy::Constant { kd: vec![20.0; 17] });
+    let m = ctl.model.clone();
+    let mut d = rns_controller::Data::new(&m);
+    let mut i = 0;
+    g.bench_function("justin_dynamics_independent_only", |b| {
+        b.iter(|| {
+            i = (i + 1) % N;
+            let mut q = [0.0; 19];
+            let mut qd = [0.0; 19];
+            q[2..].copy_from_slice(&s.q[i]);
+            qd[2..].copy_from_slice(&s.qd[i]);
+            rns_controller::coupling::dynamics_independent(&m, &mut d, black_box(&q), &qd, &qd);
+            black_box(d.c_ind[0])
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -10,13 +10,14 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::cholesky;
-use crate::crba::crba;
+use crate::crba::{crba, crba_at_current_transforms};
 use crate::data::Data;
 use crate::forward_dynamics::NotPositiveDefinite;
-use crate::gravity::gravity;
+use crate::gravity::{gravity, gravity_from_composite};
+use crate::kinematics::update_joint_transforms;
 use crate::model::Model;
 use crate::rnea::rnea;
-use crate::velocity_term::velocity_term;
+use crate::velocity_term::{velocity_term, velocity_term_at_current_transforms};
 
 /// `out = S q + q_offset`.
 pub fn expand_position(model: &Model, q: &[f64], out: &mut DVector<f64>) {
@@ -125,13 +126,26 @@ pub fn rnea_independent(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], q
     reduce_vector(model, &data.tau, &mut data.tau_ind);
 }
 
-/// H_ind, c_ind = C_ind(q, q̇) q̇_ref and g_ind in one call.
+/// H_ind, c_ind = C_ind(q, q̇) q̇_ref and g_ind in one call (the control
+/// tick's dynamics). The joint transforms are computed once, and g comes
+/// from CRBA's composite inertias; the results equal the separate calls.
 pub fn dynamics_independent(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], qd_ref: &[f64]) {
-    crba_independent(model, data, q);
-    velocity_term_independent(model, data, q, qd, qd_ref);
+    checked(model, data, &[("q", q.len()), ("qd", qd.len()), ("qd_ref", qd_ref.len())]);
+    expand_position(model, q, &mut data.q_full);
+    expand_velocity(model, qd, &mut data.qd_full);
+    expand_velocity(model, qd_ref, &mut data.qdr_full);
     let qf = std::mem::take(&mut data.q_full);
-    gravity(model, data, qf.as_slice());
+    update_joint_transforms(model, data, qf.as_slice());
     data.q_full = qf;
+    crba_at_current_transforms(model, data);
+    gravity_from_composite(model, data);
+    let qdf = std::mem::take(&mut data.qd_full);
+    let qrf = std::mem::take(&mut data.qdr_full);
+    velocity_term_at_current_transforms(model, data, qdf.as_slice(), qrf.as_slice());
+    data.qd_full = qdf;
+    data.qdr_full = qrf;
+    reduce_matrix(model, &data.H, &mut data.H_ind);
+    reduce_vector(model, &data.c, &mut data.c_ind);
     reduce_vector(model, &data.g, &mut data.g_ind);
 }
 

@@ -10,6 +10,13 @@ use crate::model::Model;
 pub fn crba(model: &Model, data: &mut Data, q: &[f64]) {
     check(model, data, &[("q", q.len(), model.nq_full())]);
     update_joint_transforms(model, data, q);
+    crba_at_current_transforms(model, data);
+}
+
+/// CRBA with `data.X_up` already current (after [`update_joint_transforms`]);
+/// leaves the composite inertias in `data.IC` for
+/// [`crate::gravity::gravity_from_composite`].
+pub(crate) fn crba_at_current_transforms(model: &Model, data: &mut Data) {
     let n = model.nq_full();
     for i in 0..n {
         data.IC[i] = model.bodies[i].inertia;

@@ -32,3 +32,21 @@ pub fn gravity(model: &Model, data: &mut Data, q: &[f64]) {
         }
     }
 }
+
+/// g(q) from the composite inertias that CRBA leaves in `data.IC` (with
+/// `data.X_up` current): in a static state every body of the subtree at i
+/// has the same spatial acceleration, the fictitious base acceleration
+/// `a_0 = [0; −g]` expressed in frame i, so `g_i = S_iᵀ IC_i a_i`. One
+/// outward pass instead of a Newton–Euler pass in both directions.
+pub(crate) fn gravity_from_composite(model: &Model, data: &mut Data) {
+    let g = model.gravity;
+    let a0 = Vector6::new(0.0, 0.0, 0.0, -g.x, -g.y, -g.z);
+    for (i, body) in model.bodies.iter().enumerate() {
+        let ap = match body.parent {
+            Some(p) => data.a[p],
+            None => a0,
+        };
+        data.a[i] = data.X_up[i].apply_motion(&ap);
+        data.g[i] = s_dot(body, &data.IC[i].mul_motion(&data.a[i]));
+    }
+}

@@ -34,6 +34,12 @@ pub fn velocity_term(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], qd_r
     let n = model.nq_full();
     check(model, data, &[("q", q.len(), n), ("qd", qd.len(), n), ("qd_ref", qd_ref.len(), n)]);
     update_joint_transforms(model, data, q);
+    velocity_term_at_current_transforms(model, data, qd, qd_ref);
+}
+
+/// [`velocity_term`] with `data.X_up` already current for this q.
+pub(crate) fn velocity_term_at_current_transforms(model: &Model, data: &mut Data, qd: &[f64], qd_ref: &[f64]) {
+    let n = model.nq_full();
     for (i, body) in model.bodies.iter().enumerate() {
         let vJ = s_mul(body, qd[i]);
         let (vp, wp, ap) = match body.parent {

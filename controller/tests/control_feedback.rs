@@ -165,10 +165,9 @@ fn closed_loop(cfg: ControllerConfig) -> (f64, f64, f64, f64) {
     (peak_acc, peak_settle, e_c, e_r_end)
 }
 
-/// About 90 s in a debug build: run with
-/// `cargo test --release -p rns-controller --test control_feedback -- --ignored --nocapture`.
+/// A few seconds (the controller crate is optimised in test builds);
+/// `--nocapture` prints the trade-off table.
 #[test]
-#[ignore = "slow in debug builds; run with --release -- --ignored"]
 fn closed_loop_trade_off_on_the_own_model() {
     let m = justin();
     let base = |mode: Mode, vt: VelocityTerm, omega: f64, km: f64| {

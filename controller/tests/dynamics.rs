@@ -384,3 +384,29 @@ fn fixed_joint_merging_preserves_mass_com_and_inertia() {
     assert_eq!(m.nq_full(), 20);
     assert_eq!(robot.joints.len(), 26);
 }
+
+/// The fused tick dynamics (one transform pass, g from composite inertias)
+/// equals the separate algorithms.
+#[test]
+fn fused_dynamics_equal_the_separate_calls() {
+    let m = model("justin");
+    let mut d = Data::new(&m);
+    let mut r = rng(9);
+    let mut worst = 0.0f64;
+    for _ in 0..10 {
+        let q = random_vec(&mut r, m.nq(), 1.5);
+        let qd = random_vec(&mut r, m.nq(), 1.0);
+        let qr = random_vec(&mut r, m.nq(), 1.0);
+        coupling::dynamics_independent(&m, &mut d, q.as_slice(), qd.as_slice(), qr.as_slice());
+        let (H, c, g) = (d.H_ind.clone(), d.c_ind.clone(), d.g_ind.clone());
+        coupling::crba_independent(&m, &mut d, q.as_slice());
+        coupling::velocity_term_independent(&m, &mut d, q.as_slice(), qd.as_slice(), qr.as_slice());
+        coupling::gravity_independent(&m, &mut d, q.as_slice());
+        worst = worst.max((H - &d.H_ind).abs().max() / d.H_ind.abs().max());
+        worst = worst.max((c - &d.c_ind).abs().max() / d.c_ind.abs().max());
+        worst = worst.max((g - &d.g_ind).abs().max() / d.g_ind.abs().max());
+    }
+    println!("fused vs separate dynamics: max relative {worst:.2e}");
+    // Measured ~1e-16 (g by composite inertias rounds differently from Newton–Euler).
+    assert!(worst < 1e-13, "{worst:e}");
+}

@@ -81,7 +81,7 @@ impl Outcome {
             .layout
             .key_signals()
             .into_iter()
-            .filter(|s| s.ends_with("_torque") && !s.contains("norm"))
+            .filter(|s| s.ends_with("_torque_change"))
             .flat_map(|s| {
                 let phases: Vec<String> = ["acceleration", "deceleration", "settling"]
                     .iter()

@@ -53,7 +53,11 @@ pub fn run_mode(sc: &Scenario, mode: Mode) -> Run {
 fn simulate(sc: &Scenario, mode: Mode) -> Result<Trace, String> {
     let truth = Model::load_with(&sc.robot_path, &sc.truth).map_err(|e| format!("truth model: {e}"))?;
     let belief = Model::load_with(&sc.robot_path, &sc.belief).map_err(|e| format!("belief model: {e}"))?;
-    let mut plant = crate::plant::build(&truth, &sc.plant, &sc.q0).map_err(|e| e.to_string())?;
+    let q0 = match sc.spec.initial.base {
+        crate::spec::InitialBase::Rest => sc.q0.clone(),
+        crate::spec::InitialBase::Equilibrium => static_equilibrium(&truth, &sc.q0),
+    };
+    let mut plant = crate::plant::build(&truth, &sc.plant, &q0).map_err(|e| e.to_string())?;
     let mut config = sc.config.clone();
     config.mode = mode.to_control();
     let mut ctrl = Controller::new(belief, config).map_err(|e| e.to_string())?;
@@ -102,6 +106,7 @@ fn simulate(sc: &Scenario, mode: Mode) -> Result<Trace, String> {
     };
     check_len(plant.as_ref())?;
     read(plant.as_ref(), &mut q, &mut qd, &mut bq, &mut bqd, &mut btau);
+    let btau0 = btau.clone();
     ctrl.reset(&Measured { q: &q, qd: &qd, base_q: &bq, base_qd: &bqd });
 
     for k in 0..=sc.ticks {
@@ -123,10 +128,11 @@ fn simulate(sc: &Scenario, mode: Mode) -> Result<Trace, String> {
         let mut c = 0;
         for b in 0..nb {
             row[c] = btau[b];
-            row[c + 1] = bq[b];
-            row[c + 2] = bqd[b];
-            row[c + 3] = out.diagnostics.predicted_base_reaction.get(b).copied().unwrap_or(f64::NAN);
-            c += 4;
+            row[c + 1] = btau[b] - btau0[b];
+            row[c + 2] = bq[b];
+            row[c + 3] = bqd[b];
+            row[c + 4] = out.diagnostics.predicted_base_reaction.get(b).copied().unwrap_or(f64::NAN);
+            c += crate::trace::PER_BASE.len();
         }
         let norm = |idx: &[usize], f: &dyn Fn(usize) -> f64| idx.iter().map(|&i| f(i).powi(2)).sum::<f64>().sqrt();
         row[c] = norm(&L.driven, &|i| out.q_des[i] - q[i]);
@@ -179,6 +185,27 @@ fn simulate(sc: &Scenario, mode: Mode) -> Result<Trace, String> {
         plant.step(&tau, sc.period).map_err(|e| e.to_string())?;
     }
     Ok(trace)
+}
+
+/// The base deflection at which the springs hold the robot against gravity
+/// with the joints at `q0`: Δξ = rest − g_b(q)/k, by fixed-point iteration
+/// (it contracts when k exceeds the gravity stiffness m·g·h, as a stable base must).
+pub fn static_equilibrium(model: &Model, q0: &[f64]) -> Vec<f64> {
+    let mut q = q0.to_vec();
+    let mut data = Data::new(model);
+    for _ in 0..50 {
+        rns_controller::coupling::gravity_independent(model, &mut data, &q);
+        let mut change = 0.0f64;
+        for (k, b) in model.base.iter().enumerate() {
+            let next = b.rest - data.g_ind[k] / b.stiffness;
+            change = change.max((next - q[k]).abs());
+            q[k] = next;
+        }
+        if change < 1e-15 {
+            break;
+        }
+    }
+    q
 }
 
 /// Progress: a bar on a terminal, plain lines otherwise.

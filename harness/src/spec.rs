@@ -145,14 +145,15 @@ pub enum PlantKind {
     Reference,
 }
 
-/// Default plant step, s (a 1 kHz control period is 4 steps).
-pub const DEFAULT_DT: f64 = 2.5e-4;
+/// Default plant step, s (a 1 kHz control period is 4 steps): the plant's
+/// measured suite default (`harness::plant::DEFAULT_DT`).
+pub const DEFAULT_DT: f64 = crate::plant::DEFAULT_DT;
 
 fn default_dt() -> f64 {
     DEFAULT_DT
 }
 fn one() -> usize {
-    1
+    crate::plant::DEFAULT_SUBSTEPS
 }
 
 /// `[plant]`: the simulated robot (mirror of `harness::plant::PlantOptions`).
@@ -182,6 +183,13 @@ pub struct PlantSection {
     /// Encoder resolution, rad (0 = exact).
     #[serde(default)]
     pub encoder_resolution: f64,
+    /// Coulomb friction is smoothed as −F_c·tanh(q̇ / v_c); v_c in rad/s.
+    #[serde(default = "default_coulomb_velocity")]
+    pub coulomb_velocity: f64,
+}
+
+fn default_coulomb_velocity() -> f64 {
+    0.05
 }
 
 impl Default for PlantSection {
@@ -189,12 +197,13 @@ impl Default for PlantSection {
         PlantSection {
             kind: PlantKind::default(),
             dt: DEFAULT_DT,
-            substeps: 1,
+            substeps: crate::plant::DEFAULT_SUBSTEPS,
             viscous_friction: Vec::new(),
             coulomb_friction: Vec::new(),
             torque_limits: false,
             noise: None,
             encoder_resolution: 0.0,
+            coulomb_velocity: default_coulomb_velocity(),
         }
     }
 }
@@ -227,6 +236,7 @@ impl PlantSection {
             torque_limits,
             noise,
             encoder_resolution,
+            coulomb_velocity,
         } = self.clone();
         crate::plant::PlantOptions {
             kind: match kind {
@@ -245,6 +255,7 @@ impl PlantSection {
                 base_torque_std,
             }),
             encoder_resolution,
+            coulomb_velocity,
         }
     }
 }
@@ -327,6 +338,27 @@ pub struct ControllerSection {
     /// Below this σ_min(H_bc) the pseudo-inverse is damped.
     #[serde(default = "default_sigma")]
     pub sigma_threshold: f64,
+    /// Tuning of mode `rns_feedback` (ignored by the other modes).
+    #[serde(default)]
+    pub feedback: FeedbackTuning,
+}
+
+/// `[controller.feedback]` (mirror of `rns_controller::control::FeedbackTuning`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct FeedbackTuning {
+    /// ω_ret, rad/s: the critically damped range-space return of the compensating subsystem (0 = null space only).
+    pub range_return_omega: f64,
+    /// k_m, 1/s: coupling-momentum feedback gain (0 = off).
+    pub momentum_gain: f64,
+}
+
+impl Default for FeedbackTuning {
+    fn default() -> Self {
+        let rns_controller::control::FeedbackTuning { range_return_omega, momentum_gain } =
+            rns_controller::control::FeedbackTuning::default();
+        FeedbackTuning { range_return_omega, momentum_gain }
+    }
 }
 
 /// The Kd policy.
@@ -401,6 +433,19 @@ pub struct Initial {
     /// Joint values applied on top of the pose.
     #[serde(default)]
     pub joints: BTreeMap<String, f64>,
+    /// Initial base deflection: `equilibrium` (static, under gravity, in the
+    /// plant's truth model: no start-up transient) or `rest` (the springs' rest positions).
+    #[serde(default)]
+    pub base: InitialBase,
+}
+
+/// Initial base deflection.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialBase {
+    #[default]
+    Equilibrium,
+    Rest,
 }
 
 /// Interpolation profile of a segment.

@@ -5,6 +5,8 @@
 //! Signal names (stable, used by metrics `<signal>.<statistic>.<phase>`):
 //! - `<base joint>_torque`, `<base joint>_deflection`, `<base joint>_rate`
 //!   (e.g. `base_roll_torque`): the base spring-damper torque sensors and the deflection;
+//!   `<base joint>_torque_change`: the torque minus its value at t = 0 (the disturbance
+//!   without the static gravity load);
 //!   `<base joint>_predicted_reaction`: the controller's model-predicted base reaction;
 //! - `driven_error_norm`, `compensating_error_norm`: ‖q_des − q‖ over the group's joints, rad;
 //! - `driven_torque_norm`, `compensating_torque_norm`: ‖τ‖ over the group's joints, Nm;
@@ -39,7 +41,7 @@ pub const SCALARS: [&str; 9] = [
 pub const PER_JOINT: [&str; 7] = ["q", "qd", "q_des", "qd_des", "tau", "tau_ff", "tau_fb"];
 
 /// Per-base-coordinate signal suffixes.
-pub const PER_BASE: [&str; 4] = ["torque", "deflection", "rate", "predicted_reaction"];
+pub const PER_BASE: [&str; 5] = ["torque", "torque_change", "deflection", "rate", "predicted_reaction"];
 
 impl Layout {
     /// Every signal name in recording order.
@@ -62,6 +64,7 @@ impl Layout {
     /// The key signals summarised in goldens and reports.
     pub fn key_signals(&self) -> Vec<String> {
         let mut out: Vec<String> = self.base.iter().map(|b| format!("{b}_torque")).collect();
+        out.extend(self.base.iter().map(|b| format!("{b}_torque_change")));
         out.extend(self.base.iter().map(|b| format!("{b}_deflection")));
         out.extend(
             ["driven_error_norm", "compensating_error_norm", "driven_torque_norm", "compensating_torque_norm"]

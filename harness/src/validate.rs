@@ -340,6 +340,13 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>) -> Result<Scenario, Vec<Sp
         }
     }
 
+    if let Err(msg) = s.plant.to_options().validate(actuated.len()) {
+        let (path, rest) = msg.split_once(": ").unwrap_or(("plant", msg.as_str()));
+        if !errs.iter().any(|e| e.path == path) {
+            errs.push(src.error(path, rest.to_string()));
+        }
+    }
+
     // Initial configuration.
     let mut q0 = vec![0.0; nominal.nq()];
     for (k, b) in nominal.base.iter().enumerate() {
@@ -597,6 +604,10 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>) -> Result<Scenario, Vec<Sp
         },
         sigma_threshold: c.sigma_threshold,
         period,
+        feedback: {
+            let spec::FeedbackTuning { range_return_omega, momentum_gain } = c.feedback.clone();
+            rns_controller::control::FeedbackTuning { range_return_omega, momentum_gain }
+        },
     };
     let ticks = (duration / period).round() as usize;
     let spec_hash = fnv1a(&serde_json::to_string(&spec).unwrap_or_default());

@@ -221,9 +221,15 @@ impl Controller {
             }
         }
         out.qd_des.copy_from(&ws.qd_des.rows(nb, na));
-        match cfg.velocity_term {
-            VelocityTerm::Desired => ws.qd_ref.copy_from(&ws.qd_des),
-            VelocityTerm::Measured => ws.qd_ref.copy_from(&ws.qd),
+        // rns_feedback always evaluates c on measured velocities: with desired
+        // ones, c_b leaves out the compensating subsystem's own velocity terms
+        // and "zero predicted reaction" no longer holds the coupling momentum
+        // (derivation in `rns_feedback.rs`).
+        let measured_c = cfg.velocity_term == VelocityTerm::Measured || cfg.mode == Mode::RnsFeedback;
+        if measured_c {
+            ws.qd_ref.copy_from(&ws.qd);
+        } else {
+            ws.qd_ref.copy_from(&ws.qd_des);
         }
 
         // H, c = C(q, q̇) q̇_ref, g.

@@ -86,7 +86,8 @@ pub enum BaseState {
     AssumedZero,
 }
 
-/// Which velocity multiplies C(q, q̇) in c = C(q, q̇)·q̇_ref.
+/// Which velocity multiplies C(q, q̇) in c = C(q, q̇)·q̇_ref, in modes `off`
+/// and `rns`; `rns_feedback` always uses the measured velocity.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum VelocityTerm {

@@ -107,6 +107,7 @@ fn simulate(sc: &Scenario, mode: Mode) -> Result<Trace, String> {
     check_len(plant.as_ref())?;
     read(plant.as_ref(), &mut q, &mut qd, &mut bq, &mut bqd, &mut btau);
     let btau0 = btau.clone();
+    let q0 = q.clone();
     ctrl.reset(&Measured { q: &q, qd: &qd, base_q: &bq, base_qd: &bqd });
 
     for k in 0..=sc.ticks {
@@ -137,13 +138,14 @@ fn simulate(sc: &Scenario, mode: Mode) -> Result<Trace, String> {
         let norm = |idx: &[usize], f: &dyn Fn(usize) -> f64| idx.iter().map(|&i| f(i).powi(2)).sum::<f64>().sqrt();
         row[c] = norm(&L.driven, &|i| out.q_des[i] - q[i]);
         row[c + 1] = norm(&L.compensating, &|i| out.q_des[i] - q[i]);
-        row[c + 2] = norm(&L.driven, &|i| tau[i]);
-        row[c + 3] = norm(&L.compensating, &|i| tau[i]);
-        row[c + 4] = out.diagnostics.sigma_min;
-        row[c + 5] = out.diagnostics.condition;
-        row[c + 6] = if out.diagnostics.damped { 1.0 } else { 0.0 };
-        row[c + 7] = s.coupling_violation.norm();
-        row[c + 8] = s.saturated as f64;
+        row[c + 2] = norm(&L.compensating, &|i| q[i] - q0[i]);
+        row[c + 3] = norm(&L.driven, &|i| tau[i]);
+        row[c + 4] = norm(&L.compensating, &|i| tau[i]);
+        row[c + 5] = out.diagnostics.sigma_min;
+        row[c + 6] = out.diagnostics.condition;
+        row[c + 7] = if out.diagnostics.damped { 1.0 } else { 0.0 };
+        row[c + 8] = s.coupling_violation.norm();
+        row[c + 9] = s.saturated as f64;
         c += crate::trace::SCALARS.len();
         for fam in [
             &q[..],

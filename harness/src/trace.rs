@@ -9,6 +9,8 @@
 //!   without the static gravity load);
 //!   `<base joint>_predicted_reaction`: the controller's model-predicted base reaction;
 //! - `driven_error_norm`, `compensating_error_norm`: ‖q_des − q‖ over the group's joints, rad;
+//!   `compensating_displacement_norm`: ‖q_c − q_c(0)‖, how far the compensating subsystem is
+//!   from its initial pose (with `track` its q_des moves too, so its error norm does not say this);
 //! - `driven_torque_norm`, `compensating_torque_norm`: ‖τ‖ over the group's joints, Nm;
 //! - `hbc_sigma_min`, `hbc_condition`, `damped` (0/1): the RNS pseudo-inverse diagnostics;
 //! - `coupling_violation_norm` (rad), `saturated` (count);
@@ -25,9 +27,10 @@ pub struct Layout {
 }
 
 /// Scalar signals that are not per joint, in recording order.
-pub const SCALARS: [&str; 9] = [
+pub const SCALARS: [&str; 10] = [
     "driven_error_norm",
     "compensating_error_norm",
+    "compensating_displacement_norm",
     "driven_torque_norm",
     "compensating_torque_norm",
     "hbc_sigma_min",
@@ -67,7 +70,13 @@ impl Layout {
         out.extend(self.base.iter().map(|b| format!("{b}_torque_change")));
         out.extend(self.base.iter().map(|b| format!("{b}_deflection")));
         out.extend(
-            ["driven_error_norm", "compensating_error_norm", "driven_torque_norm", "compensating_torque_norm"]
+            [
+                "driven_error_norm",
+                "compensating_error_norm",
+                "compensating_displacement_norm",
+                "driven_torque_norm",
+                "compensating_torque_norm",
+            ]
                 .iter()
                 .map(|s| s.to_string()),
         );

@@ -69,6 +69,26 @@ pub fn resolve_robot(spec_file: &Path, robot: &str) -> PathBuf {
     dir.join("models").join(format!("{robot}.toml"))
 }
 
+/// Variant names in the nearest `models/` folder above the spec.
+fn known_robots(spec_file: &Path) -> Vec<String> {
+    let dir = spec_file.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let abs = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+    let mut cur = Some(abs.as_path());
+    while let Some(d) = cur {
+        if let Ok(rd) = std::fs::read_dir(d.join("models")) {
+            let mut v: Vec<String> = rd
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                .filter_map(|p| p.file_stem().and_then(|s| s.to_str()).map(str::to_string))
+                .collect();
+            v.sort();
+            return v;
+        }
+        cur = d.parent();
+    }
+    Vec::new()
+}
+
 fn fnv1a(s: &str) -> String {
     let mut h: u64 = 0xcbf29ce484222325;
     for b in s.bytes() {
@@ -187,23 +207,36 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>) -> Result<Scenario, Vec<Sp
         errs.push(src.error("scenario.duration", format!("duration {} s", s.scenario.duration)).expected("> 0 s"));
     }
     let robot_path = resolve_robot(&src.file, &s.robot);
+    if !robot_path.exists() {
+        let known = known_robots(&src.file);
+        errs.push(
+            src.error("robot", format!("no robot variant `{}`", s.robot))
+                .expected(format!(
+                    "a variant in models/: {}, or a path to a variant .toml",
+                    one_of(known.iter().map(String::as_str))
+                ))
+                .hint(did_you_mean(&s.robot, known.iter().map(String::as_str))),
+        );
+        return Err(errs);
+    }
     let nominal = match Model::load(&robot_path) {
         Ok(m) => m,
         Err(e) => {
-            errs.push(
-                src.error("robot", format!("cannot load robot `{}` ({}): {e}", s.robot, robot_path.display()))
-                    .expected("a variant name in models/ (e.g. `justin`) or a path to a variant .toml"),
-            );
+            errs.push(src.error("robot", format!("cannot load robot `{}`: {e}", s.robot)));
             return Err(errs);
         }
     };
     let links: Vec<&str> = nominal.frames.iter().map(|f| f.link.as_str()).collect();
+    let errs_before_overrides = errs.len();
     for (section, o) in [("truth", &s.truth), ("belief", &s.belief)] {
         check_overrides(src, section, o, &links, &mut errs);
     }
     let truth = s.truth.to_model();
     let belief = s.belief.to_model();
     for (section, o) in [("truth", &truth), ("belief", &belief)] {
+        if errs.len() > errs_before_overrides {
+            break;
+        }
         if let Err(e) = Model::load_with(&robot_path, o) {
             errs.push(src.error(section, format!("the overrides do not give a valid model: {e}")));
         }
@@ -254,6 +287,7 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>) -> Result<Scenario, Vec<Sp
         }
     }
     let mut kp = vec![f64::NAN; actuated.len()];
+    let errs_before_kp = errs.len();
     check_per_group(src, "controller.kp", &c.kp, &group_joints, &unknown_group, &actuated, &mut kp, &mut errs);
     for (g, scale) in &c.kp_scale {
         let path = format!("controller.kp_scale.{g}");
@@ -271,7 +305,7 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>) -> Result<Scenario, Vec<Sp
         }
     }
     for (i, v) in kp.iter().enumerate() {
-        if v.is_nan() && !c.kp.is_empty() {
+        if v.is_nan() && errs.len() == errs_before_kp {
             errs.push(
                 src.error("controller.kp", format!("joint `{}` has no Kp", actuated[i]))
                     .expected("every actuated joint in exactly one group of [controller.kp]"),
@@ -386,6 +420,7 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>) -> Result<Scenario, Vec<Sp
     let duration = s.scenario.duration;
     let mut refs: Vec<JointReference> =
         driven.iter().map(|&i| JointReference { q0: q0[nb + i], pieces: Vec::new() }).collect();
+    let errs_before_trajectory = errs.len();
     let mut order: Vec<usize> = (0..s.trajectory.len()).collect();
     order.sort_by(|&a, &b| s.trajectory[a].start.total_cmp(&s.trajectory[b].start));
     for k in order {
@@ -508,7 +543,10 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>) -> Result<Scenario, Vec<Sp
             );
             ok = false;
         }
-        if phases.get(&metric.phase).is_none() {
+        let trajectory_failed = errs_before_trajectory < errs.len() && window.is_none();
+        if phases.get(&metric.phase).is_none() && trajectory_failed {
+            ok = false;
+        } else if phases.get(&metric.phase).is_none() {
             let names: Vec<&str> = phases.names().collect();
             let why =
                 if window.is_none() && ["acceleration", "deceleration", "settling"].contains(&metric.phase.as_str()) {
@@ -549,12 +587,10 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>) -> Result<Scenario, Vec<Sp
             };
             for m in used {
                 if !c.modes.contains(&m) {
-                    errs.push(
-                        src.error(&path, format!("mode `{m}` is not run by this scenario")).expected(format!(
-                            "one of controller.modes: {}",
-                            one_of(c.modes.iter().map(|m| m.as_str()))
-                        )),
-                    );
+                    errs.push(src.error(&path, format!("mode `{m}` is not run by this scenario")).expected(format!(
+                        "a mode of controller.modes: {}",
+                        one_of(c.modes.iter().map(|m| m.as_str()))
+                    )));
                     ok = false;
                 }
             }

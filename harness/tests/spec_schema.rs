@@ -1,0 +1,39 @@
+//! The JSON Schema is current, and every spec in specs/ (and the `xtask new`
+//! template) validates against it and loads.
+
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+#[test]
+fn schema_file_is_current() {
+    let path = root().join("specs/scenario.schema.json");
+    let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(on_disk == rns_harness::spec::json_schema(), "{} is stale: run `cargo xtask schema`", path.display());
+}
+
+#[test]
+fn every_spec_validates_against_the_schema_and_loads() {
+    let schema: serde_json::Value = serde_json::from_str(&rns_harness::spec::json_schema()).unwrap();
+    let validator = jsonschema::validator_for(&schema).expect("the schema compiles");
+    let mut files = rns_harness::pipeline::discover(&root().join("specs")).unwrap();
+    files.push(root().join("xtask/template.toml"));
+    assert!(files.len() >= 3);
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        let text = text.replace("{{name}}", "template").replace("{{robot}}", "planar2");
+        let doc: toml::Value = toml::from_str(&text).unwrap();
+        let json = serde_json::to_value(&doc).unwrap();
+        let errors: Vec<String> = validator.iter_errors(&json).map(|e| format!("{}: {e}", e.instance_path)).collect();
+        assert!(errors.is_empty(), "{}: {errors:#?}", f.display());
+        assert!(text.starts_with("#:schema "), "{}: no `#:schema` line for editors", f.display());
+        let loaded = rns_harness::validate::load_str(f, text, &[]);
+        assert!(loaded.is_ok(), "{}", loaded.err().map(|e| e.to_string()).unwrap_or_default());
+    }
+    // And the schema rejects what the types reject (it is exercising `additionalProperties`).
+    let bad: toml::Value =
+        toml::from_str("robot = \"x\"\nbogus = 1\n[scenario]\nname = \"a\"\nduration = 1.0\n").unwrap();
+    assert!(!validator.is_valid(&serde_json::to_value(&bad).unwrap()));
+}

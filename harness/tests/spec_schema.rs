@@ -37,3 +37,17 @@ fn every_spec_validates_against_the_schema_and_loads() {
         toml::from_str("robot = \"x\"\nbogus = 1\n[scenario]\nname = \"a\"\nduration = 1.0\n").unwrap();
     assert!(!validator.is_valid(&serde_json::to_value(&bad).unwrap()));
 }
+
+#[test]
+fn the_documented_example_is_a_valid_spec() {
+    let doc = std::fs::read_to_string(root().join("docs/spec-format.md")).unwrap();
+    let start = doc.find("```toml\n").expect("an example") + "```toml\n".len();
+    let end = start + doc[start..].find("```").unwrap();
+    let text = doc[start..end].to_string();
+    // Placed in specs/ so that `robot = "justin"` resolves like a real spec.
+    let loaded = rns_harness::validate::load_str(&root().join("specs/doc-example.toml"), text.clone(), &[]);
+    assert!(loaded.is_ok(), "{}", loaded.err().map(|e| e.to_string()).unwrap_or_default());
+    let schema: serde_json::Value = serde_json::from_str(&rns_harness::spec::json_schema()).unwrap();
+    let json = serde_json::to_value(toml::from_str::<toml::Value>(&text).unwrap()).unwrap();
+    assert!(jsonschema::is_valid(&schema, &json));
+}

@@ -77,8 +77,8 @@ impl Layout {
                 "driven_torque_norm",
                 "compensating_torque_norm",
             ]
-                .iter()
-                .map(|s| s.to_string()),
+            .iter()
+            .map(|s| s.to_string()),
         );
         out
     }

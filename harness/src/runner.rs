@@ -55,7 +55,7 @@ fn simulate(sc: &Scenario, mode: Mode) -> Result<Trace, String> {
     let belief = Model::load_with(&sc.robot_path, &sc.belief).map_err(|e| format!("belief model: {e}"))?;
     let q0 = match sc.spec.initial.base {
         crate::spec::InitialBase::Rest => sc.q0.clone(),
-        crate::spec::InitialBase::Equilibrium => static_equilibrium(&truth, &sc.q0),
+        crate::spec::InitialBase::Equilibrium => static_equilibrium(&truth, &sc.q0)?,
     };
     let mut plant = crate::plant::build(&truth, &sc.plant, &q0).map_err(|e| e.to_string())?;
     let mut config = sc.config.clone();
@@ -192,22 +192,43 @@ fn simulate(sc: &Scenario, mode: Mode) -> Result<Trace, String> {
 /// The base deflection at which the springs hold the robot against gravity
 /// with the joints at `q0`: Δξ = rest − g_b(q)/k, by fixed-point iteration
 /// (it contracts when k exceeds the gravity stiffness m·g·h, as a stable base must).
-pub fn static_equilibrium(model: &Model, q0: &[f64]) -> Vec<f64> {
+/// A coordinate without a spring (a free-floating base) stays at its rest
+/// value when gravity does not load it; when it does, or when the iteration
+/// does not converge, there is no static equilibrium and this is an error.
+pub fn static_equilibrium(model: &Model, q0: &[f64]) -> Result<Vec<f64>, String> {
     let mut q = q0.to_vec();
     let mut data = Data::new(model);
-    for _ in 0..50 {
+    let mut converged = false;
+    for _ in 0..100 {
         rns_controller::coupling::gravity_independent(model, &mut data, &q);
         let mut change = 0.0f64;
         for (k, b) in model.base.iter().enumerate() {
+            if b.stiffness == 0.0 {
+                if data.g_ind[k].abs() > 1e-9 {
+                    return Err(format!(
+                        "initial.base = \"equilibrium\": base coordinate `{}` has no spring and gravity loads it \
+                         ({:.3e}); there is no static equilibrium (use `base = \"rest\"`)",
+                        b.joint, data.g_ind[k]
+                    ));
+                }
+                continue;
+            }
             let next = b.rest - data.g_ind[k] / b.stiffness;
             change = change.max((next - q[k]).abs());
             q[k] = next;
         }
-        if change < 1e-15 {
+        // Rounding leaves ~1e-17 rad of jitter; 1e-13 rad is far below any sensor.
+        if change < 1e-13 {
+            converged = true;
             break;
         }
     }
-    q
+    if !converged || q.iter().any(|x| !x.is_finite()) {
+        return Err("initial.base = \"equilibrium\": the static equilibrium iteration did not converge (is the base \
+                    stiffness below the gravity stiffness m·g·h?)"
+            .into());
+    }
+    Ok(q)
 }
 
 /// Progress: a bar on a terminal, plain lines otherwise.

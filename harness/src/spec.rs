@@ -341,6 +341,10 @@ pub struct ControllerSection {
     /// Tuning of mode `rns_feedback` (ignored by the other modes).
     #[serde(default)]
     pub feedback: FeedbackTuning,
+    /// Base coordinates whose reaction the compensation nulls (empty = all),
+    /// e.g. the attitude rows of a free-floating base: `["float_roll", "float_pitch", "float_yaw"]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub nulled_base: Vec<String>,
 }
 
 /// `[controller.feedback]` (mirror of `rns_controller::control::FeedbackTuning`).

@@ -259,6 +259,26 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>) -> Result<Scenario, Vec<Sp
             .hint(did_you_mean(g, group_names.iter().copied()))
     };
     let c = &s.controller;
+    let base_names: Vec<&str> = nominal.base.iter().map(|b| b.joint.as_str()).collect();
+    for (i, b) in c.nulled_base.iter().enumerate() {
+        if !base_names.contains(&b.as_str()) {
+            errs.push(
+                src.error(&format!("controller.nulled_base[{i}]"), format!("`{b}` is not a base coordinate"))
+                    .expected(format!(
+                        "{} (base coordinates of `{}`)",
+                        one_of(base_names.iter().copied()),
+                        nominal.name
+                    ))
+                    .hint(did_you_mean(b, base_names.iter().copied())),
+            );
+        }
+    }
+    if !c.nulled_base.is_empty() && c.nulled_base.len() != nominal.nb() && c.modes.contains(&spec::Mode::RnsFeedback) {
+        errs.push(
+            src.error("controller.nulled_base", "rns_feedback nulls every base coordinate")
+                .expected("all base coordinates, or no rns_feedback mode"),
+        );
+    }
     let mut driven = Vec::new();
     let mut compensating = Vec::new();
     for (field, list, out) in [("driven", &c.driven, &mut driven), ("compensating", &c.compensating, &mut compensating)]
@@ -644,6 +664,7 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>) -> Result<Scenario, Vec<Sp
             let spec::FeedbackTuning { range_return_omega, momentum_gain } = c.feedback.clone();
             rns_controller::control::FeedbackTuning { range_return_omega, momentum_gain }
         },
+        nulled_base: c.nulled_base.clone(),
     };
     let ticks = (duration / period).round() as usize;
     let spec_hash = fnv1a(&serde_json::to_string(&spec).unwrap_or_default());

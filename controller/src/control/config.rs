@@ -24,6 +24,7 @@ impl Default for ControllerConfig {
             sigma_threshold: 1e-2,
             period: 1.0 / 3000.0,
             feedback: FeedbackTuning::default(),
+            nulled_base: Vec::new(),
         }
     }
 }
@@ -114,5 +115,36 @@ pub fn validate(model: &Model, config: &ControllerConfig) -> Result<Partition, C
             return Err(err(field, format!("must be finite and >= 0, got {x}")));
         }
     }
+    let base_names: Vec<&str> = model.base.iter().map(|b| b.joint.as_str()).collect();
+    for (i, n) in config.nulled_base.iter().enumerate() {
+        if !base_names.contains(&n.as_str()) {
+            return Err(err(
+                format!("nulled_base[{i}]"),
+                format!(
+                    "`{n}` is not a base coordinate of `{}`{}",
+                    model.name,
+                    crate::error::did_you_mean(n, base_names.iter().copied())
+                ),
+            ));
+        }
+        if config.nulled_base[..i].contains(n) {
+            return Err(err(format!("nulled_base[{i}]"), format!("`{n}` is named twice")));
+        }
+    }
+    if config.mode == Mode::RnsFeedback && !config.nulled_base.is_empty() && config.nulled_base.len() != nb {
+        return Err(err(
+            "nulled_base",
+            "rns_feedback nulls every base coordinate; a subset is not supported in this mode",
+        ));
+    }
     Ok(part)
+}
+
+/// Indices of the base rows the compensation nulls (all when `nulled_base` is empty).
+pub(crate) fn nulled_rows(model: &Model, config: &ControllerConfig) -> Vec<usize> {
+    if config.nulled_base.is_empty() {
+        (0..model.nb()).collect()
+    } else {
+        model.base.iter().enumerate().filter(|(_, b)| config.nulled_base.contains(&b.joint)).map(|(k, _)| k).collect()
+    }
 }

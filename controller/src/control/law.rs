@@ -14,7 +14,7 @@ use crate::cholesky;
 use crate::coupling::dynamics_independent;
 use crate::data::Data;
 use crate::model::Model;
-use crate::partition::{Partition, Set};
+use crate::partition::Partition;
 
 /// The controller: owns its Model (the belief) and a preallocated workspace.
 /// `model` and `config` are read-only after [`Controller::new`] (build a new
@@ -51,6 +51,14 @@ struct Workspace {
     H_bc: DMatrix<f64>,
     pinv: CouplingInverse,
     t_b: DVector<f64>,
+    /// The base rows the compensation nulls (indices into the base coordinates).
+    rows: Vec<usize>,
+    /// The other base rows (free coordinates, eliminated: see `tick`), H_FF,
+    /// its Cholesky factor, and one scratch column.
+    free: Vec<usize>,
+    H_ff: DMatrix<f64>,
+    L_ff: DMatrix<f64>,
+    y_f: DVector<f64>,
     e: DVector<f64>,
     ed: DVector<f64>,
     qdd_a: DVector<f64>,
@@ -80,6 +88,8 @@ impl Controller {
 
     pub fn new(model: Model, config: ControllerConfig) -> Result<Controller, ControlError> {
         let partition = super::config::validate(&model, &config)?;
+        let rows = super::config::nulled_rows(&model, &config);
+        let free: Vec<usize> = (0..model.nb()).filter(|k| !rows.contains(k)).collect();
         let nb = model.nb();
         let nq = model.nq();
         let na = nq - nb;
@@ -108,9 +118,14 @@ impl Controller {
             H_aa: DMatrix::zeros(na, na),
             L_aa: DMatrix::zeros(na, na),
             dd: DoubleDiagonalization::new(na),
-            H_bc: DMatrix::zeros(nb, nc),
-            pinv: CouplingInverse::new(nb),
-            t_b: DVector::zeros(nb),
+            H_bc: DMatrix::zeros(rows.len(), nc),
+            pinv: CouplingInverse::new(rows.len()),
+            t_b: DVector::zeros(rows.len()),
+            H_ff: DMatrix::zeros(free.len(), free.len()),
+            L_ff: DMatrix::zeros(free.len(), free.len()),
+            y_f: DVector::zeros(free.len()),
+            rows,
+            free,
             e: DVector::zeros(na),
             ed: DVector::zeros(na),
             qdd_a: DVector::zeros(na),
@@ -239,7 +254,30 @@ impl Controller {
         let g = &ws.data.g_ind;
 
         // H_bc⁺ and its conditioning, every tick in every mode.
-        part.fill_block(H, Set::B, Set::C, &mut ws.H_bc);
+        // With a subset N of the base rows nulled, the other base coordinates F
+        // move freely (no spring: a free-floating base), ν̇_F = −H_FF⁻¹(H_FN ν̇_N +
+        // H_Fa q̈_a + c_F); substituted into rows N, the reaction on N is the Schur
+        // complement Ĥ_Nx = H_Nx − H_NF H_FF⁻¹ H_Fx, ĉ_N = c_N − H_NF H_FF⁻¹ c_F.
+        // Nulling it keeps ν̇_N = 0 (e.g. the attitude, with the position free).
+        for (a, &bi) in ws.rows.iter().enumerate() {
+            for (j, &ci) in part.c.iter().enumerate() {
+                ws.H_bc[(a, j)] = H[(bi, ci)];
+            }
+        }
+        let eliminate = !ws.free.is_empty();
+        if eliminate {
+            for (a, &fa) in ws.free.iter().enumerate() {
+                for (b, &fb) in ws.free.iter().enumerate() {
+                    ws.H_ff[(a, b)] = H[(fa, fb)];
+                }
+            }
+            if let Err(pivot) = cholesky::factor(&ws.H_ff, &mut ws.L_ff) {
+                return Err(runtime(t, format!("H_FF of the free base coordinates is singular (pivot {pivot})")));
+            }
+            for (j, &ci) in part.c.iter().enumerate() {
+                schur_column(H, &ws.free, &ws.rows, &ws.L_ff, &mut ws.y_f, |f| H[(f, ci)], |a, v| ws.H_bc[(a, j)] -= v);
+            }
+        }
         ws.pinv.update(&ws.H_bc, cfg.sigma_threshold);
 
         // Feedforward accelerations: q̈ᵈ = [0; q̈_rᵈ; q̈_cᵈ; 0], eq. (10).
@@ -249,12 +287,18 @@ impl Controller {
         }
         let qdd_c = &mut out.diagnostics.qdd_c;
         if compensates {
-            for bi in 0..nb {
+            for (a, &bi) in ws.rows.iter().enumerate() {
                 let mut s = c[bi];
                 for (j, &i) in part.r.iter().enumerate() {
                     s += H[(bi, i)] * reference.qdd_r[j];
                 }
-                ws.t_b[bi] = s;
+                ws.t_b[a] = s;
+            }
+            if eliminate {
+                // The same elimination for H_br q̈_r + c_b, as one column.
+                let qdd_r = reference.qdd_r;
+                let col = |f: usize| c[f] + part.r.iter().enumerate().map(|(j, &i)| H[(f, i)] * qdd_r[j]).sum::<f64>();
+                schur_column(H, &ws.free, &ws.rows, &ws.L_ff, &mut ws.y_f, col, |a, v| ws.t_b[a] -= v);
             }
             ws.pinv.apply(&ws.H_bc, &ws.t_b, qdd_c);
             qdd_c.neg_mut();
@@ -265,11 +309,29 @@ impl Controller {
             qdd_c.fill(0.0);
         }
 
-        // τ_ff = [H q̈ᵈ + c + g]_a, eqs. (11) = (13), (14).
+        // Free (eliminated) base coordinates do accelerate: ν̇_F = −H_FF⁻¹(H_Fa q̈ᵈ_a + c_F),
+        // and the feedforward accounts for it, so the commanded joint accelerations
+        // are the ones the free-floating system performs.
+        if eliminate && compensates {
+            for (k, &f) in ws.free.iter().enumerate() {
+                let mut s = c[f];
+                for j in nb..(nb + na) {
+                    s += H[(f, j)] * ws.qdd_des[j];
+                }
+                ws.y_f[k] = s;
+            }
+            cholesky::solve(&ws.L_ff, &mut ws.y_f);
+            for (k, &f) in ws.free.iter().enumerate() {
+                ws.qdd_des[f] = -ws.y_f[k];
+            }
+        }
+
+        // τ_ff = [H q̈ᵈ + c + g]_a, eqs. (11) = (13), (14) (the base columns are zero
+        // unless free base coordinates were eliminated).
         for k in 0..na {
             let i = nb + k;
             let mut s = c[i] + g[i];
-            for j in nb..(nb + na) {
+            for j in 0..(nb + na) {
                 s += H[(i, j)] * ws.qdd_des[j];
             }
             out.tau_ff[k] = s;
@@ -345,5 +407,29 @@ impl Controller {
             }
         }
         Ok(&self.out)
+    }
+}
+
+/// For one column x: y = H_FF⁻¹ x_F (x_F from `col`), then `sub(a, (H_NF y)_a)`
+/// for each nulled row a. Allocation-free.
+fn schur_column(
+    H: &DMatrix<f64>,
+    free: &[usize],
+    rows: &[usize],
+    L_ff: &DMatrix<f64>,
+    y: &mut DVector<f64>,
+    col: impl Fn(usize) -> f64,
+    mut sub: impl FnMut(usize, f64),
+) {
+    for (k, &f) in free.iter().enumerate() {
+        y[k] = col(f);
+    }
+    cholesky::solve(L_ff, y);
+    for (a, &n) in rows.iter().enumerate() {
+        let mut v = 0.0;
+        for (k, &f) in free.iter().enumerate() {
+            v += H[(n, f)] * y[k];
+        }
+        sub(a, v);
     }
 }

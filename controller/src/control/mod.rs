@@ -125,6 +125,12 @@ pub struct ControllerConfig {
     pub period: f64,
     /// Tuning of `rns_feedback` (ignored by the other modes).
     pub feedback: FeedbackTuning,
+    /// The base coordinates whose reaction the compensation nulls (the rows
+    /// of H_bc in eq. (10)); empty = all. On a free-floating base a small
+    /// compensating set can null the attitude rows only (Yoshida's
+    /// reaction-null-space attitude control): `["float_roll", "float_pitch",
+    /// "float_yaw"]`. Diagnostics still report every base coordinate.
+    pub nulled_base: Vec<String>,
 }
 
 /// Tuning of `rns_feedback` (see [`rns_feedback`]).

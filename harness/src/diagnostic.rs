@@ -226,21 +226,8 @@ fn walk_value(v: &toml::de::DeValue<'_>, path: &str, out: &mut Vec<(String, Rang
     }
 }
 
-/// Levenshtein distance (for did-you-mean).
-pub fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    let mut cur = vec![0; b.len() + 1];
-    for (i, ca) in a.chars().enumerate() {
-        cur[0] = i + 1;
-        for (j, cb) in b.iter().enumerate() {
-            let sub = prev[j] + usize::from(ca != *cb);
-            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
-        }
-        std::mem::swap(&mut prev, &mut cur);
-    }
-    prev[b.len()]
-}
+/// Levenshtein distance (for did-you-mean): the controller crate's.
+pub use rns_controller::error::edit_distance;
 
 /// `did you mean `x`?` for the closest candidate within a third of the name's length (at least 2 edits).
 pub fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {

@@ -1,31 +1,11 @@
 //! No algorithm allocates after `Data::new`: a counting global allocator
 //! proves it. Its own test binary, so no other test's allocations count.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use nalgebra::DVector;
 use rns_controller::{coupling, crba, forward_dynamics, gravity, kinematics, rnea, velocity_term, Data, Model};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+mod counting_alloc;
+use counting_alloc::count;
 
 #[test]
 fn algorithms_do_not_allocate() {
@@ -50,14 +30,14 @@ fn algorithms_do_not_allocate() {
         coupling::forward_dynamics_independent(&m, d, qi.as_slice(), qdi.as_slice(), taui.as_slice()).unwrap();
     };
     calls(&mut d);
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = count();
     for _ in 0..10 {
         calls(&mut d);
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = count();
     // The counter works: a Vec allocation is seen.
     let v: Vec<f64> = Vec::with_capacity(3);
-    assert!(ALLOCS.load(Ordering::SeqCst) > after, "the counting allocator did not count");
+    assert!(count() > after, "the counting allocator did not count");
     drop(v);
     assert_eq!(after - before, 0, "algorithms allocated {} times in 10 rounds", after - before);
     assert!(d.qdd_ind.iter().all(|x| x.is_finite()));

@@ -4,36 +4,16 @@
 
 mod control_common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use control_common::*;
 use rns_controller::control::{
     BaseState, CompensatingReference, Controller, FeedbackTuning, KdPolicy, Measured, Mode, Reference, VelocityTerm,
 };
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
+mod counting_alloc;
+use counting_alloc::count;
 
 /// (q, q̇, q_r, q̇_r, q̈_r) of one tick.
 type State = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 #[test]
 fn tick_does_not_allocate_after_the_first_call() {
@@ -77,12 +57,12 @@ fn tick_does_not_allocate_after_the_first_call() {
                     ctl.tick(t, &meas, &r).map(|o| o.tau[0]).unwrap()
                 };
                 tick(&mut ctl, &states[0], 0.0);
-                let before = ALLOCS.load(Ordering::SeqCst);
+                let before = count();
                 let mut sink = 0.0;
                 for (i, s) in states.iter().enumerate() {
                     sink += tick(&mut ctl, s, i as f64 * 1e-3);
                 }
-                let n = ALLOCS.load(Ordering::SeqCst) - before;
+                let n = count() - before;
                 assert!(sink.is_finite());
                 assert_eq!(n, 0, "{mode:?} dd={dd} {vt:?} {cr:?} {bs:?}: {n} allocations in 50 ticks");
                 checked += 1;

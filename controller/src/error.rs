@@ -39,19 +39,73 @@ pub enum ModelError {
     Partition { message: String },
 }
 
-/// ", did you mean `x`?" for the closest candidate by edit distance, or "".
-pub fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
-    let mut best: Option<(usize, &str)> = None;
-    for c in candidates {
-        let d = edit_distance(name, c);
-        if best.is_none_or(|(bd, _)| d < bd) {
-            best = Some((d, c));
+/// A problem with one field of a configuration: the field's path relative to
+/// the configuration's root (e.g. `kd.zeta`, `payloads[0].mass`), what is
+/// wrong, what was expected and an optional hint. Library validators return
+/// these; the harness locates them in the user's file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FieldError {
+    pub field: String,
+    pub message: String,
+    pub expected: Option<String>,
+    pub hint: Option<String>,
+}
+
+impl FieldError {
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> FieldError {
+        FieldError { field: field.into(), message: message.into(), expected: None, hint: None }
+    }
+    pub fn expected(mut self, e: impl Into<String>) -> FieldError {
+        self.expected = Some(e.into());
+        self
+    }
+    pub fn hint(mut self, h: Option<String>) -> FieldError {
+        self.hint = h;
+        self
+    }
+    /// The same error under a parent path: `kd.zeta` under `controller` is `controller.kd.zeta`.
+    pub fn under(mut self, parent: &str) -> FieldError {
+        if !parent.is_empty() {
+            self.field = if self.field.is_empty() {
+                parent.to_string()
+            } else if self.field.starts_with('[') {
+                format!("{parent}{}", self.field)
+            } else {
+                format!("{parent}.{}", self.field)
+            };
         }
+        self
     }
-    match best {
-        Some((d, c)) if d <= (name.len().max(3) / 3).max(2) => format!(" (did you mean `{c}`?)"),
-        _ => String::new(),
+}
+
+impl std::fmt::Display for FieldError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.field, self.message)?;
+        if let Some(e) = &self.expected {
+            write!(f, " (expected {e})")?;
+        }
+        if let Some(h) = &self.hint {
+            write!(f, " ({h})")?;
+        }
+        Ok(())
     }
+}
+
+/// "did you mean `x`?" for the closest candidate within a third of the name's
+/// length (at least 2 edits), or None. The one did-you-mean of the project.
+pub fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
+    let limit = (name.chars().count() / 3).max(2);
+    candidates
+        .into_iter()
+        .map(|c| (edit_distance(name, c), c))
+        .filter(|(d, _)| *d <= limit)
+        .min()
+        .map(|(_, c)| format!("did you mean `{c}`?"))
+}
+
+/// [`did_you_mean`] as a message suffix: " (did you mean `x`?)" or "".
+pub fn hint_suffix<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
+    did_you_mean(name, candidates).map(|h| format!(" ({h})")).unwrap_or_default()
 }
 
 /// Levenshtein distance.

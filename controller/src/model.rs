@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, SymmetricEigen, Unit, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{did_you_mean, ModelError};
+use crate::error::{hint_suffix, ModelError};
 use crate::spatial::{SpatialInertia, Transform};
 use crate::variant::{AngleUnit, CableSpec, VariantFile};
 
@@ -189,7 +189,7 @@ impl Model {
     pub fn group(&self, name: &str) -> Result<&Group, ModelError> {
         self.groups.iter().find(|g| g.name == name).ok_or_else(|| ModelError::UnknownGroup {
             group: name.to_string(),
-            hint: did_you_mean(name, self.groups.iter().map(|g| g.name.as_str())),
+            hint: hint_suffix(name, self.groups.iter().map(|g| g.name.as_str())),
         })
     }
     pub fn pose(&self, name: &str) -> Option<&DVector<f64>> {
@@ -264,7 +264,7 @@ fn finish(
             file: file.clone(),
             field,
             joint: name.to_string(),
-            hint: did_you_mean(name, joint_names()),
+            hint: hint_suffix(name, joint_names()),
         })
     };
 
@@ -330,7 +330,7 @@ fn finish(
             file: urdf_file.clone(),
             field: format!("joint `{joint}` mimic"),
             joint: src.clone(),
-            hint: did_you_mean(src, joint_names()),
+            hint: hint_suffix(src, joint_names()),
         })?;
         if couplings.iter().any(|c| c.joint == j) {
             return Err(ModelError::Variant {

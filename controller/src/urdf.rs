@@ -7,7 +7,7 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::error::{did_you_mean, ModelError};
+use crate::error::{hint_suffix, ModelError};
 use crate::model::{check_inertia, rpy_to_matrix, unit_axis, Body, Frame, JointLimit, JointType, ModelOverrides, Tree};
 use crate::spatial::{SpatialInertia, Transform};
 
@@ -65,7 +65,7 @@ fn check_override_links(file: &Path, robot: &urdf_rs::Robot, ov: &ModelOverrides
                 file: file.into(),
                 field: field.into(),
                 link: link.into(),
-                hint: did_you_mean(link, names()),
+                hint: hint_suffix(link, names()),
             })
         }
     };
@@ -113,7 +113,7 @@ pub(crate) fn build_tree(robot: &urdf_rs::Robot, file: &Path, ov: &ModelOverride
                     file: file.into(),
                     field: format!("joint `{}` {role}", j.name),
                     link: l.clone(),
-                    hint: did_you_mean(l, robot.links.iter().map(|l| l.name.as_str())),
+                    hint: hint_suffix(l, robot.links.iter().map(|l| l.name.as_str())),
                 });
             }
         }

@@ -226,19 +226,8 @@ fn walk_value(v: &toml::de::DeValue<'_>, path: &str, out: &mut Vec<(String, Rang
     }
 }
 
-/// Levenshtein distance (for did-you-mean): the controller crate's.
-pub use rns_controller::error::edit_distance;
-
-/// `did you mean `x`?` for the closest candidate within a third of the name's length (at least 2 edits).
-pub fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
-    let limit = (name.chars().count() / 3).max(2);
-    candidates
-        .into_iter()
-        .map(|c| (edit_distance(name, c), c))
-        .filter(|(d, _)| *d <= limit)
-        .min()
-        .map(|(_, c)| format!("did you mean `{c}`?"))
-}
+/// Did-you-mean hints: the controller crate's, one rule for the whole project.
+pub use rns_controller::error::did_you_mean;
 
 /// "one of `a`, `b`, `c`" (at most 12 shown).
 pub fn one_of<'a>(candidates: impl IntoIterator<Item = &'a str>) -> String {

@@ -123,7 +123,7 @@ pub fn validate(model: &Model, config: &ControllerConfig) -> Result<Partition, C
                 format!(
                     "`{n}` is not a base coordinate of `{}`{}",
                     model.name,
-                    crate::error::did_you_mean(n, base_names.iter().copied())
+                    crate::error::hint_suffix(n, base_names.iter().copied())
                 ),
             ));
         }

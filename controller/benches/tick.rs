@@ -6,7 +6,7 @@
 //! case resets it every tick.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use rns_controller::control::{Controller, ControllerConfig, KdPolicy, Measured, Mode, Reference};
+use rns_controller::control::{Controller, ControllerConfig, KdPolicy, Measured, Reference};
 use rns_controller::Model;
 use std::hint::black_box;
 
@@ -18,13 +18,13 @@ struct States {
     q_r: Vec<Vec<f64>>,
 }
 
-fn setup(mode: Mode, kd: KdPolicy) -> (Controller, States) {
+fn setup(mode: &str, kd: KdPolicy) -> (Controller, States) {
     let m = Model::load(format!("{}/../models/justin.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
     let nb = m.nb();
     let q0: Vec<f64> = m.pose("arms_extended").unwrap().as_slice()[nb..].to_vec();
     let na = q0.len();
     let cfg = ControllerConfig {
-        mode,
+        law: mode.into(),
         driven: vec!["right_arm".into()],
         compensating: vec!["torso".into(), "left_arm".into()],
         kp: vec![300.0; na],
@@ -46,10 +46,10 @@ fn setup(mode: Mode, kd: KdPolicy) -> (Controller, States) {
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("tick");
     let cases = [
-        ("justin_rns_constant_kd", Mode::Rns, KdPolicy::Constant { kd: vec![20.0; 17] }, false),
-        ("justin_rns_double_diag", Mode::Rns, KdPolicy::DoubleDiagonalization { zeta: 0.7 }, false),
-        ("justin_rns_double_diag_cold", Mode::Rns, KdPolicy::DoubleDiagonalization { zeta: 0.7 }, true),
-        ("justin_rns_feedback_double_diag", Mode::RnsFeedback, KdPolicy::DoubleDiagonalization { zeta: 0.7 }, false),
+        ("justin_rns_constant_kd", "rns", KdPolicy::Constant { kd: vec![20.0; 17] }, false),
+        ("justin_rns_double_diag", "rns", KdPolicy::DoubleDiagonalization { zeta: 0.7 }, false),
+        ("justin_rns_double_diag_cold", "rns", KdPolicy::DoubleDiagonalization { zeta: 0.7 }, true),
+        ("justin_rns_feedback_double_diag", "rns_feedback", KdPolicy::DoubleDiagonalization { zeta: 0.7 }, false),
     ];
     for (name, mode, kd, cold) in cases {
         let (mut ctl, s) = setup(mode, kd);
@@ -70,8 +70,8 @@ fn bench(c: &mut Criterion) {
         });
     }
     // For scale: the model dynamics alone (H, c, g), which every tick needs.
-    let (ctl, s) = setup(Mode::Rns, KdPolicy::Constant { kd: vec![20.0; 17] });
-    let m = ctl.model.clone();
+    let (ctl, s) = setup("rns", KdPolicy::Constant { kd: vec![20.0; 17] });
+    let m = ctl.model().clone();
     let mut d = rns_controller::Data::new(&m);
     let mut i = 0;
     g.bench_function("justin_dynamics_independent_only", |b| {

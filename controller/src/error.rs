@@ -103,6 +103,14 @@ pub fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str
         .map(|(_, c)| format!("did you mean `{c}`?"))
 }
 
+/// "one of `a`, `b`, `c`" (at most 12 shown): the project's list of alternatives in messages.
+pub fn one_of<'a>(candidates: impl IntoIterator<Item = &'a str>) -> String {
+    let all: Vec<&str> = candidates.into_iter().collect();
+    let shown: Vec<String> = all.iter().take(12).map(|c| format!("`{c}`")).collect();
+    let more = if all.len() > 12 { format!(" (and {} more)", all.len() - 12) } else { String::new() };
+    format!("one of {}{more}", shown.join(", "))
+}
+
 /// [`did_you_mean`] as a message suffix: " (did you mean `x`?)" or "".
 pub fn hint_suffix<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
     did_you_mean(name, candidates).map(|h| format!(" ({h})")).unwrap_or_default()

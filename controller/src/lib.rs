@@ -19,6 +19,7 @@ pub mod control;
 pub mod coupling;
 pub mod crba;
 pub mod data;
+pub mod equilibrium;
 pub mod error;
 pub mod forward_dynamics;
 pub mod gravity;

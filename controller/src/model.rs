@@ -94,6 +94,7 @@ pub struct Group {
 /// Parameter changes applied before the model is built: how the plant's truth
 /// or the controller's belief differ from the nominal URDF.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ModelOverrides {
     /// Scale on every link's mass and inertia.
@@ -105,12 +106,13 @@ pub struct ModelOverrides {
     /// Links whose mass is not modelled (dropped), e.g. hands and head.
     #[serde(default)]
     pub unmodelled: Vec<String>,
-    /// Extra point-ish masses fixed to links.
+    /// Extra masses fixed to links (e.g. a hand the model does not know).
     #[serde(default)]
     pub payloads: Vec<Payload>,
-    /// Scale on every base coordinate's stiffness / damping.
+    /// Scale on every base coordinate's stiffness.
     #[serde(default)]
     pub base_stiffness_scale: Option<f64>,
+    /// Scale on every base coordinate's damping.
     #[serde(default)]
     pub base_damping_scale: Option<f64>,
     /// Gravity replacement, m/s².
@@ -119,9 +121,12 @@ pub struct ModelOverrides {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Payload {
+    /// The URDF link it is fixed to.
     pub link: String,
+    /// kg.
     pub mass: f64,
     /// Centre of mass in the link frame, m.
     #[serde(default)]

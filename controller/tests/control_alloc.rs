@@ -2,11 +2,11 @@
 //! and Kd policy: a counting global allocator proves it. Its own test binary
 //! with a single test, so no other test's allocations count.
 
-mod control_common;
+mod common;
 
-use control_common::*;
+use common::*;
 use rns_controller::control::{
-    BaseState, CompensatingReference, Controller, FeedbackTuning, KdPolicy, Measured, Mode, Reference, VelocityTerm,
+    BaseState, CompensatingReference, Controller, KdPolicy, Measured, Reference, VelocityTerm,
 };
 
 mod counting_alloc;
@@ -23,7 +23,7 @@ fn tick_does_not_allocate_after_the_first_call() {
     let na = q_a0.len();
     let r_idx = actuated_of(&m, &["right_arm"]);
     let mut checked = 0;
-    for mode in [Mode::Off, Mode::Rns, Mode::RnsFeedback] {
+    for mode in ["off", "rns", "rns_feedback"] {
         for dd in [false, true] {
             for (vt, cr, bs) in [
                 (VelocityTerm::Desired, CompensatingReference::Regulate, BaseState::Measured),
@@ -36,7 +36,9 @@ fn tick_does_not_allocate_after_the_first_call() {
                 cfg.velocity_term = vt;
                 cfg.compensating_reference = cr;
                 cfg.base_state = bs;
-                cfg.feedback = FeedbackTuning { range_return_omega: 1.0, momentum_gain: 2.0 };
+                if mode == "rns_feedback" {
+                    cfg.params = feedback_params(1.0, 2.0);
+                }
                 let mut ctl = Controller::new(m.clone(), cfg).unwrap();
                 // States and references prepared before counting.
                 let states: Vec<State> = (0..50)

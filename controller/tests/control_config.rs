@@ -1,19 +1,20 @@
 //! Configuration errors are `ControlError::Config` naming the field, never a
 //! panic; runtime input errors are `ControlError::Runtime`.
 
-mod control_common;
+mod common;
 
-use control_common::*;
-use rns_controller::control::{ControlError, Controller, ControllerConfig, KdPolicy, Measured, Mode, Reference};
+use common::*;
+use rns_controller::control::{ControlError, Controller, ControllerConfig, KdPolicy, Measured, Reference};
 
 type Mutation = Box<dyn Fn(&mut ControllerConfig)>;
 
 fn field_of(m: &rns_controller::Model, cfg: ControllerConfig) -> (String, String) {
     let v = Controller::validate(m, &cfg);
     match Controller::new(m.clone(), cfg) {
-        Err(ControlError::Config { field, message }) => {
-            assert!(matches!(v, Err(ControlError::Config { .. })), "validate and new agree");
-            (field, message)
+        Err(ControlError::Config(errs)) => {
+            assert!(matches!(v, Err(ControlError::Config(_))), "validate and new agree");
+            assert_eq!(errs.len(), 1, "one mutation, one error: {errs:?}");
+            (errs[0].field.clone(), errs[0].to_string())
         }
         Err(e) => panic!("expected a Config error, got {e}"),
         Ok(_) => panic!("expected a Config error, got a controller"),
@@ -23,12 +24,12 @@ fn field_of(m: &rns_controller::Model, cfg: ControllerConfig) -> (String, String
 #[test]
 fn config_errors_name_the_field() {
     let m = justin();
-    let ok = justin_config(&m, Mode::Rns, &["right_arm"], &["left_arm"]);
+    let ok = justin_config(&m, "rns", &["right_arm"], &["left_arm"]);
     assert!(Controller::validate(&m, &ok).is_ok());
     let cases: Vec<(&str, Mutation, &str)> = vec![
         ("kp", Box::new(|c| c.kp.pop().map(|_| ()).unwrap()), "16 values"),
         ("kp[3]", Box::new(|c| c.kp[3] = f64::NAN), "finite"),
-        ("kp[0]", Box::new(|c| c.kp[0] = -1.0), ">= 0"),
+        ("kp[0]", Box::new(|c| c.kp[0] = -1.0), "≥ 0"),
         ("kd.kd", Box::new(|c| c.kd = KdPolicy::Constant { kd: vec![1.0; 3] }), "3 values"),
         (
             "kd.kd[16]",
@@ -39,14 +40,38 @@ fn config_errors_name_the_field() {
         ("kd.zeta", Box::new(|c| c.kd = KdPolicy::DoubleDiagonalization { zeta: f64::NAN }), "> 0"),
         ("driven[0]", Box::new(|c| c.driven = vec!["rigth_arm".into()]), "did you mean `right_arm`"),
         ("compensating[1]", Box::new(|c| c.compensating.push("lef_arm".into())), "did you mean `left_arm`"),
-        ("compensating[0]", Box::new(|c| c.compensating = vec!["right_arm".into()]), "also driven"),
+        ("compensating[0]", Box::new(|c| c.compensating = vec!["right_arm".into()]), "both driven and compensating"),
         ("compensating[1]", Box::new(|c| c.compensating.push("left_arm".into())), "named twice"),
-        ("compensating", Box::new(|c| c.compensating.clear()), "no group"),
+        ("compensating", Box::new(|c| c.compensating.clear()), "names no group"),
         ("driven", Box::new(|c| c.driven.clear()), "no group"),
-        ("sigma_threshold", Box::new(|c| c.sigma_threshold = -1.0), ">= 0"),
+        ("sigma_threshold", Box::new(|c| c.sigma_threshold = -1.0), "≥ 0"),
         ("period", Box::new(|c| c.period = 0.0), "> 0"),
-        ("feedback.range_return_omega", Box::new(|c| c.feedback.range_return_omega = f64::NAN), "finite"),
-        ("feedback.momentum_gain", Box::new(|c| c.feedback.momentum_gain = -2.0), ">= 0"),
+        ("law", Box::new(|c| c.law = "rsn".into()), "did you mean `rns`"),
+        (
+            "law.rns_feedback.range_return_omega",
+            Box::new(|c| {
+                c.law = "rns_feedback".into();
+                c.params = feedback_params(f64::NAN, 0.0);
+            }),
+            "finite",
+        ),
+        (
+            "law.rns_feedback.momentum_gain",
+            Box::new(|c| {
+                c.law = "rns_feedback".into();
+                c.params = feedback_params(1.0, -2.0);
+            }),
+            "≥ 0",
+        ),
+        (
+            "law.rns_feedback",
+            Box::new(|c| {
+                c.law = "rns_feedback".into();
+                c.params.insert("range_return_omegaa".into(), toml::Value::Float(1.0));
+            }),
+            "unknown field `range_return_omegaa`",
+        ),
+        ("nulled_base[0]", Box::new(|c| c.nulled_base = vec!["base_rol".into()]), "did you mean `base_roll`"),
     ];
     for (field, mutate, needle) in cases {
         let mut cfg = ok.clone();
@@ -61,7 +86,7 @@ fn config_errors_name_the_field() {
 #[test]
 fn runtime_input_errors_are_reported_not_panicked() {
     let m = justin();
-    let mut ctl = Controller::new(m.clone(), justin_config(&m, Mode::Rns, &["right_arm"], &["left_arm"])).unwrap();
+    let mut ctl = Controller::new(m.clone(), justin_config(&m, "rns", &["right_arm"], &["left_arm"])).unwrap();
     let q = vec![0.0; 17];
     let r7 = [0.0; 7];
     let good_ref = Reference { q_r: &r7, qd_r: &r7, qdd_r: &r7 };

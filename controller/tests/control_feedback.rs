@@ -5,13 +5,11 @@
 //! and the compensating subsystem's final error.
 #![allow(non_snake_case)]
 
-mod control_common;
+mod common;
 
-use control_common::*;
+use common::*;
 use nalgebra::DVector;
-use rns_controller::control::{
-    Controller, ControllerConfig, FeedbackTuning, KdPolicy, Measured, Mode, Reference, VelocityTerm,
-};
+use rns_controller::control::{Controller, ControllerConfig, KdPolicy, Measured, Reference, VelocityTerm};
 use rns_controller::coupling::{forward_dynamics_independent, gravity_independent};
 use rns_controller::partition::{Partition, Set};
 use rns_controller::{Data, Model};
@@ -40,7 +38,7 @@ fn feedback_through_the_rns_causes_no_base_reaction() {
     let z = [0.0; 2];
     let q = full_q(&m, &z, &q_a);
     let mut results = Vec::new();
-    for (mode, omega) in [(Mode::Rns, 0.0), (Mode::RnsFeedback, 0.0), (Mode::RnsFeedback, 2.0)] {
+    for (mode, omega) in [("rns", 0.0), ("rns_feedback", 0.0), ("rns_feedback", 2.0)] {
         for kd in [
             KdPolicy::Constant { kd: justin_kp(&m).iter().map(|k| 0.1 * k).collect() },
             KdPolicy::DoubleDiagonalization { zeta: 0.7 },
@@ -48,7 +46,9 @@ fn feedback_through_the_rns_causes_no_base_reaction() {
             let mut cfg = justin_config(&m, mode, DRIVEN, COMP);
             cfg.kd = kd;
             cfg.velocity_term = VelocityTerm::Measured;
-            cfg.feedback = FeedbackTuning { range_return_omega: omega, momentum_gain: 0.0 };
+            if mode == "rns_feedback" {
+                cfg.params = feedback_params(omega, 0.0);
+            }
             let mut ctl = Controller::new(m.clone(), cfg).unwrap();
             ctl.reset(&Measured { q: &q_a0, qd: &vec![0.0; q_a.len()], base_q: &z, base_qd: &z });
             let meas = Measured { q: &q_a, qd: &qd_a, base_q: &z, base_qd: &z };
@@ -69,7 +69,7 @@ fn feedback_through_the_rns_causes_no_base_reaction() {
             let err = (&reaction - &expected).amax();
             println!(
                 "{mode:?} omega {omega} {:?}: plant reaction {:?}, expected (H_bc r) {:?}, |tau_fb| {:.1}",
-                ctl.config.kd,
+                ctl.config().kd,
                 reaction.as_slice(),
                 expected.as_slice(),
                 ctl.output().tau_fb.amax()
@@ -81,7 +81,7 @@ fn feedback_through_the_rns_causes_no_base_reaction() {
     for (mode, omega, err, peak) in results {
         match mode {
             // measured 10–25 Nm from the feedback of a few-cm error.
-            Mode::Rns => assert!(peak > 1.0, "rns: the feedback should cause a reaction here, got {peak:e}"),
+            "rns" => assert!(peak > 1.0, "rns: the feedback should cause a reaction here, got {peak:e}"),
             // measured 1e-13 .. 1.1e-11 Nm, where the same feedback causes
             // 400–600 Nm in rns.
             _ => assert!(err < 1e-10, "rns_feedback omega {omega}: reaction differs from H_bc r by {err:e}"),
@@ -170,28 +170,30 @@ fn closed_loop(cfg: ControllerConfig) -> (f64, f64, f64, f64) {
 #[test]
 fn closed_loop_trade_off_on_the_own_model() {
     let m = justin();
-    let base = |mode: Mode, vt: VelocityTerm, omega: f64, km: f64| {
+    let base = |mode: &str, vt: VelocityTerm, omega: f64, km: f64| {
         let mut c = justin_config(&m, mode, DRIVEN, &["torso", "left_arm"]);
         c.kd = KdPolicy::DoubleDiagonalization { zeta: 0.7 };
         c.velocity_term = vt;
-        c.feedback = FeedbackTuning { range_return_omega: omega, momentum_gain: km };
+        if mode == "rns_feedback" {
+            c.params = feedback_params(omega, km);
+        }
         c
     };
     let cases = [
-        ("off", base(Mode::Off, VelocityTerm::Desired, 0.0, 0.0)),
-        ("rns", base(Mode::Rns, VelocityTerm::Desired, 0.0, 0.0)),
-        ("rns_feedback w=0", base(Mode::RnsFeedback, VelocityTerm::Measured, 0.0, 0.0)),
-        ("rns_feedback w=0.5", base(Mode::RnsFeedback, VelocityTerm::Measured, 0.5, 0.0)),
-        ("rns_feedback w=1", base(Mode::RnsFeedback, VelocityTerm::Measured, 1.0, 0.0)),
-        ("rns_feedback w=3", base(Mode::RnsFeedback, VelocityTerm::Measured, 3.0, 0.0)),
-        ("rns_feedback w=1 km=5", base(Mode::RnsFeedback, VelocityTerm::Measured, 1.0, 5.0)),
-        ("rns_feedback w=1 km=20", base(Mode::RnsFeedback, VelocityTerm::Measured, 1.0, 20.0)),
+        ("off", base("off", VelocityTerm::Desired, 0.0, 0.0)),
+        ("rns", base("rns", VelocityTerm::Desired, 0.0, 0.0)),
+        ("rns_feedback w=0", base("rns_feedback", VelocityTerm::Measured, 0.0, 0.0)),
+        ("rns_feedback w=0.5", base("rns_feedback", VelocityTerm::Measured, 0.5, 0.0)),
+        ("rns_feedback w=1", base("rns_feedback", VelocityTerm::Measured, 1.0, 0.0)),
+        ("rns_feedback w=3", base("rns_feedback", VelocityTerm::Measured, 3.0, 0.0)),
+        ("rns_feedback w=1 km=5", base("rns_feedback", VelocityTerm::Measured, 1.0, 5.0)),
+        ("rns_feedback w=1 km=20", base("rns_feedback", VelocityTerm::Measured, 1.0, 20.0)),
         ("rns track", {
-            let mut c = base(Mode::Rns, VelocityTerm::Desired, 0.0, 0.0);
+            let mut c = base("rns", VelocityTerm::Desired, 0.0, 0.0);
             c.compensating_reference = rns_controller::control::CompensatingReference::Track;
             c
         }),
-        ("rns_feedback w=1 desired-c", base(Mode::RnsFeedback, VelocityTerm::Desired, 1.0, 0.0)),
+        ("rns_feedback w=1 desired-c", base("rns_feedback", VelocityTerm::Desired, 1.0, 0.0)),
     ];
     println!(
         "{:<28} {:>14} {:>14} {:>12} {:>12}",

@@ -3,9 +3,9 @@
 //! start converges to the same K_d as a cold decomposition.
 #![allow(non_snake_case)]
 
-mod control_common;
+mod common;
 
-use control_common::*;
+use common::*;
 use nalgebra::{DMatrix, DVector};
 use rns_controller::control::DoubleDiagonalization;
 

@@ -2,11 +2,11 @@
 //! (the position rows eliminated as free coordinates) keeps the attitude
 //! acceleration at zero when the plant is the controller's own rigid model.
 
-mod control_common;
+mod common;
 
-use control_common::model;
+use common::model;
 use nalgebra::DVector;
-use rns_controller::control::{Controller, ControllerConfig, KdPolicy, Measured, Mode, Reference};
+use rns_controller::control::{Controller, ControllerConfig, KdPolicy, Measured, Reference};
 use rns_controller::{coupling, Data};
 
 #[test]
@@ -19,7 +19,7 @@ fn attitude_rows_nulled_give_zero_attitude_acceleration() {
     let zero = vec![0.0; na];
     let accel = |nulled: Vec<String>| {
         let cfg = ControllerConfig {
-            mode: Mode::Rns,
+            law: "rns".into(),
             driven: vec!["arm_distal".into()],
             compensating: vec!["arm_proximal".into()],
             kp: vec![100.0; na],

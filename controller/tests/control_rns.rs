@@ -3,11 +3,11 @@
 //! and the detection of a singular H_bc.
 #![allow(non_snake_case)]
 
-mod control_common;
+mod common;
 
-use control_common::*;
+use common::*;
 use nalgebra::{DMatrix, DVector};
-use rns_controller::control::{Controller, CouplingInverse, Measured, Mode, Reference};
+use rns_controller::control::{Controller, CouplingInverse, Measured, Reference};
 use rns_controller::model::Group;
 use rns_controller::partition::{Partition, Set};
 
@@ -53,7 +53,7 @@ fn rns_feedforward_gives_zero_base_reaction_and_off_does_not() {
                 qd_a[k] = qd_r[j];
             }
             let mut peak = [0.0_f64; 2];
-            for (slot, mode) in [(0, Mode::Off), (1, Mode::Rns)] {
+            for (slot, mode) in [(0, "off"), (1, "rns")] {
                 let cfg = justin_config(&m, mode, DRIVEN, comp);
                 let mut ctl = Controller::new(m.clone(), cfg).unwrap();
                 let init = Measured { q: &q_a0, qd: &vec![0.0; q_a.len()], base_q: &[0.0; 2], base_qd: &[0.0; 2] };
@@ -130,7 +130,7 @@ fn eqs_13_14_from_reduced_matrices_equal_eq_11_on_the_full_system() {
     let qd_a: Vec<f64> = (0..na).map(|k| 0.1 * ((k * 3 % 7) as f64 - 3.0)).collect();
     let (base_q, base_qd) = ([1e-3, -5e-4], [0.02, -0.01]);
     for comp in COMP_SETS {
-        let cfg = justin_config(&m, Mode::Rns, DRIVEN, comp);
+        let cfg = justin_config(&m, "rns", DRIVEN, comp);
         let kp = DVector::from_column_slice(&cfg.kp);
         let kd = match &cfg.kd {
             rns_controller::control::KdPolicy::Constant { kd } => DVector::from_column_slice(kd),
@@ -209,7 +209,7 @@ fn singular_H_bc_is_detected_and_damped_not_inverted() {
         let nb = m.nb();
         let na = m.nq() - nb;
         let q_a: Vec<f64> = m.pose(pose).unwrap().as_slice()[nb..].to_vec();
-        let mut cfg = justin_config(&justin(), Mode::Rns, &["right_arm"], &["left_arm"]);
+        let mut cfg = justin_config(&justin(), "rns", &["right_arm"], &["left_arm"]);
         cfg.driven = driven.iter().map(|s| s.to_string()).collect();
         cfg.compensating = comp.iter().map(|s| s.to_string()).collect();
         cfg.kp = vec![100.0; na];
@@ -240,7 +240,7 @@ fn singular_H_bc_is_detected_and_damped_not_inverted() {
     // A well-conditioned set is not damped at the same threshold.
     let m = justin();
     let q_a: Vec<f64> = m.pose("arms_extended").unwrap().as_slice()[2..].to_vec();
-    let mut ctl = Controller::new(m.clone(), justin_config(&m, Mode::Rns, &["right_arm"], &["left_arm"])).unwrap();
+    let mut ctl = Controller::new(m.clone(), justin_config(&m, "rns", &["right_arm"], &["left_arm"])).unwrap();
     let meas = Measured { q: &q_a, qd: &[0.0; 17], base_q: &[0.0; 2], base_qd: &[0.0; 2] };
     let q_r: Vec<f64> = actuated_of(&m, &["right_arm"]).iter().map(|&k| q_a[k]).collect();
     let out = ctl.tick(0.0, &meas, &Reference { q_r: &q_r, qd_r: &[0.0; 7], qdd_r: &[1.0; 7] }).unwrap();

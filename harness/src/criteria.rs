@@ -7,12 +7,13 @@
 use serde::Serialize;
 
 use crate::metrics::Metric;
-use crate::spec::Mode;
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Subject {
-    Mode(Mode),
-    Reduction { of: Mode, against: Mode },
+    /// A metric of one mode (a registered law's name).
+    Mode(String),
+    /// `1 − of / against` between two modes.
+    Reduction { of: String, against: String },
 }
 
 impl Subject {
@@ -102,12 +103,12 @@ impl Verdict {
 }
 
 /// A metric value of a mode, or why there is none.
-pub type Lookup<'a> = dyn Fn(Mode, &Metric) -> Result<f64, String> + 'a;
+pub type Lookup<'a> = dyn Fn(&str, &Metric) -> Result<f64, String> + 'a;
 
 pub fn evaluate(check: &Check, lookup: &Lookup) -> Verdict {
     let actual: Result<f64, String> = match &check.subject {
-        Subject::Mode(m) => lookup(*m, &check.metric),
-        Subject::Reduction { of, against } => match (lookup(*of, &check.metric), lookup(*against, &check.metric)) {
+        Subject::Mode(m) => lookup(m, &check.metric),
+        Subject::Reduction { of, against } => match (lookup(of, &check.metric), lookup(against, &check.metric)) {
             (Ok(a), Ok(b)) if b != 0.0 && b.is_finite() => Ok(1.0 - a / b),
             (Ok(_), Ok(b)) => Err(format!("baseline `{against}` is {b}: no reduction can be computed")),
             (Err(e), _) | (_, Err(e)) => Err(e),
@@ -144,10 +145,7 @@ pub fn evaluate(check: &Check, lookup: &Lookup) -> Verdict {
     }
 }
 
-/// 4 significant digits, plain notation where readable.
-pub fn fmt_num(x: f64) -> String {
-    crate::golden::sig4(x)
-}
+use crate::fmt::sig4 as fmt_num;
 
 #[cfg(test)]
 mod tests {
@@ -159,21 +157,21 @@ mod tests {
 
     #[test]
     fn reduction_margin_and_failures() {
-        let lookup = |m: Mode, _: &Metric| match m {
-            Mode::Off => Ok(10.0),
-            Mode::Rns => Ok(3.0),
-            Mode::RnsFeedback => Err("mode `rns_feedback` failed: diverged".to_string()),
+        let lookup = |m: &str, _: &Metric| match m {
+            "off" => Ok(10.0),
+            "rns" => Ok(3.0),
+            _ => Err("mode `rns_feedback` failed: diverged".to_string()),
         };
-        let v =
-            evaluate(&check(Subject::Reduction { of: Mode::Rns, against: Mode::Off }, Bound::AtLeast(0.6)), &lookup);
+        let red = || Subject::Reduction { of: "rns".into(), against: "off".into() };
+        let v = evaluate(&check(red(), Bound::AtLeast(0.6)), &lookup);
         assert!(v.pass && (v.actual.unwrap() - 0.7).abs() < 1e-12 && (v.margin.unwrap() - 0.1).abs() < 1e-12);
         assert_eq!(v.line(), "PASS c: reduction 1 − rns/off of x.peak_abs.all = 0.7 (bound ≥ 0.6, margin +0.1)");
-        let v = evaluate(&check(Subject::Mode(Mode::Rns), Bound::Between(4.0, 5.0)), &lookup);
+        let v = evaluate(&check(Subject::Mode("rns".into()), Bound::Between(4.0, 5.0)), &lookup);
         assert!(!v.pass && v.margin.unwrap() == -1.0);
-        let v = evaluate(&check(Subject::Mode(Mode::RnsFeedback), Bound::AtMost(1.0)), &lookup);
+        let v = evaluate(&check(Subject::Mode("rns_feedback".into()), Bound::AtMost(1.0)), &lookup);
         assert!(!v.pass && v.actual.is_none() && v.reason.as_deref().unwrap().contains("diverged"));
-        let zero = |_: Mode, _: &Metric| Ok(0.0);
-        let v = evaluate(&check(Subject::Reduction { of: Mode::Rns, against: Mode::Off }, Bound::AtLeast(0.0)), &zero);
+        let zero = |_: &str, _: &Metric| Ok(0.0);
+        let v = evaluate(&check(red(), Bound::AtLeast(0.0)), &zero);
         assert!(!v.pass);
     }
 }

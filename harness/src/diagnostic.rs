@@ -227,15 +227,7 @@ fn walk_value(v: &toml::de::DeValue<'_>, path: &str, out: &mut Vec<(String, Rang
 }
 
 /// Did-you-mean hints: the controller crate's, one rule for the whole project.
-pub use rns_controller::error::did_you_mean;
-
-/// "one of `a`, `b`, `c`" (at most 12 shown).
-pub fn one_of<'a>(candidates: impl IntoIterator<Item = &'a str>) -> String {
-    let all: Vec<&str> = candidates.into_iter().collect();
-    let shown: Vec<String> = all.iter().take(12).map(|c| format!("`{c}`")).collect();
-    let more = if all.len() > 12 { format!(" (and {} more)", all.len() - 12) } else { String::new() };
-    format!("one of {}{more}", shown.join(", "))
-}
+pub use rns_controller::error::{did_you_mean, one_of};
 
 #[cfg(test)]
 mod tests {

@@ -5,44 +5,22 @@
 //! digits), the criteria verdicts, and the base torques every 10 ms per mode
 //! so that a change of shape shows in the PR diff.
 //!
-//! `check` never writes; `bless` writes. Numeric tolerance is the rounding:
-//! a change below the 4th significant digit is not drift.
+//! `check` never writes the golden; on a mismatch `write_pending` writes
+//! `golden/<name>.snap.new` in insta's format beside it, so that
+//! `cargo insta review` (accept / reject) works straight after the main job;
+//! `bless` writes the golden. This is the project's one golden checker.
+//! Numeric tolerance is the rounding: a change below the 4th significant
+//! digit is not drift.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use crate::fmt::sig4;
 use crate::runner::{Evaluated, Run};
 use crate::validate::Scenario;
 
 /// Decimation of the trace in the golden, s.
 pub const TRACE_PERIOD: f64 = 0.01;
-
-/// 4 significant digits, plain notation for 1e-3 ≤ |x| < 1e6.
-pub fn sig4(x: f64) -> String {
-    if x == 0.0 {
-        return "0".into();
-    }
-    if !x.is_finite() {
-        return format!("{x}");
-    }
-    // Round first so that 9.9996 → 10.00 picks the right exponent.
-    let e0 = x.abs().log10().floor() as i32;
-    let scale = 10f64.powi(3 - e0);
-    let r = (x * scale).round() / scale;
-    let e = r.abs().log10().floor() as i32;
-    if (-3..6).contains(&e) {
-        let decimals = (3 - e).max(0) as usize;
-        let s = format!("{r:.decimals$}");
-        let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
-        if s == "-0" {
-            "0".into()
-        } else {
-            s
-        }
-    } else {
-        format!("{r:.3e}")
-    }
-}
 
 /// The summary text of one scenario.
 pub fn summary(sc: &Scenario, ev: &Evaluated, runs: &[Run]) -> String {
@@ -92,6 +70,16 @@ pub fn snap_path(dir: &Path, name: &str) -> PathBuf {
     dir.join(format!("{name}.snap"))
 }
 
+/// Where a mismatching run's summary goes for review (insta's pending snapshot).
+pub fn pending_path(dir: &Path, name: &str) -> PathBuf {
+    dir.join(format!("{name}.snap.new"))
+}
+
+/// insta's snapshot file: its `---` header, then the content.
+fn snap_text(content: &str) -> String {
+    format!("---\nsource: harness/src/golden.rs\nexpression: summary\n---\n{}\n", normalize(content))
+}
+
 /// The content of a snapshot file (after insta's `---` header).
 pub fn read_content(path: &Path) -> Option<String> {
     let text = std::fs::read_to_string(path).ok()?;
@@ -139,11 +127,25 @@ pub fn check(dir: &Path, name: &str, content: &str) -> Status {
     }
 }
 
-/// Write `dir/<name>.snap` in insta's format.
+/// Write `dir/<name>.snap` in insta's format (and drop a pending `.snap.new`).
 pub fn bless(dir: &Path, name: &str, content: &str) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    let text = format!("---\nsource: harness/tests/golden.rs\nexpression: summary\n---\n{}\n", normalize(content));
-    std::fs::write(snap_path(dir, name), text)
+    std::fs::write(snap_path(dir, name), snap_text(content))?;
+    remove_pending(dir, name)
+}
+
+/// Write `dir/<name>.snap.new` for `cargo insta review`.
+pub fn write_pending(dir: &Path, name: &str, content: &str) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    std::fs::write(pending_path(dir, name), snap_text(content))
+}
+
+/// Drop a stale `dir/<name>.snap.new` (the golden matches again).
+pub fn remove_pending(dir: &Path, name: &str) -> std::io::Result<()> {
+    match std::fs::remove_file(pending_path(dir, name)) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
+        _ => Ok(()),
+    }
 }
 
 /// Goldens in `dir` whose name is not in `names` (a golden without a spec is an error).
@@ -166,18 +168,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn four_significant_digits() {
-        assert_eq!(sig4(51.2345), "51.23");
-        assert_eq!(sig4(-0.000123456), "-1.235e-4");
-        assert_eq!(sig4(0.0012345), "0.001235");
-        assert_eq!(sig4(9.99996), "10");
-        assert_eq!(sig4(123456.0), "123500");
-        assert_eq!(sig4(1.5e7), "1.500e7");
-        assert_eq!(sig4(0.7), "0.7");
-        assert_eq!(sig4(-0.0), "0");
-    }
-
-    #[test]
     fn check_and_bless_round_trip() {
         let dir = std::env::temp_dir().join(format!("rns-golden-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
@@ -187,6 +177,11 @@ mod tests {
         let Status::Drift(d) = check(&dir, "a", "x: 2\n") else { panic!("no drift") };
         assert!(d.contains("-x: 1") && d.contains("+x: 2"), "{d}");
         assert_eq!(orphans(&dir, &["b".into()]), vec![dir.join("a.snap")]);
+        write_pending(&dir, "a", "x: 2\n").unwrap();
+        assert_eq!(read_content(&pending_path(&dir, "a")).as_deref(), Some("x: 2\n"));
+        bless(&dir, "a", "x: 2\n").unwrap();
+        assert!(!pending_path(&dir, "a").exists(), "bless removes the pending snapshot");
+        assert_eq!(check(&dir, "a", "x: 2"), Status::Match);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

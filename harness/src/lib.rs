@@ -5,9 +5,12 @@
 //! [`runner::run_all`] (closed loop per scenario and mode → [`trace::Trace`]) →
 //! [`runner::evaluate`] (metrics, criteria) → [`golden`] (snapshot check) →
 //! [`report`], [`record`], [`plot`] (matrix, results.json, junit.xml, MCAP, SVG).
+//! [`pipeline`] strings them together for the command line.
 
 pub mod criteria;
 pub mod diagnostic;
+pub mod docs;
+pub mod fmt;
 pub mod golden;
 pub mod metrics;
 pub mod overrides;
@@ -16,6 +19,7 @@ pub mod plant;
 pub mod plot;
 pub mod record;
 pub mod report;
+pub mod robots;
 pub mod runner;
 pub mod spec;
 pub mod sweep;

@@ -1,14 +1,79 @@
 //! Metrics: pure functions of a trace, named `<signal>.<statistic>[.<phase>]`
 //! (no phase = `all`). Samples with a ≤ t ≤ b belong to the phase [a, b].
-//!
-//! Statistics: `peak_abs` max |x|; `rms`; `max`; `min`; `mean`; `final` (last
-//! sample in the phase); `peak_to_peak` max − min; `settling_time` (no phase):
-//! the time from the end of the motion until the signal stays within 5 % of
-//! its largest excursion from its final value, s.
+//! The statistics are [`Statistic`].
+
+use std::fmt;
+use std::str::FromStr;
 
 use crate::trace::Trace;
 
-pub const STATISTICS: [&str; 8] = ["peak_abs", "rms", "max", "min", "mean", "final", "peak_to_peak", "settling_time"];
+/// A statistic of a signal over a phase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Statistic {
+    /// max |x|
+    PeakAbs,
+    /// √(mean x²)
+    Rms,
+    Max,
+    Min,
+    Mean,
+    /// The last sample in the phase.
+    Final,
+    /// max − min
+    PeakToPeak,
+    /// The time from the end of the motion until the signal stays within
+    /// [`SETTLING_BAND`] of its largest excursion from its final value (no phase).
+    SettlingTime,
+}
+
+impl Statistic {
+    pub const ALL: [Statistic; 8] = [
+        Statistic::PeakAbs,
+        Statistic::Rms,
+        Statistic::Max,
+        Statistic::Min,
+        Statistic::Mean,
+        Statistic::Final,
+        Statistic::PeakToPeak,
+        Statistic::SettlingTime,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Statistic::PeakAbs => "peak_abs",
+            Statistic::Rms => "rms",
+            Statistic::Max => "max",
+            Statistic::Min => "min",
+            Statistic::Mean => "mean",
+            Statistic::Final => "final",
+            Statistic::PeakToPeak => "peak_to_peak",
+            Statistic::SettlingTime => "settling_time",
+        }
+    }
+
+    /// Whether the statistic is measured over a phase (all but `settling_time`).
+    pub fn takes_phase(self) -> bool {
+        self != Statistic::SettlingTime
+    }
+
+    /// Every name, for messages.
+    pub fn names() -> impl Iterator<Item = &'static str> {
+        Statistic::ALL.into_iter().map(Statistic::as_str)
+    }
+}
+
+impl fmt::Display for Statistic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Statistic {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Statistic, String> {
+        Statistic::ALL.into_iter().find(|x| x.as_str() == s).ok_or_else(|| format!("unknown statistic `{s}`"))
+    }
+}
 
 /// Band of `settling_time`, as a fraction of the largest excursion from the final value.
 pub const SETTLING_BAND: f64 = 0.05;
@@ -17,7 +82,7 @@ pub const SETTLING_BAND: f64 = 0.05;
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Metric {
     pub signal: String,
-    pub statistic: String,
+    pub statistic: Statistic,
     pub phase: String,
 }
 
@@ -31,20 +96,18 @@ impl Metric {
             [s, st, ph] => (*s, *st, *ph),
             _ => return Err(format!("`{name}` is not `<signal>.<statistic>[.<phase>]`")),
         };
-        if !STATISTICS.contains(&statistic) {
-            return Err(format!("unknown statistic `{statistic}`"));
-        }
-        if statistic == "settling_time" && phase != "all" {
+        let statistic: Statistic = statistic.parse()?;
+        if !statistic.takes_phase() && phase != "all" {
             return Err("`settling_time` takes no phase (it is measured from the end of the motion)".into());
         }
-        Ok(Metric { signal: signal.into(), statistic: statistic.into(), phase: phase.into() })
+        Ok(Metric { signal: signal.into(), statistic, phase: phase.into() })
     }
 
     pub fn name(&self) -> String {
-        if self.statistic == "settling_time" {
-            format!("{}.settling_time", self.signal)
-        } else {
+        if self.statistic.takes_phase() {
             format!("{}.{}.{}", self.signal, self.statistic, self.phase)
+        } else {
+            format!("{}.{}", self.signal, self.statistic)
         }
     }
 }
@@ -71,7 +134,7 @@ impl Phases {
 pub fn evaluate(trace: &Trace, phases: &Phases, m: &Metric) -> Option<f64> {
     let x = trace.signal(&m.signal)?;
     let t = &trace.t;
-    if m.statistic == "settling_time" {
+    if m.statistic == Statistic::SettlingTime {
         return settling_time(t, x, phases.motion_end);
     }
     let (a, b) = phases.get(&m.phase)?;
@@ -82,17 +145,17 @@ pub fn evaluate(trace: &Trace, phases: &Phases, m: &Metric) -> Option<f64> {
         return None;
     }
     let n = w.len() as f64;
-    let v = match m.statistic.as_str() {
-        "peak_abs" => w.iter().fold(0.0f64, |acc, v| acc.max(v.abs())),
-        "rms" => (w.iter().map(|v| v * v).sum::<f64>() / n).sqrt(),
-        "max" => w.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-        "min" => w.iter().cloned().fold(f64::INFINITY, f64::min),
-        "mean" => w.iter().sum::<f64>() / n,
-        "final" => *w.last()?,
-        "peak_to_peak" => {
+    let v = match m.statistic {
+        Statistic::PeakAbs => w.iter().fold(0.0f64, |acc, v| acc.max(v.abs())),
+        Statistic::Rms => (w.iter().map(|v| v * v).sum::<f64>() / n).sqrt(),
+        Statistic::Max => w.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+        Statistic::Min => w.iter().cloned().fold(f64::INFINITY, f64::min),
+        Statistic::Mean => w.iter().sum::<f64>() / n,
+        Statistic::Final => *w.last()?,
+        Statistic::PeakToPeak => {
             w.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - w.iter().cloned().fold(f64::INFINITY, f64::min)
         }
-        _ => return None,
+        Statistic::SettlingTime => return None,
     };
     if w.iter().any(|v| !v.is_finite()) {
         return None;

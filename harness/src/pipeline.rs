@@ -1,6 +1,7 @@
-//! The whole job, shared by `cargo xtask verify|run|bless` and the golden
-//! test: discover specs, load and select cases, run, evaluate, compare with
-//! goldens, write the outputs.
+//! The whole job, shared by `cargo xtask verify|run|bless`: discover specs,
+//! load and select cases, run, evaluate, compare with goldens, write the
+//! outputs. Progress, the git revision and CI summaries belong to the
+//! command line (xtask), not to this library.
 
 use std::path::{Path, PathBuf};
 
@@ -8,9 +9,9 @@ use crate::diagnostic::SpecErrors;
 use crate::golden::{self, Status};
 use crate::overrides::Set;
 use crate::report::{CriterionReport, ModeReport, Results, ScenarioReport};
-use crate::runner::{self, Evaluated, Run};
-use crate::spec::Mode;
+use crate::runner::{self, Evaluated, OnRun, Run};
 use crate::validate::{self, Scenario};
+use rns_controller::control::Registry;
 
 /// `specs/*.toml`, sorted.
 pub fn discover(specs_dir: &Path) -> Result<Vec<PathBuf>, String> {
@@ -22,11 +23,11 @@ pub fn discover(specs_dir: &Path) -> Result<Vec<PathBuf>, String> {
 }
 
 /// Load every spec; all errors of all files are collected. Case names must be unique.
-pub fn load_all(files: &[PathBuf], sets: &[Set]) -> Result<Vec<Scenario>, SpecErrors> {
+pub fn load_all(files: &[PathBuf], sets: &[Set], registry: &Registry) -> Result<Vec<Scenario>, SpecErrors> {
     let mut out: Vec<Scenario> = Vec::new();
     let mut errors = Vec::new();
     for f in files {
-        match validate::load(f, sets) {
+        match validate::load_with(f, sets, registry) {
             Ok(v) => {
                 for s in v {
                     if let Some(prev) = out.iter().find(|x| x.name == s.name) {
@@ -108,7 +109,7 @@ impl Outcome {
                 .iter()
                 .map(|m| {
                     (
-                        m.mode.to_string(),
+                        m.mode.clone(),
                         ModeReport { error: m.error.clone(), wall_s: m.wall_s, metrics: m.metrics.clone() },
                     )
                 })
@@ -134,8 +135,14 @@ impl Outcome {
 }
 
 /// Run and evaluate; compare with the goldens in `golden_dir` if given (never writes).
-pub fn run(scenarios: Vec<Scenario>, jobs: usize, quiet: bool, golden_dir: Option<&Path>) -> Vec<Outcome> {
-    let runs = runner::run_all(&scenarios, jobs, quiet);
+pub fn run(
+    scenarios: Vec<Scenario>,
+    jobs: usize,
+    registry: &Registry,
+    golden_dir: Option<&Path>,
+    on_run: &OnRun,
+) -> Vec<Outcome> {
+    let runs = runner::run_all(&scenarios, jobs, registry, on_run);
     scenarios
         .into_iter()
         .zip(runs)
@@ -148,30 +155,6 @@ pub fn run(scenarios: Vec<Scenario>, jobs: usize, quiet: bool, golden_dir: Optio
         .collect()
 }
 
-/// `git rev-parse --short HEAD` (+ `-dirty`), or `unknown`.
-pub fn git_revision(root: &Path) -> String {
-    let out = |args: &[&str]| {
-        std::process::Command::new("git")
-            .args(args)
-            .current_dir(root)
-            .output()
-            .ok()
-            .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-    };
-    match out(&["rev-parse", "--short=12", "HEAD"]) {
-        Some(rev) => {
-            let dirty = out(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
-            if dirty {
-                format!("{rev}-dirty")
-            } else {
-                rev
-            }
-        }
-        None => "unknown".into(),
-    }
-}
-
 /// Paths written by [`write_outputs`] per scenario.
 pub struct Written {
     pub mcap: Option<PathBuf>,
@@ -181,8 +164,8 @@ pub struct Written {
 /// Write `<out>/<scenario>.mcap`, `<out>/<scenario>.svg`; returns the paths (errors are reported as strings).
 pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str) -> (Written, Vec<String>) {
     let mut errs = Vec::new();
-    let traces: Vec<(Mode, &crate::trace::Trace)> =
-        o.runs.iter().filter_map(|r| r.trace.as_ref().ok().map(|t| (r.mode, t))).collect();
+    let traces: Vec<(&str, &crate::trace::Trace)> =
+        o.runs.iter().filter_map(|r| r.trace.as_ref().ok().map(|t| (r.mode.as_str(), t))).collect();
     let mut w = Written { mcap: None, svg: None };
     if traces.is_empty() {
         return (w, errs);
@@ -203,7 +186,7 @@ pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str) -> (Written, V
     (w, errs)
 }
 
-/// Write matrix.md (and append it to $GITHUB_STEP_SUMMARY), results.json, junit.xml.
+/// Write matrix.md, results.json and junit.xml; returns the matrix.
 pub fn write_reports(results: &Results, out: &Path) -> Result<String, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let md = crate::report::matrix_md(results);
@@ -211,13 +194,5 @@ pub fn write_reports(results: &Results, out: &Path) -> Result<String, String> {
     w("matrix.md", &md)?;
     w("results.json", &(serde_json::to_string_pretty(results).map_err(|e| e.to_string())? + "\n"))?;
     w("junit.xml", &crate::report::junit_xml(results))?;
-    if let Ok(p) = std::env::var("GITHUB_STEP_SUMMARY") {
-        if !p.is_empty() {
-            use std::io::Write;
-            if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(&p) {
-                let _ = writeln!(f, "{md}");
-            }
-        }
-    }
     Ok(md)
 }

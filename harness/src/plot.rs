@@ -6,20 +6,28 @@
 
 use plotters::prelude::*;
 
-use crate::spec::Mode;
 use crate::trace::Trace;
 use crate::validate::Scenario;
 
-fn color(mode: Mode) -> RGBColor {
-    match mode {
-        Mode::Off => RGBColor(214, 39, 40),
-        Mode::Rns => RGBColor(31, 119, 180),
-        Mode::RnsFeedback => RGBColor(44, 160, 44),
-    }
+/// Line colours by the mode's index in the scenario's `modes` (the first,
+/// usually `off`, red and dashed like the paper's "without compensation").
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(214, 39, 40),
+    RGBColor(31, 119, 180),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+fn color(index: usize) -> RGBColor {
+    PALETTE[index % PALETTE.len()]
 }
 
-/// (label, mode, (t, value) points).
-type Line = (String, Mode, Vec<(f64, f64)>);
+/// (label, mode index, (t, value) points).
+type Line = (String, usize, Vec<(f64, f64)>);
 
 struct Panel {
     title: String,
@@ -46,7 +54,8 @@ fn swing(tr: &Trace, name: &str) -> f64 {
 }
 
 /// Render the SVG to a string.
-pub fn svg(sc: &Scenario, runs: &[(Mode, &Trace)]) -> Result<String, String> {
+pub fn svg(sc: &Scenario, runs: &[(&str, &Trace)]) -> Result<String, String> {
+    let index = |m: &str| sc.modes.iter().position(|x| x == m).unwrap_or(0);
     let L = &sc.layout;
     let mut panels = Vec::new();
     if let Some(b) = L.base.first() {
@@ -54,7 +63,7 @@ pub fn svg(sc: &Scenario, runs: &[(Mode, &Trace)]) -> Result<String, String> {
         panels.push(Panel {
             title: format!("(a) base disturbance torque `{name}`"),
             unit: "Nm",
-            lines: runs.iter().filter_map(|(m, tr)| series(tr, &name).map(|s| (m.to_string(), *m, s))).collect(),
+            lines: runs.iter().filter_map(|(m, tr)| series(tr, &name).map(|s| (m.to_string(), index(m), s))).collect(),
         });
     }
     let moving: Vec<usize> =
@@ -64,12 +73,12 @@ pub fn svg(sc: &Scenario, runs: &[(Mode, &Trace)]) -> Result<String, String> {
         let name = format!("tau[{}]", L.actuated[i]);
         for (m, tr) in runs {
             if let Some(s) = series(tr, &name) {
-                lines.push((format!("{m} {}", L.actuated[i]), *m, s));
+                lines.push((format!("{m} {}", L.actuated[i]), index(m), s));
             }
         }
     }
     panels.push(Panel { title: "(b) driven joint torque".into(), unit: "Nm", lines });
-    let comp_mode = runs.iter().find(|(m, _)| *m != Mode::Off).or(runs.first());
+    let comp_mode = runs.iter().find(|(m, _)| index(m) != 0).or(runs.first());
     if let Some((_, tr)) = comp_mode {
         let best = L.compensating.iter().copied().max_by(|&a, &b| {
             swing(tr, &format!("tau[{}]", L.actuated[a])).total_cmp(&swing(tr, &format!("tau[{}]", L.actuated[b])))
@@ -79,7 +88,10 @@ pub fn svg(sc: &Scenario, runs: &[(Mode, &Trace)]) -> Result<String, String> {
             panels.push(Panel {
                 title: format!("(c) compensating joint torque `{}`", L.actuated[i]),
                 unit: "Nm",
-                lines: runs.iter().filter_map(|(m, tr)| series(tr, &name).map(|s| (m.to_string(), *m, s))).collect(),
+                lines: runs
+                    .iter()
+                    .filter_map(|(m, tr)| series(tr, &name).map(|s| (m.to_string(), index(m), s)))
+                    .collect(),
             });
         }
     }
@@ -87,7 +99,7 @@ pub fn svg(sc: &Scenario, runs: &[(Mode, &Trace)]) -> Result<String, String> {
     for sig in ["driven_error_norm", "compensating_error_norm"] {
         for (m, tr) in runs {
             if let Some(s) = series(tr, sig) {
-                lines.push((format!("{m} {}", sig.trim_end_matches("_error_norm")), *m, s));
+                lines.push((format!("{m} {}", sig.trim_end_matches("_error_norm")), index(m), s));
             }
         }
     }
@@ -137,7 +149,7 @@ pub fn svg(sc: &Scenario, runs: &[(Mode, &Trace)]) -> Result<String, String> {
                 let c = color(*mode);
                 let shade = c.mix(1.0 - 0.25 * (k / runs.len().max(1)).min(3) as f64);
                 let style = ShapeStyle { color: shade, filled: false, stroke_width: 2 };
-                if *mode == Mode::Off {
+                if *mode == 0 {
                     chart.draw_series(DashedLineSeries::new(s.iter().copied(), 6, 4, style)).map_err(e)?
                 } else {
                     chart.draw_series(LineSeries::new(s.iter().copied(), style)).map_err(e)?

@@ -16,7 +16,7 @@ use std::io::{Seek, Write};
 
 use serde_json::{json, Map, Value};
 
-use crate::trace::{Trace, PER_BASE, PER_JOINT, SCALARS};
+use crate::trace::{Channel, Signal, SignalKind, Trace};
 use crate::validate::Scenario;
 
 fn number_object(keys: &[String]) -> Value {
@@ -53,18 +53,23 @@ fn ns(t: f64) -> u64 {
 pub fn write<W: Write + Seek>(
     out: W,
     sc: &Scenario,
-    runs: &[(crate::spec::Mode, &Trace)],
+    runs: &[(&str, &Trace)],
     git_revision: &str,
 ) -> Result<(), String> {
     let e = |e: mcap::McapError| e.to_string();
     let mut w = mcap::Writer::new(out).map_err(e)?;
     let L = &sc.layout;
-    let base_keys: Vec<String> = L.base.iter().flat_map(|b| PER_BASE.iter().map(move |s| format!("{b}_{s}"))).collect();
-    let diag_keys: Vec<String> = SCALARS.iter().map(|s| s.to_string()).collect();
+    let signals = L.signals();
+    let of_channel = |c: Channel| -> Vec<&Signal> { signals.iter().filter(|s| s.kind.channel() == c).collect() };
+    let (base_sigs, diag_sigs) = (of_channel(Channel::Base), of_channel(Channel::Diagnostics));
+    let base_keys: Vec<String> = base_sigs.iter().map(|s| s.name.clone()).collect();
+    let diag_keys: Vec<String> = diag_sigs.iter().map(|s| s.name.clone()).collect();
+    let families: Vec<SignalKind> =
+        SignalKind::ALL.iter().copied().filter(|k| k.channel() == Channel::Joints).collect();
     let joint_obj = number_object(&L.actuated);
     let joints_schema = json!({
         "type": "object",
-        "properties": PER_JOINT.iter().map(|f| (f.to_string(), joint_obj.clone())).collect::<Map<String, Value>>()
+        "properties": families.iter().map(|f| (f.short().to_string(), joint_obj.clone())).collect::<Map<String, Value>>()
     });
     let s_base =
         w.add_schema("rns.BaseState", "jsonschema", number_object(&base_keys).to_string().as_bytes()).map_err(e)?;
@@ -80,11 +85,10 @@ pub fn write<W: Write + Seek>(
     meta.insert("overrides".to_string(), sc.sets.join(" "));
     meta.insert("git_revision".to_string(), git_revision.to_string());
     meta.insert("spec".to_string(), toml::to_string(&sc.spec).unwrap_or_default());
-    meta.insert("modes".to_string(), runs.iter().map(|(m, _)| m.as_str()).collect::<Vec<_>>().join(","));
+    meta.insert("modes".to_string(), runs.iter().map(|(m, _)| *m).collect::<Vec<_>>().join(","));
     w.write_metadata(&mcap::records::Metadata { name: "scenario".into(), metadata: meta }).map_err(e)?;
 
-    for (mode, tr) in runs {
-        let m = mode.as_str();
+    for (m, tr) in runs {
         let c_base = w.add_channel(s_base, &format!("/{m}/base"), "json", &no_meta).map_err(e)?;
         let c_joints = w.add_channel(s_joints, &format!("/{m}/joints"), "json", &no_meta).map_err(e)?;
         let c_diag = w.add_channel(s_diag, &format!("/{m}/diagnostics"), "json", &no_meta).map_err(e)?;
@@ -93,7 +97,7 @@ pub fn write<W: Write + Seek>(
         let base_idx: Vec<Option<usize>> = base_keys.iter().map(|k| col(k)).collect();
         let diag_idx: Vec<Option<usize>> = diag_keys.iter().map(|k| col(k)).collect();
         let joint_idx: Vec<Vec<Option<usize>>> =
-            PER_JOINT.iter().map(|f| L.actuated.iter().map(|j| col(&format!("{f}[{j}]"))).collect()).collect();
+            families.iter().map(|f| L.actuated.iter().map(|j| col(&format!("{}[{j}]", f.short()))).collect()).collect();
         let value = |i: Option<usize>, k: usize| -> Value {
             i.and_then(|i| serde_json::Number::from_f64(tr.columns[i][k])).map(Value::Number).unwrap_or(Value::Null)
         };
@@ -112,13 +116,13 @@ pub fn write<W: Write + Seek>(
             let d: Map<String, Value> =
                 diag_keys.iter().zip(&diag_idx).map(|(n, i)| (n.clone(), value(*i, k))).collect();
             put(&mut w, c_diag, t, &Value::Object(d))?;
-            let j: Map<String, Value> = PER_JOINT
+            let j: Map<String, Value> = families
                 .iter()
                 .zip(&joint_idx)
                 .map(|(f, idx)| {
                     let o: Map<String, Value> =
                         L.actuated.iter().zip(idx).map(|(n, i)| (n.clone(), value(*i, k))).collect();
-                    (f.to_string(), Value::Object(o))
+                    (f.short().to_string(), Value::Object(o))
                 })
                 .collect();
             put(&mut w, c_joints, t, &Value::Object(j))?;

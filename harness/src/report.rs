@@ -15,7 +15,7 @@ use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
 
-use crate::golden::sig4;
+use crate::fmt::sig4;
 
 /// One scenario in `results.json`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

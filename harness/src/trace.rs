@@ -1,20 +1,22 @@
-//! The recorded trace of one run: a column per signal, sampled once per
-//! control tick (after the controller computed its output at time t, before
-//! the plant steps), plus decimated link poses for the MCAP log.
+//! The signals of a run and its recorded trace.
 //!
-//! Signal names (stable, used by metrics `<signal>.<statistic>.<phase>`):
-//! - `<base joint>_torque`, `<base joint>_deflection`, `<base joint>_rate`
-//!   (e.g. `base_roll_torque`): the base spring-damper torque sensors and the deflection;
-//!   `<base joint>_torque_change`: the torque minus its value at t = 0 (the disturbance
-//!   without the static gravity load);
-//!   `<base joint>_predicted_reaction`: the controller's model-predicted base reaction;
-//! - `driven_error_norm`, `compensating_error_norm`: ‖q_des − q‖ over the group's joints, rad;
-//!   `compensating_displacement_norm`: ‖q_c − q_c(0)‖, how far the compensating subsystem is
-//!   from its initial pose (with `track` its q_des moves too, so its error norm does not say this);
-//! - `driven_torque_norm`, `compensating_torque_norm`: ‖τ‖ over the group's joints, Nm;
-//! - `hbc_sigma_min`, `hbc_condition`, `damped` (0/1): the RNS pseudo-inverse diagnostics;
-//! - `coupling_violation_norm` (rad), `saturated` (count);
-//! - per actuated joint j: `q[j]`, `qd[j]`, `q_des[j]`, `qd_des[j]`, `tau[j]`, `tau_ff[j]`, `tau_fb[j]`.
+//! One signal table ([`SignalKind`], expanded per scenario into
+//! [`Signal`]s by [`Layout::signals`]) is the single list of what a run
+//! records: each signal has a name, a unit, the MCAP channel it goes to and
+//! how its value is read from a tick ([`TickView`]). Trace rows, MCAP
+//! channels, the documented signals table (docs/spec-format.md, generated
+//! by `cargo xtask schema`) and the key metrics of goldens and reports are
+//! all derived from it, so nothing is packed or named by position.
+//!
+//! A trace samples every signal once per control tick (after the controller
+//! computed its output at time t, before the plant steps), plus decimated
+//! link poses for the MCAP log.
+
+#![allow(non_snake_case)]
+
+use rns_controller::control::Output;
+
+use crate::plant::Sensors;
 
 /// Names and index sets of a scenario's signals.
 #[derive(Clone, Debug, PartialEq)]
@@ -26,62 +28,269 @@ pub struct Layout {
     pub compensating: Vec<usize>,
 }
 
-/// Scalar signals that are not per joint, in recording order.
-pub const SCALARS: [&str; 10] = [
-    "driven_error_norm",
-    "compensating_error_norm",
-    "compensating_displacement_norm",
-    "driven_torque_norm",
-    "compensating_torque_norm",
-    "hbc_sigma_min",
-    "hbc_condition",
-    "damped",
-    "coupling_violation_norm",
-    "saturated",
+/// The MCAP channel a signal is published on (`/<mode>/<channel>`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Channel {
+    Base,
+    Diagnostics,
+    Joints,
+}
+
+/// Declares [`SignalKind`] and its list of every kind, in recording order, from one list.
+macro_rules! signal_kinds {
+    ($($kind:ident),* $(,)?) => {
+        /// What a run records, one entry per kind of signal. Per base coordinate
+        /// kinds expand to `<base joint>_<suffix>`, per joint kinds to `<family>[<joint>]`.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum SignalKind {
+            $($kind),*
+        }
+
+        impl SignalKind {
+            /// Every kind, in recording order.
+            pub const ALL: &'static [SignalKind] = &[$(SignalKind::$kind),*];
+        }
+    };
+}
+
+signal_kinds![
+    BaseTorque,
+    BaseTorqueChange,
+    BaseDeflection,
+    BaseRate,
+    BasePredictedReaction,
+    DrivenErrorNorm,
+    CompensatingErrorNorm,
+    CompensatingDisplacementNorm,
+    DrivenTorqueNorm,
+    CompensatingTorqueNorm,
+    SigmaMin,
+    Condition,
+    Damped,
+    CouplingViolationNorm,
+    Saturated,
+    JointQ,
+    JointQd,
+    JointQDes,
+    JointQdDes,
+    JointTau,
+    JointTauFf,
+    JointTauFb,
 ];
 
-/// Per-joint signal families.
-pub const PER_JOINT: [&str; 7] = ["q", "qd", "q_des", "qd_des", "tau", "tau_ff", "tau_fb"];
+/// How many of a kind a scenario has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Per {
+    Base,
+    Scalar,
+    Joint,
+}
 
-/// Per-base-coordinate signal suffixes.
-pub const PER_BASE: [&str; 5] = ["torque", "torque_change", "deflection", "rate", "predicted_reaction"];
+impl SignalKind {
+    /// (name or suffix/family, per, unit, meaning, key signal of goldens and reports).
+    fn info(self) -> (&'static str, Per, &'static str, &'static str, bool) {
+        use SignalKind::*;
+        match self {
+            BaseTorque => (
+                "torque",
+                Per::Base,
+                "Nm",
+                "base spring-damper torque τ_b = −k(Δξ − rest) − d Δξ̇ (the paper's base force sensors)",
+                true,
+            ),
+            BaseTorqueChange => (
+                "torque_change",
+                Per::Base,
+                "Nm",
+                "the base torque minus its value at t = 0 (without the static load)",
+                true,
+            ),
+            BaseDeflection => ("deflection", Per::Base, "rad", "base coordinate Δξ", true),
+            BaseRate => ("rate", Per::Base, "rad/s", "base coordinate rate Δξ̇", false),
+            BasePredictedReaction => {
+                ("predicted_reaction", Per::Base, "Nm", "the controller model's predicted base reaction", false)
+            }
+            DrivenErrorNorm => ("driven_error_norm", Per::Scalar, "rad", "‖q_des − q‖ over the driven joints", true),
+            CompensatingErrorNorm => {
+                ("compensating_error_norm", Per::Scalar, "rad", "‖q_des − q‖ over the compensating joints", true)
+            }
+            CompensatingDisplacementNorm => (
+                "compensating_displacement_norm",
+                Per::Scalar,
+                "rad",
+                "‖q_c − q_c(0)‖: how far the compensating subsystem is from its initial pose",
+                true,
+            ),
+            DrivenTorqueNorm => ("driven_torque_norm", Per::Scalar, "Nm", "‖τ‖ over the driven joints", true),
+            CompensatingTorqueNorm => {
+                ("compensating_torque_norm", Per::Scalar, "Nm", "‖τ‖ over the compensating joints", true)
+            }
+            SigmaMin => ("hbc_sigma_min", Per::Scalar, "kg·m²", "smallest singular value of H_bc", false),
+            Condition => ("hbc_condition", Per::Scalar, "1", "condition number of H_bc", false),
+            Damped => ("damped", Per::Scalar, "0/1", "the damped pseudo-inverse is in use", false),
+            CouplingViolationNorm => {
+                ("coupling_violation_norm", Per::Scalar, "rad", "‖coupling cable violation‖ of the plant", false)
+            }
+            Saturated => ("saturated", Per::Scalar, "count", "actuated torques saturated in the last period", false),
+            JointQ => ("q", Per::Joint, "rad", "measured joint position", false),
+            JointQd => ("qd", Per::Joint, "rad/s", "measured joint velocity", false),
+            JointQDes => ("q_des", Per::Joint, "rad", "desired joint position", false),
+            JointQdDes => ("qd_des", Per::Joint, "rad/s", "desired joint velocity", false),
+            JointTau => ("tau", Per::Joint, "Nm", "commanded joint torque τ = τ_ff + τ_fb", false),
+            JointTauFf => ("tau_ff", Per::Joint, "Nm", "feedforward torque", false),
+            JointTauFb => ("tau_fb", Per::Joint, "Nm", "feedback torque", false),
+        }
+    }
+
+    pub fn per(self) -> Per {
+        self.info().1
+    }
+    pub fn unit(self) -> &'static str {
+        self.info().2
+    }
+    pub fn meaning(self) -> &'static str {
+        self.info().3
+    }
+    /// A key signal: summarised in goldens and reports.
+    pub fn is_key(self) -> bool {
+        self.info().4
+    }
+    /// The name pattern, for documentation: `<base>_torque`, `tau[j]`, `damped`.
+    pub fn pattern(self) -> String {
+        let (n, per, ..) = self.info();
+        match per {
+            Per::Base => format!("<base>_{n}"),
+            Per::Scalar => n.to_string(),
+            Per::Joint => format!("{n}[j]"),
+        }
+    }
+    /// The MCAP channel.
+    pub fn channel(self) -> Channel {
+        match self.per() {
+            Per::Base => Channel::Base,
+            Per::Scalar => Channel::Diagnostics,
+            Per::Joint => Channel::Joints,
+        }
+    }
+    /// The family of a per-joint kind (`tau`), or the suffix of a per-base one (`torque`).
+    pub fn short(self) -> &'static str {
+        self.info().0
+    }
+
+    /// The value of this kind at index `i` (base coordinate or actuated joint) in a tick.
+    fn value(self, i: usize, v: &TickView) -> f64 {
+        use SignalKind::*;
+        let o = v.output;
+        let s = v.sensors;
+        let L = v.layout;
+        let norm = |idx: &[usize], f: &dyn Fn(usize) -> f64| idx.iter().map(|&i| f(i).powi(2)).sum::<f64>().sqrt();
+        match self {
+            BaseTorque => s.base_tau[i],
+            BaseTorqueChange => s.base_tau[i] - v.base_tau0[i],
+            BaseDeflection => s.base_q[i],
+            BaseRate => s.base_qd[i],
+            BasePredictedReaction => o.diagnostics.predicted_base_reaction.get(i).copied().unwrap_or(f64::NAN),
+            DrivenErrorNorm => norm(&L.driven, &|i| o.q_des[i] - s.q[i]),
+            CompensatingErrorNorm => norm(&L.compensating, &|i| o.q_des[i] - s.q[i]),
+            CompensatingDisplacementNorm => norm(&L.compensating, &|i| s.q[i] - v.q0[i]),
+            DrivenTorqueNorm => norm(&L.driven, &|i| o.tau[i]),
+            CompensatingTorqueNorm => norm(&L.compensating, &|i| o.tau[i]),
+            SigmaMin => o.diagnostics.sigma_min,
+            Condition => o.diagnostics.condition,
+            Damped => f64::from(u8::from(o.diagnostics.damped)),
+            CouplingViolationNorm => s.coupling_violation.norm(),
+            Saturated => s.saturated as f64,
+            JointQ => s.q[i],
+            JointQd => s.qd[i],
+            JointQDes => o.q_des[i],
+            JointQdDes => o.qd_des[i],
+            JointTau => o.tau[i],
+            JointTauFf => o.tau_ff[i],
+            JointTauFb => o.tau_fb[i],
+        }
+    }
+}
+
+/// One signal of a scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Signal {
+    pub name: String,
+    pub kind: SignalKind,
+    /// The base coordinate or actuated joint it belongs to (0 for scalars).
+    pub index: usize,
+    /// The base joint or actuated joint name (empty for scalars).
+    pub of: String,
+}
+
+impl Signal {
+    pub fn unit(&self) -> &'static str {
+        self.kind.unit()
+    }
+    pub fn value(&self, v: &TickView) -> f64 {
+        self.kind.value(self.index, v)
+    }
+}
+
+/// What a signal is read from: the plant's sensors after the last step, the
+/// controller's output of this tick and the run's initial values.
+pub struct TickView<'a> {
+    pub layout: &'a Layout,
+    pub sensors: &'a Sensors,
+    pub output: &'a Output,
+    /// Base torques at t = 0.
+    pub base_tau0: &'a [f64],
+    /// Actuated joint positions at t = 0.
+    pub q0: &'a [f64],
+}
 
 impl Layout {
-    /// Every signal name in recording order.
-    pub fn signal_names(&self) -> Vec<String> {
+    /// Every signal of the scenario, in recording order.
+    pub fn signals(&self) -> Vec<Signal> {
         let mut out = Vec::new();
-        for b in &self.base {
-            for s in PER_BASE {
-                out.push(format!("{b}_{s}"));
+        // Per base coordinate all its kinds, then the scalars, then per kind all joints.
+        for (i, b) in self.base.iter().enumerate() {
+            for k in SignalKind::ALL.iter().copied().filter(|k| k.per() == Per::Base) {
+                out.push(Signal { name: format!("{b}_{}", k.short()), kind: k, index: i, of: b.clone() });
             }
         }
-        out.extend(SCALARS.iter().map(|s| s.to_string()));
-        for fam in PER_JOINT {
-            for j in &self.actuated {
-                out.push(format!("{fam}[{j}]"));
+        for &k in SignalKind::ALL {
+            match k.per() {
+                Per::Base => {}
+                Per::Scalar => out.push(Signal { name: k.short().to_string(), kind: k, index: 0, of: String::new() }),
+                Per::Joint => {
+                    for (i, j) in self.actuated.iter().enumerate() {
+                        out.push(Signal { name: format!("{}[{j}]", k.short()), kind: k, index: i, of: j.clone() });
+                    }
+                }
             }
         }
         out
     }
 
-    /// The key signals summarised in goldens and reports.
-    pub fn key_signals(&self) -> Vec<String> {
-        let mut out: Vec<String> = self.base.iter().map(|b| format!("{b}_torque")).collect();
-        out.extend(self.base.iter().map(|b| format!("{b}_torque_change")));
-        out.extend(self.base.iter().map(|b| format!("{b}_deflection")));
-        out.extend(
-            [
-                "driven_error_norm",
-                "compensating_error_norm",
-                "compensating_displacement_norm",
-                "driven_torque_norm",
-                "compensating_torque_norm",
-            ]
-            .iter()
-            .map(|s| s.to_string()),
-        );
-        out
+    /// Every signal name in recording order.
+    pub fn signal_names(&self) -> Vec<String> {
+        self.signals().into_iter().map(|s| s.name).collect()
     }
+
+    /// The key signals summarised in goldens and reports: per key kind, every
+    /// base coordinate (kind-major order), then the key scalars.
+    pub fn key_signals(&self) -> Vec<String> {
+        let sigs = self.signals();
+        SignalKind::ALL
+            .iter()
+            .filter(|k| k.is_key())
+            .flat_map(|k| sigs.iter().filter(move |s| s.kind == *k).map(|s| s.name.clone()))
+            .collect()
+    }
+}
+
+/// The documented signals table (Markdown), generated into docs/spec-format.md.
+pub fn signals_doc_table() -> String {
+    let mut s = String::from("| signal | unit | meaning |\n|---|---|---|\n");
+    for k in SignalKind::ALL {
+        s.push_str(&format!("| `{}` | {} | {} |\n", k.pattern(), k.unit(), k.meaning()));
+    }
+    s
 }
 
 /// Link poses at one time: (link name index, translation, quaternion x y z w).
@@ -146,5 +355,40 @@ impl Trace {
                 a.t.to_bits() == b.t.to_bits()
                     && a.poses.iter().zip(&b.poses).all(|(p, q)| same(&p.0, &q.0) && same(&p.1, &q.1))
             })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_table_expands_in_recording_order() {
+        let l = Layout {
+            base: vec!["b".into()],
+            actuated: vec!["j1".into(), "j2".into()],
+            driven: vec![0],
+            compensating: vec![1],
+        };
+        let names = l.signal_names();
+        assert_eq!(
+            &names[..6],
+            ["b_torque", "b_torque_change", "b_deflection", "b_rate", "b_predicted_reaction", "driven_error_norm"]
+        );
+        assert_eq!(names.last().map(String::as_str), Some("tau_fb[j2]"));
+        assert_eq!(names.len(), 5 + 10 + 7 * 2);
+        assert_eq!(
+            l.key_signals(),
+            [
+                "b_torque",
+                "b_torque_change",
+                "b_deflection",
+                "driven_error_norm",
+                "compensating_error_norm",
+                "compensating_displacement_norm",
+                "driven_torque_norm",
+                "compensating_torque_norm"
+            ]
+        );
     }
 }

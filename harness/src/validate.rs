@@ -2,22 +2,30 @@
 //!
 //! `load` reads the file, applies `--set` overrides to the parsed TOML,
 //! types it (unknown fields are errors), expands a sweep into cases, and
-//! checks each case against the robot model. Errors are collected, located
-//! (file:line:column, field path) and carry what was expected and a
-//! did-you-mean where a name was mistyped.
+//! checks each case against the robot model in named steps
+//! ([`check_controller`], [`check_plant`], [`initial_q0`],
+//! [`build_trajectory`], [`build_phases`], [`check_criteria`]) that share one
+//! error collector. Errors are located (file:line:column, field path) and
+//! carry what was expected and a did-you-mean where a name was mistyped.
+//! What a library validates (model overrides, plant options, the controller
+//! options and each law's parameters) is checked by the library; this
+//! module only locates its [`FieldError`]s in the file.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use rns_controller::control::{ControllerConfig, KdPolicy};
+use rns_controller::control::{Controller, ControllerConfig, KdPolicy, Registry};
+use rns_controller::error::FieldError;
 use rns_controller::{Model, ModelOverrides};
 use toml::Table;
 
 use crate::criteria::{Bound, Check, Subject};
 use crate::diagnostic::{did_you_mean, one_of, Source, SpecError, SpecErrors};
-use crate::metrics::{Metric, Phases};
+use crate::metrics::{Metric, Phases, Statistic};
 use crate::overrides::{self, Set};
-use crate::spec::{self, Kd, Mode, Spec};
+use crate::plant::PlantOptions;
+use crate::spec::{PerGroup, Spec};
 use crate::trace::Layout;
 use crate::trajectory::{derived_phases, JointReference, Piece, Trajectory};
 
@@ -33,13 +41,15 @@ pub struct Scenario {
     /// Overrides applied on top of the file (command line, then sweep case).
     pub sets: Vec<String>,
     pub robot_path: PathBuf,
-    pub truth: ModelOverrides,
-    pub belief: ModelOverrides,
-    pub plant: crate::plant::PlantOptions,
+    /// The plant's model (the truth) and the controller's (the belief), built once per case.
+    pub truth: Arc<Model>,
+    pub belief: Arc<Model>,
+    pub plant: PlantOptions,
     pub period: f64,
     pub ticks: usize,
-    pub modes: Vec<Mode>,
-    /// The controller configuration (its `mode` is set per run).
+    /// The control laws to run, by registered name.
+    pub modes: Vec<String>,
+    /// The controller configuration (its `law` and `params` are set per run: [`Scenario::config_for`]).
     pub config: ControllerConfig,
     /// Initial configuration, independent coordinates (base first, at rest position).
     pub q0: Vec<f64>,
@@ -49,44 +59,14 @@ pub struct Scenario {
     pub layout: Layout,
 }
 
-/// Where to find robot variants: walk up from the spec to a folder with `models/`.
-pub fn resolve_robot(spec_file: &Path, robot: &str) -> PathBuf {
-    let p = Path::new(robot);
-    let dir = spec_file.parent().unwrap_or(Path::new("."));
-    if p.extension().is_some() || p.components().count() > 1 {
-        return dir.join(p);
+impl Scenario {
+    /// The controller configuration of one mode: its law and the law's table.
+    pub fn config_for(&self, mode: &str) -> ControllerConfig {
+        let mut c = self.config.clone();
+        c.law = mode.to_string();
+        c.params = self.spec.controller.law.0.get(mode).cloned().unwrap_or_default();
+        c
     }
-    let abs = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
-    let abs = abs.canonicalize().unwrap_or_else(|_| abs.to_path_buf());
-    let mut cur = Some(abs.as_path());
-    while let Some(d) = cur {
-        let cand = d.join("models").join(format!("{robot}.toml"));
-        if cand.exists() {
-            return cand;
-        }
-        cur = d.parent();
-    }
-    dir.join("models").join(format!("{robot}.toml"))
-}
-
-/// Variant names in the nearest `models/` folder above the spec.
-fn known_robots(spec_file: &Path) -> Vec<String> {
-    let dir = spec_file.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let abs = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
-    let mut cur = Some(abs.as_path());
-    while let Some(d) = cur {
-        if let Ok(rd) = std::fs::read_dir(d.join("models")) {
-            let mut v: Vec<String> = rd
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-                .filter_map(|p| p.file_stem().and_then(|s| s.to_str()).map(str::to_string))
-                .collect();
-            v.sort();
-            return v;
-        }
-        cur = d.parent();
-    }
-    Vec::new()
 }
 
 fn fnv1a(s: &str) -> String {
@@ -98,15 +78,35 @@ fn fnv1a(s: &str) -> String {
     format!("{h:016x}")
 }
 
-/// Read, override, type, expand and check a spec file.
+/// The one rule for scenario names: lowercase letters, digits, `-` and `_`.
+pub fn is_valid_name(n: &str) -> bool {
+    !n.is_empty() && n.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || "-_".contains(c))
+}
+
+/// Read, override, type, expand and check a spec file with the built-in laws.
 pub fn load(file: &Path, sets: &[Set]) -> Result<Vec<Scenario>, SpecErrors> {
+    load_with(file, sets, &Registry::builtin())
+}
+
+/// [`load`] with the laws of `registry`.
+pub fn load_with(file: &Path, sets: &[Set], registry: &Registry) -> Result<Vec<Scenario>, SpecErrors> {
     let text = std::fs::read_to_string(file)
         .map_err(|e| SpecErrors(vec![SpecError::plain(file, "", format!("cannot read: {e}"))]))?;
-    load_str(file, text, sets)
+    load_str_with(file, text, sets, registry)
 }
 
 /// As [`load`], from text (`file` is for messages and relative paths).
 pub fn load_str(file: &Path, text: String, sets: &[Set]) -> Result<Vec<Scenario>, SpecErrors> {
+    load_str_with(file, text, sets, &Registry::builtin())
+}
+
+/// [`load_str`] with the laws of `registry`.
+pub fn load_str_with(
+    file: &Path,
+    text: String,
+    sets: &[Set],
+    registry: &Registry,
+) -> Result<Vec<Scenario>, SpecErrors> {
     let src = Source::new(file, text).map_err(|e| SpecErrors(vec![e]))?;
     let mut table: Table = src
         .text
@@ -118,50 +118,59 @@ pub fn load_str(file: &Path, text: String, sets: &[Set]) -> Result<Vec<Scenario>
     let base = type_spec(&src, &table, !sets.is_empty())?;
     let set_strs: Vec<String> = sets.iter().map(Set::display).collect();
     match &base.sweep {
-        None => Ok(vec![check(&src, base, set_strs).map_err(SpecErrors)?]),
-        Some(sweep) => {
-            let cases = crate::sweep::expand(sweep);
-            if cases.is_empty() {
-                return Err(SpecErrors(vec![src.error("sweep", "the sweep expands to no case")]));
-            }
-            let mut out = Vec::new();
-            let mut errors = Vec::new();
-            for case in cases {
-                let mut t = table.clone();
-                t.remove("sweep");
-                let mut case_errors = Vec::new();
-                for s in &case.sets {
-                    if let Err(e) = overrides::apply(&mut t, s) {
-                        case_errors.push(src.key_error(&format!("sweep.{}", s.path), e));
-                    }
-                }
-                if !case_errors.is_empty() {
-                    errors.extend(case_errors);
-                    continue;
-                }
-                let name = format!("{}@{}", base.scenario.name, case.suffix);
-                if let Some(sc) = t.get_mut("scenario").and_then(|v| v.as_table_mut()) {
-                    sc.insert("name".into(), toml::Value::String(name.clone()));
-                }
-                let mut all_sets = set_strs.clone();
-                all_sets.extend(case.sets.iter().map(Set::display));
-                match type_spec(&src, &t, true) {
-                    Ok(spec) => match check(&src, spec, all_sets) {
-                        Ok(s) => out.push(s),
-                        Err(es) => errors.extend(es.into_iter().map(|mut e| {
-                            e.message = format!("sweep case `{name}`: {}", e.message);
-                            e
-                        })),
-                    },
-                    Err(es) => errors.extend(es.0),
-                }
-            }
-            if errors.is_empty() {
-                Ok(out)
-            } else {
-                Err(SpecErrors(errors))
-            }
+        None => Ok(vec![check(&src, base, set_strs, registry).map_err(SpecErrors)?]),
+        Some(sweep) => expand_sweep(&src, &table, &base, sweep, &set_strs, registry),
+    }
+}
+
+/// One checked scenario per case of a sweep; every case's errors are collected.
+fn expand_sweep(
+    src: &Source,
+    table: &Table,
+    base: &Spec,
+    sweep: &crate::spec::Sweep,
+    set_strs: &[String],
+    registry: &Registry,
+) -> Result<Vec<Scenario>, SpecErrors> {
+    let cases = crate::sweep::expand(sweep);
+    if cases.is_empty() {
+        return Err(SpecErrors(vec![src.error("sweep", "the sweep expands to no case")]));
+    }
+    let mut out = Vec::new();
+    let mut errors = Vec::new();
+    for case in cases {
+        let mut t = table.clone();
+        t.remove("sweep");
+        let case_errors: Vec<SpecError> = case
+            .sets
+            .iter()
+            .filter_map(|s| overrides::apply(&mut t, s).err().map(|e| src.key_error(&format!("sweep.{}", s.path), e)))
+            .collect();
+        if !case_errors.is_empty() {
+            errors.extend(case_errors);
+            continue;
         }
+        let name = format!("{}@{}", base.scenario.name, case.suffix);
+        if let Some(sc) = t.get_mut("scenario").and_then(|v| v.as_table_mut()) {
+            sc.insert("name".into(), toml::Value::String(name.clone()));
+        }
+        let mut all_sets = set_strs.to_vec();
+        all_sets.extend(case.sets.iter().map(Set::display));
+        match type_spec(src, &t, true) {
+            Ok(spec) => match check(src, spec, all_sets, registry) {
+                Ok(s) => out.push(s),
+                Err(es) => errors.extend(es.into_iter().map(|mut e| {
+                    e.message = format!("sweep case `{name}`: {}", e.message);
+                    e
+                })),
+            },
+            Err(es) => errors.extend(es.0),
+        }
+    }
+    if errors.is_empty() {
+        Ok(out)
+    } else {
+        Err(SpecErrors(errors))
     }
 }
 
@@ -188,485 +197,95 @@ fn type_spec(src: &Source, table: &Table, modified: bool) -> Result<Spec, SpecEr
     result.map_err(|e| SpecErrors(vec![e]))
 }
 
-fn is_valid_name(n: &str) -> bool {
-    !n.is_empty() && n.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || "-_".contains(c))
+/// The error collector every check step writes to.
+struct Errors<'a> {
+    src: &'a Source,
+    list: Vec<SpecError>,
 }
 
-/// Check a typed spec against its robot model.
-fn check(src: &Source, spec: Spec, sets: Vec<String>) -> Result<Scenario, Vec<SpecError>> {
-    let mut errs: Vec<SpecError> = Vec::new();
-    let s = &spec;
-    let base_name = s.scenario.name.split('@').next().unwrap_or("");
-    if !is_valid_name(base_name) {
-        errs.push(
-            src.error("scenario.name", format!("invalid scenario name `{}`", s.scenario.name))
-                .expected("lowercase letters, digits, `-` and `_` (it names the golden file)"),
-        );
+impl Errors<'_> {
+    fn push(&mut self, e: SpecError) {
+        self.list.push(e);
     }
-    if !(s.scenario.duration.is_finite() && s.scenario.duration > 0.0) {
-        errs.push(src.error("scenario.duration", format!("duration {} s", s.scenario.duration)).expected("> 0 s"));
+    /// A library's field error, located under `section` (e.g. `plant`).
+    fn field(&mut self, section: &str, e: FieldError) {
+        let e = e.under(section);
+        let mut s = self.src.error(&e.field, e.message);
+        s.expected = e.expected;
+        s.hint = e.hint;
+        self.list.push(s);
     }
-    let robot_path = resolve_robot(&src.file, &s.robot);
-    if !robot_path.exists() {
-        let known = known_robots(&src.file);
-        errs.push(
-            src.error("robot", format!("no robot variant `{}`", s.robot))
-                .expected(format!(
-                    "a variant in models/: {}, or a path to a variant .toml",
-                    one_of(known.iter().map(String::as_str))
-                ))
-                .hint(did_you_mean(&s.robot, known.iter().map(String::as_str))),
-        );
-        return Err(errs);
+    fn count(&self) -> usize {
+        self.list.len()
     }
-    let nominal = match Model::load(&robot_path) {
-        Ok(m) => m,
-        Err(e) => {
-            errs.push(src.error("robot", format!("cannot load robot `{}`: {e}", s.robot)));
-            return Err(errs);
-        }
-    };
-    let links: Vec<&str> = nominal.frames.iter().map(|f| f.link.as_str()).collect();
-    let errs_before_overrides = errs.len();
-    for (section, o) in [("truth", &s.truth), ("belief", &s.belief)] {
-        check_overrides(src, section, o, &links, &mut errs);
-    }
-    let truth = s.truth.to_model();
-    let belief = s.belief.to_model();
-    for (section, o) in [("truth", &truth), ("belief", &belief)] {
-        if errs.len() > errs_before_overrides {
-            break;
-        }
-        if let Err(e) = Model::load_with(&robot_path, o) {
-            errs.push(src.error(section, format!("the overrides do not give a valid model: {e}")));
-        }
-    }
+}
 
-    // Joints and groups.
-    let nb = nominal.nb();
-    let actuated: Vec<String> = nominal.independent_names()[nb..].iter().map(|s| s.to_string()).collect();
-    let group_names: Vec<&str> = nominal.groups.iter().map(|g| g.name.as_str()).collect();
-    let group_joints = |g: &str| -> Option<Vec<usize>> {
-        nominal.groups.iter().find(|x| x.name == g).map(|x| x.indices.iter().map(|&i| i - nb).collect())
-    };
-    let unknown_group = |path: &str, g: &str, key: bool| {
+/// The robot model and what the scenario's groups mean in it.
+struct Robot {
+    nominal: Arc<Model>,
+    actuated: Vec<String>,
+}
+
+impl Robot {
+    fn nb(&self) -> usize {
+        self.nominal.nb()
+    }
+    fn group_names(&self) -> Vec<&str> {
+        self.nominal.groups.iter().map(|g| g.name.as_str()).collect()
+    }
+    /// The actuated indices of a group.
+    fn group(&self, g: &str) -> Option<Vec<usize>> {
+        let nb = self.nb();
+        self.nominal.groups.iter().find(|x| x.name == g).map(|x| x.indices.iter().map(|&i| i - nb).collect())
+    }
+    fn unknown_group(&self, src: &Source, path: &str, g: &str, key: bool) -> SpecError {
         let e = if key {
             src.key_error(path, format!("unknown group `{g}`"))
         } else {
             src.error(path, format!("unknown group `{g}`"))
         };
-        e.expected(format!("{} (groups of `{}`)", one_of(group_names.iter().copied()), nominal.name))
-            .hint(did_you_mean(g, group_names.iter().copied()))
-    };
-    let c = &s.controller;
-    let base_names: Vec<&str> = nominal.base.iter().map(|b| b.joint.as_str()).collect();
-    for (i, b) in c.nulled_base.iter().enumerate() {
-        if !base_names.contains(&b.as_str()) {
-            errs.push(
-                src.error(&format!("controller.nulled_base[{i}]"), format!("`{b}` is not a base coordinate"))
-                    .expected(format!(
-                        "{} (base coordinates of `{}`)",
-                        one_of(base_names.iter().copied()),
-                        nominal.name
-                    ))
-                    .hint(did_you_mean(b, base_names.iter().copied())),
-            );
-        }
+        let names = self.group_names();
+        e.expected(format!("{} (groups of `{}`)", one_of(names.iter().copied()), self.nominal.name))
+            .hint(did_you_mean(g, names.iter().copied()))
     }
-    if !c.nulled_base.is_empty() && c.nulled_base.len() != nominal.nb() && c.modes.contains(&spec::Mode::RnsFeedback) {
-        errs.push(
-            src.error("controller.nulled_base", "rns_feedback nulls every base coordinate")
-                .expected("all base coordinates, or no rns_feedback mode"),
-        );
-    }
-    let mut driven = Vec::new();
-    let mut compensating = Vec::new();
-    for (field, list, out) in [("driven", &c.driven, &mut driven), ("compensating", &c.compensating, &mut compensating)]
-    {
-        if list.is_empty() {
-            errs.push(
-                src.error(&format!("controller.{field}"), format!("no {field} group")).expected("at least one group"),
-            );
-        }
-        for (i, g) in list.iter().enumerate() {
-            match group_joints(g) {
-                Some(j) => out.extend(j),
-                None => errs.push(unknown_group(&format!("controller.{field}[{i}]"), g, false)),
-            }
-        }
-    }
-    for (i, g) in c.compensating.iter().enumerate() {
-        if c.driven.contains(g) {
-            errs.push(
-                src.error(
-                    &format!("controller.compensating[{i}]"),
-                    format!("group `{g}` is both driven and compensating"),
-                )
-                .expected("disjoint driven and compensating groups"),
-            );
-        }
-    }
-    let mut kp = vec![f64::NAN; actuated.len()];
-    let errs_before_kp = errs.len();
-    check_per_group(src, "controller.kp", &c.kp, &group_joints, &unknown_group, &actuated, &mut kp, &mut errs);
-    for (g, scale) in &c.kp_scale {
-        let path = format!("controller.kp_scale.{g}");
-        if !c.kp.contains_key(g) {
-            errs.push(
-                src.key_error(&path, format!("no Kp for group `{g}` to scale"))
-                    .expected(one_of(c.kp.keys().map(String::as_str))),
-            );
-        } else if !(scale.is_finite() && *scale >= 0.0) {
-            errs.push(src.error(&path, format!("scale {scale}")).expected("≥ 0"));
-        } else if let Some(j) = group_joints(g) {
-            for i in j {
-                kp[i] *= scale;
-            }
-        }
-    }
-    for (i, v) in kp.iter().enumerate() {
-        if v.is_nan() && errs.len() == errs_before_kp {
-            errs.push(
-                src.error("controller.kp", format!("joint `{}` has no Kp", actuated[i]))
-                    .expected("every actuated joint in exactly one group of [controller.kp]"),
-            );
-            break;
-        }
-    }
-    let kd = match &c.kd {
-        Kd::DoubleDiagonalization { zeta } => {
-            if !(zeta.is_finite() && *zeta > 0.0) {
-                errs.push(src.error("controller.kd.zeta", format!("zeta = {zeta}")).expected("> 0 (e.g. 0.7)"));
-            }
-            KdPolicy::DoubleDiagonalization { zeta: *zeta }
-        }
-        Kd::Constant { kd } => {
-            let mut v = vec![f64::NAN; actuated.len()];
-            check_per_group(src, "controller.kd.kd", kd, &group_joints, &unknown_group, &actuated, &mut v, &mut errs);
-            if v.iter().any(|x| x.is_nan()) {
-                errs.push(
-                    src.error("controller.kd.kd", "not every actuated joint has a Kd")
-                        .expected("every actuated joint in exactly one group"),
-                );
-            }
-            KdPolicy::Constant { kd: v }
-        }
-    };
-    if !(c.rate.is_finite() && c.rate > 0.0) {
-        errs.push(src.error("controller.rate", format!("rate {} Hz", c.rate)).expected("> 0 Hz"));
-    }
-    if c.modes.is_empty() {
-        errs.push(src.error("controller.modes", "no mode to run").expected("e.g. [\"off\", \"rns\"]"));
-    }
-    let mut seen = BTreeSet::new();
-    for (i, m) in c.modes.iter().enumerate() {
-        if !seen.insert(*m) {
-            errs.push(src.error(&format!("controller.modes[{i}]"), format!("mode `{m}` listed twice")));
-        }
-    }
-    if !(c.sigma_threshold.is_finite() && c.sigma_threshold >= 0.0) {
-        errs.push(src.error("controller.sigma_threshold", format!("{}", c.sigma_threshold)).expected("≥ 0"));
-    }
-
-    // Plant and timing.
-    let p = &s.plant;
-    let period = 1.0 / c.rate;
-    if !(p.dt.is_finite() && p.dt > 0.0) {
-        errs.push(src.error("plant.dt", format!("dt = {} s", p.dt)).expected("> 0 s"));
-    } else {
-        let steps = period / p.dt;
-        if (steps - steps.round()).abs() > 1e-6 * steps.max(1.0) || steps.round() < 1.0 {
-            errs.push(
-                src.error("plant.dt", format!("the control period {period} s is {steps} plant steps of {} s", p.dt))
-                    .expected("a control period that is a whole number of plant steps (period / dt integer)"),
-            );
-        }
-    }
-    if p.substeps == 0 {
-        errs.push(src.error("plant.substeps", "0 substeps").expected("≥ 1"));
-    }
-    for (field, v) in [("viscous_friction", &p.viscous_friction), ("coulomb_friction", &p.coulomb_friction)] {
-        if !(v.is_empty() || v.len() == 1 || v.len() == actuated.len()) {
-            errs.push(
-                src.error(&format!("plant.{field}"), format!("{} values", v.len()))
-                    .expected(format!("0, 1 or {} (one per actuated joint)", actuated.len())),
-            );
-        }
-    }
-
-    if let Err(msg) = s.plant.to_options().validate(actuated.len()) {
-        let (path, rest) = msg.split_once(": ").unwrap_or(("plant", msg.as_str()));
-        if !errs.iter().any(|e| e.path == path) {
-            errs.push(src.error(path, rest.to_string()));
-        }
-    }
-
-    // Initial configuration.
-    let mut q0 = vec![0.0; nominal.nq()];
-    for (k, b) in nominal.base.iter().enumerate() {
-        q0[k] = b.rest;
-    }
-    if let Some(pose) = &s.initial.pose {
-        match nominal.pose(pose) {
-            Some(v) => {
-                for i in nb..q0.len() {
-                    q0[i] = v[i];
-                }
-            }
-            None => {
-                let names: Vec<&str> = nominal.poses.keys().map(String::as_str).collect();
-                errs.push(
-                    src.error("initial.pose", format!("unknown pose `{pose}`"))
-                        .expected(format!("{} (poses of `{}`)", one_of(names.iter().copied()), nominal.name))
-                        .hint(did_you_mean(pose, names.iter().copied())),
-                );
-            }
-        }
-    }
-    if !s.initial.joints.is_empty() && s.initial.unit.is_none() {
-        errs.push(
-            src.error("initial.joints", "joint values without a unit").expected("initial.unit = \"deg\" or \"rad\""),
-        );
-    }
-    let unit = s.initial.unit.unwrap_or(spec::Unit::Rad);
-    for (j, v) in &s.initial.joints {
-        match actuated.iter().position(|a| a == j) {
-            Some(i) => q0[nb + i] = unit.to_rad(*v),
-            None => errs.push(unknown_joint(src, &format!("initial.joints.{j}"), j, &actuated, true)),
-        }
-    }
-
-    // Trajectory.
-    let duration = s.scenario.duration;
-    let mut refs: Vec<JointReference> =
-        driven.iter().map(|&i| JointReference { q0: q0[nb + i], pieces: Vec::new() }).collect();
-    let errs_before_trajectory = errs.len();
-    let mut order: Vec<usize> = (0..s.trajectory.len()).collect();
-    order.sort_by(|&a, &b| s.trajectory[a].start.total_cmp(&s.trajectory[b].start));
-    for k in order {
-        let seg = &s.trajectory[k];
-        let path = format!("trajectory[{k}]");
-        let Some(ai) = actuated.iter().position(|a| *a == seg.joint) else {
-            errs.push(unknown_joint(src, &format!("{path}.joint"), &seg.joint, &actuated, false));
-            continue;
+    fn unknown_joint(&self, src: &Source, path: &str, j: &str, key: bool) -> SpecError {
+        let e = if key {
+            src.key_error(path, format!("unknown joint `{j}`"))
+        } else {
+            src.error(path, format!("unknown joint `{j}`"))
         };
-        let Some(di) = driven.iter().position(|&d| d == ai) else {
-            let driven_names: Vec<&str> = driven.iter().map(|&i| actuated[i].as_str()).collect();
-            errs.push(
-                src.error(&format!("{path}.joint"), format!("joint `{}` is not in a driven group", seg.joint))
-                    .expected(format!("a joint of the driven groups: {}", one_of(driven_names.iter().copied()))),
-            );
-            continue;
-        };
-        if !(seg.start.is_finite() && seg.start >= 0.0) {
-            errs.push(src.error(&format!("{path}.start"), format!("start {} s", seg.start)).expected("≥ 0 s"));
-            continue;
-        }
-        if !(seg.duration.is_finite() && seg.duration > 0.0) {
-            errs.push(src.error(&format!("{path}.duration"), format!("duration {} s", seg.duration)).expected("> 0 s"));
-            continue;
-        }
-        let end = seg.start + seg.duration;
-        if end > duration + 1e-12 {
-            errs.push(
-                src.error(
-                    &format!("{path}.duration"),
-                    format!("the segment ends at {end} s, after the scenario ({duration} s)"),
-                )
-                .expected(format!("start + duration ≤ scenario.duration = {duration} s")),
-            );
-        }
-        let jr = &mut refs[di];
-        let from = jr.pieces.last().map(|p| p.to).unwrap_or(jr.q0);
-        if let Some(prev) = jr.pieces.last() {
-            if seg.start < prev.t1 - 1e-12 {
-                errs.push(
-                    src.error(
-                        &format!("{path}.start"),
-                        format!("overlaps the previous segment of `{}` (ends at {} s)", seg.joint, prev.t1),
-                    )
-                    .expected(format!("start ≥ {} s", prev.t1)),
-                );
-            }
-        }
-        let to = match (seg.by, seg.to) {
-            (Some(by), None) => from + seg.unit.to_rad(by),
-            (None, Some(to)) => seg.unit.to_rad(to),
-            _ => {
-                errs.push(
-                    src.error(&path, "give exactly one of `by` (relative) and `to` (absolute)")
-                        .expected("`by = 30.0` or `to = -0.5`"),
-                );
-                continue;
-            }
-        };
-        jr.pieces.push(Piece { t0: seg.start, t1: end, from, to, profile: seg.profile });
+        e.expected(format!("an actuated joint: {}", one_of(self.actuated.iter().map(String::as_str))))
+            .hint(did_you_mean(j, self.actuated.iter().map(String::as_str)))
     }
-    let trajectory = Trajectory { joints: refs };
+}
 
-    // Phases.
-    let window = trajectory.motion_window();
-    let mut windows = derived_phases(window, duration);
-    for (name, [a, b]) in &s.phases {
-        let path = format!("phases.{name}");
-        if name == "all" {
-            errs.push(src.key_error(&path, "`all` is the whole run and cannot be redefined"));
-            continue;
-        }
-        if !(a.is_finite() && b.is_finite() && *a >= 0.0 && a < b && *b <= duration + 1e-12) {
-            errs.push(
-                src.error(&path, format!("window [{a}, {b}] s"))
-                    .expected(format!("0 ≤ start < end ≤ scenario.duration = {duration} s")),
-            );
-            continue;
-        }
-        match windows.iter_mut().find(|(n, _, _)| n == name) {
-            Some(w) => *w = (name.clone(), *a, *b),
-            None => windows.push((name.clone(), *a, *b)),
-        }
-    }
-    windows.push(("all".into(), 0.0, duration));
-    let phases = Phases { windows, motion_end: window.map(|w| w.1).unwrap_or(0.0) };
-
-    // Criteria.
+/// Check a typed spec against its robot model.
+fn check(src: &Source, spec: Spec, sets: Vec<String>, registry: &Registry) -> Result<Scenario, Vec<SpecError>> {
+    let mut errs = Errors { src, list: Vec::new() };
+    check_scenario_section(&mut errs, &spec);
+    let Some((robot_path, robot)) = load_robot(&mut errs, &spec) else { return Err(errs.list) };
+    let models = build_models(&mut errs, &spec, &robot_path, &robot);
+    let (config, driven, compensating) = check_controller(&mut errs, &spec, &robot, models.as_ref(), registry);
+    let period = 1.0 / spec.controller.rate;
+    check_plant(&mut errs, &spec.plant, period, robot.actuated.len());
+    let q0 = initial_q0(&mut errs, &spec, &robot);
+    let errs_before_trajectory = errs.count();
+    let trajectory = build_trajectory(&mut errs, &spec, &robot, &driven, &q0);
+    let trajectory_failed = errs_before_trajectory < errs.count();
+    let phases = build_phases(&mut errs, &spec, &trajectory);
     let layout = Layout {
-        base: nominal.base.iter().map(|b| b.joint.clone()).collect(),
-        actuated: actuated.clone(),
-        driven: driven.clone(),
-        compensating: compensating.clone(),
+        base: robot.nominal.base.iter().map(|b| b.joint.clone()).collect(),
+        actuated: robot.actuated.clone(),
+        driven,
+        compensating,
     };
-    let signals = layout.signal_names();
-    let mut criteria = Vec::new();
-    for (k, cr) in s.criteria.iter().enumerate() {
-        let path = format!("criteria[{k}]");
-        let metric = match Metric::parse(&cr.metric) {
-            Ok(m) => m,
-            Err(e) => {
-                errs.push(src.error(&format!("{path}.metric"), format!("bad metric `{}`: {e}", cr.metric)).expected(
-                    format!("`<signal>.<statistic>[.<phase>]`, statistic {}", one_of(crate::metrics::STATISTICS)),
-                ));
-                continue;
-            }
-        };
-        let mut ok = true;
-        if !signals.contains(&metric.signal) {
-            errs.push(
-                src.error(
-                    &format!("{path}.metric"),
-                    format!("unknown signal `{}` in metric `{}`", metric.signal, cr.metric),
-                )
-                .expected(format!(
-                    "a signal of this scenario, e.g. {}",
-                    one_of(signals.iter().take(8).map(String::as_str))
-                ))
-                .hint(did_you_mean(&metric.signal, signals.iter().map(String::as_str))),
-            );
-            ok = false;
-        }
-        let trajectory_failed = errs_before_trajectory < errs.len() && window.is_none();
-        if phases.get(&metric.phase).is_none() && trajectory_failed {
-            ok = false;
-        } else if phases.get(&metric.phase).is_none() {
-            let names: Vec<&str> = phases.names().collect();
-            let why =
-                if window.is_none() && ["acceleration", "deceleration", "settling"].contains(&metric.phase.as_str()) {
-                    format!("phase `{}` is derived from the trajectory, which is empty", metric.phase)
-                } else {
-                    format!("unknown phase `{}` in metric `{}`", metric.phase, cr.metric)
-                };
-            errs.push(
-                src.error(&format!("{path}.metric"), why)
-                    .expected(one_of(names.iter().copied()))
-                    .hint(did_you_mean(&metric.phase, names.iter().copied())),
-            );
-            ok = false;
-        }
-        let subject = match (&cr.mode, &cr.reduction) {
-            (Some(m), None) => Some(Subject::Mode(*m)),
-            (None, Some(r)) => {
-                if r.of == r.against {
-                    errs.push(
-                        src.error(&format!("{path}.reduction"), "a reduction of a mode against itself")
-                            .expected("two different modes"),
-                    );
-                }
-                Some(Subject::Reduction { of: r.of, against: r.against })
-            }
-            _ => {
-                errs.push(
-                    src.error(&path, "give exactly one of `mode` and `reduction`")
-                        .expected("`mode = \"rns\"` or `reduction = { of = \"rns\", against = \"off\" }`"),
-                );
-                None
-            }
-        };
-        if let Some(subj) = &subject {
-            let used: Vec<Mode> = match subj {
-                Subject::Mode(m) => vec![*m],
-                Subject::Reduction { of, against } => vec![*of, *against],
-            };
-            for m in used {
-                if !c.modes.contains(&m) {
-                    errs.push(src.error(&path, format!("mode `{m}` is not run by this scenario")).expected(format!(
-                        "a mode of controller.modes: {}",
-                        one_of(c.modes.iter().map(|m| m.as_str()))
-                    )));
-                    ok = false;
-                }
-            }
-        }
-        let bound = match (cr.at_least, cr.at_most, cr.between) {
-            (Some(b), None, None) => Some(Bound::AtLeast(b)),
-            (None, Some(b), None) => Some(Bound::AtMost(b)),
-            (None, None, Some([a, b])) if a <= b => Some(Bound::Between(a, b)),
-            (None, None, Some([a, b])) => {
-                errs.push(
-                    src.error(&format!("{path}.between"), format!("[{a}, {b}] is empty"))
-                        .expected("[low, high] with low ≤ high"),
-                );
-                None
-            }
-            _ => {
-                errs.push(src.error(&path, "give exactly one bound").expected("`at_least`, `at_most` or `between`"));
-                None
-            }
-        };
-        if let (true, Some(subject), Some(bound)) = (ok, subject, bound) {
-            let name = cr.name.clone().unwrap_or_else(|| metric.name());
-            criteria.push(Check { name, metric, subject, bound });
-        }
+    let has_motion = trajectory.motion_window().is_some();
+    let criteria = check_criteria(&mut errs, &spec, &layout, &phases, (has_motion, trajectory_failed));
+    if !errs.list.is_empty() {
+        return Err(errs.list);
     }
-
-    if !errs.is_empty() {
-        return Err(errs);
-    }
-    let config = ControllerConfig {
-        mode: c.modes[0].to_control(),
-        driven: c.driven.clone(),
-        compensating: c.compensating.clone(),
-        kp,
-        kd,
-        base_state: match c.base_state {
-            spec::BaseState::Measured => rns_controller::control::BaseState::Measured,
-            spec::BaseState::AssumedZero => rns_controller::control::BaseState::AssumedZero,
-        },
-        velocity_term: match c.velocity_term {
-            spec::VelocityTerm::Desired => rns_controller::control::VelocityTerm::Desired,
-            spec::VelocityTerm::Measured => rns_controller::control::VelocityTerm::Measured,
-        },
-        compensating_reference: match c.compensating_reference {
-            spec::CompensatingReference::Regulate => rns_controller::control::CompensatingReference::Regulate,
-            spec::CompensatingReference::Track => rns_controller::control::CompensatingReference::Track,
-        },
-        sigma_threshold: c.sigma_threshold,
-        period,
-        feedback: {
-            let spec::FeedbackTuning { range_return_omega, momentum_gain } = c.feedback.clone();
-            rns_controller::control::FeedbackTuning { range_return_omega, momentum_gain }
-        },
-        nulled_base: c.nulled_base.clone(),
-    };
-    let ticks = (duration / period).round() as usize;
+    let (truth, belief) = models.expect("no errors, so the models loaded");
+    let ticks = (spec.scenario.duration / period).round() as usize;
     let spec_hash = fnv1a(&serde_json::to_string(&spec).unwrap_or_default());
     Ok(Scenario {
         name: spec.scenario.name.clone(),
@@ -676,11 +295,11 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>) -> Result<Scenario, Vec<Sp
         robot_path,
         truth,
         belief,
-        plant: spec.plant.to_options(),
+        plant: spec.plant.clone(),
         period,
         ticks,
         modes: spec.controller.modes.clone(),
-        config,
+        config: ControllerConfig { period, ..config },
         q0,
         trajectory,
         phases,
@@ -690,60 +309,567 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>) -> Result<Scenario, Vec<Sp
     })
 }
 
-fn unknown_joint(src: &Source, path: &str, j: &str, actuated: &[String], key: bool) -> SpecError {
-    let e = if key {
-        src.key_error(path, format!("unknown joint `{j}`"))
-    } else {
-        src.error(path, format!("unknown joint `{j}`"))
-    };
-    e.expected(format!("an actuated joint: {}", one_of(actuated.iter().map(String::as_str))))
-        .hint(did_you_mean(j, actuated.iter().map(String::as_str)))
+fn check_scenario_section(errs: &mut Errors, s: &Spec) {
+    let base_name = s.scenario.name.split('@').next().unwrap_or("");
+    if !is_valid_name(base_name) {
+        let e = errs
+            .src
+            .error("scenario.name", format!("invalid scenario name `{}`", s.scenario.name))
+            .expected("lowercase letters, digits, `-` and `_` (it names the golden file)");
+        errs.push(e);
+    }
+    if !(s.scenario.duration.is_finite() && s.scenario.duration > 0.0) {
+        let e = errs.src.error("scenario.duration", format!("duration {} s", s.scenario.duration)).expected("> 0 s");
+        errs.push(e);
+    }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn check_per_group(
-    src: &Source,
-    field: &str,
-    map: &std::collections::BTreeMap<String, Vec<f64>>,
-    group_joints: &dyn Fn(&str) -> Option<Vec<usize>>,
-    unknown_group: &dyn Fn(&str, &str, bool) -> SpecError,
-    actuated: &[String],
-    out: &mut [f64],
-    errs: &mut Vec<SpecError>,
-) {
-    for (g, vals) in map {
-        let path = format!("{field}.{g}");
-        let Some(joints) = group_joints(g) else {
-            errs.push(unknown_group(&path, g, true));
-            continue;
-        };
-        if vals.len() != joints.len() {
-            errs.push(
-                src.error(&path, format!("{} values for group `{g}` of {} joints", vals.len(), joints.len())).expected(
-                    format!(
-                        "one value per joint: {}",
-                        joints.iter().map(|&i| actuated[i].as_str()).collect::<Vec<_>>().join(", ")
-                    ),
-                ),
-            );
-            continue;
+/// The robot variant and its nominal model; None (with an error) when it cannot load.
+fn load_robot(errs: &mut Errors, s: &Spec) -> Option<(PathBuf, Robot)> {
+    let dir = crate::robots::spec_dir(&errs.src.file);
+    let robot_path = crate::robots::resolve(dir, &s.robot);
+    if !robot_path.exists() {
+        let known = crate::robots::known(dir);
+        let e = errs
+            .src
+            .error("robot", format!("no robot variant `{}`", s.robot))
+            .expected(format!(
+                "a variant in models/: {}, or a path to a variant .toml",
+                one_of(known.iter().map(String::as_str))
+            ))
+            .hint(did_you_mean(&s.robot, known.iter().map(String::as_str)));
+        errs.push(e);
+        return None;
+    }
+    match Model::load(&robot_path) {
+        Ok(m) => {
+            let actuated = m.independent_names()[m.nb()..].iter().map(|s| s.to_string()).collect();
+            Some((robot_path, Robot { nominal: Arc::new(m), actuated }))
         }
-        for (k, (&i, v)) in joints.iter().zip(vals).enumerate() {
-            if !(v.is_finite() && *v >= 0.0) {
-                errs.push(src.error(&format!("{path}[{k}]"), format!("gain {v}")).expected("≥ 0"));
-            }
-            if !out[i].is_nan() {
-                errs.push(
-                    src.error(&path, format!("joint `{}` is in two groups", actuated[i]))
-                        .expected("each joint in one group"),
-                );
-            }
-            out[i] = *v;
+        Err(e) => {
+            let e = errs.src.error("robot", format!("cannot load robot `{}`: {e}", s.robot));
+            errs.push(e);
+            None
         }
     }
 }
 
-fn check_overrides(src: &Source, section: &str, o: &spec::Overrides, links: &[&str], errs: &mut Vec<SpecError>) {
+/// The truth and belief models (the nominal one where a side has no overrides).
+fn build_models(errs: &mut Errors, s: &Spec, robot_path: &Path, robot: &Robot) -> Option<(Arc<Model>, Arc<Model>)> {
+    let links: Vec<&str> = robot.nominal.frames.iter().map(|f| f.link.as_str()).collect();
+    let before = errs.count();
+    for (section, o) in [("truth", &s.truth), ("belief", &s.belief)] {
+        check_overrides(errs, section, o, &links);
+    }
+    if errs.count() > before {
+        return None;
+    }
+    let mut build = |section: &str, o: &ModelOverrides| -> Option<Arc<Model>> {
+        if *o == ModelOverrides::default() {
+            return Some(Arc::clone(&robot.nominal));
+        }
+        match Model::load_with(robot_path, o) {
+            Ok(m) => Some(Arc::new(m)),
+            Err(e) => {
+                let e = errs.src.error(section, format!("the overrides do not give a valid model: {e}"));
+                errs.push(e);
+                None
+            }
+        }
+    };
+    let truth = build("truth", &s.truth);
+    let belief = build("belief", &s.belief);
+    Some((truth?, belief?))
+}
+
+/// Per-group values (Kp, constant Kd) into one value per actuated joint; NaN
+/// where a joint has none.
+fn per_joint(errs: &mut Errors, field: &str, map: &PerGroup, robot: &Robot) -> Vec<f64> {
+    let mut out = vec![f64::NAN; robot.actuated.len()];
+    for (g, vals) in map {
+        let path = format!("{field}.{g}");
+        let Some(joints) = robot.group(g) else {
+            let e = robot.unknown_group(errs.src, &path, g, true);
+            errs.push(e);
+            continue;
+        };
+        if vals.len() != joints.len() {
+            let names: Vec<&str> = joints.iter().map(|&i| robot.actuated[i].as_str()).collect();
+            let e = errs
+                .src
+                .error(&path, format!("{} values for group `{g}` of {} joints", vals.len(), joints.len()))
+                .expected(format!("one value per joint: {}", names.join(", ")));
+            errs.push(e);
+            continue;
+        }
+        for (k, (&i, v)) in joints.iter().zip(vals).enumerate() {
+            if !(v.is_finite() && *v >= 0.0) {
+                let e = errs.src.error(&format!("{path}[{k}]"), format!("gain {v}")).expected("≥ 0");
+                errs.push(e);
+            }
+            if !out[i].is_nan() {
+                let e = errs
+                    .src
+                    .error(&path, format!("joint `{}` is in two groups", robot.actuated[i]))
+                    .expected("each joint in one group");
+                errs.push(e);
+            }
+            out[i] = *v;
+        }
+    }
+    out
+}
+
+/// Kp (with `kp_scale`), the Kd policy, the modes and every law's parameters;
+/// returns the configuration and the driven and compensating joints (actuated indices).
+fn check_controller(
+    errs: &mut Errors,
+    s: &Spec,
+    robot: &Robot,
+    models: Option<&(Arc<Model>, Arc<Model>)>,
+    registry: &Registry,
+) -> (ControllerConfig, Vec<usize>, Vec<usize>) {
+    let c = &s.controller;
+    let collect = |list: &[String]| -> Vec<usize> { list.iter().filter_map(|g| robot.group(g)).flatten().collect() };
+    let (driven, compensating) = (collect(&c.driven), collect(&c.compensating));
+    let before_gains = errs.count();
+    let mut kp = per_joint(errs, "controller.kp", &c.kp, robot);
+    for (g, scale) in &c.kp_scale {
+        let path = format!("controller.kp_scale.{g}");
+        if !c.kp.contains_key(g) {
+            let e = errs
+                .src
+                .key_error(&path, format!("no Kp for group `{g}` to scale"))
+                .expected(one_of(c.kp.keys().map(String::as_str)));
+            errs.push(e);
+        } else if !(scale.is_finite() && *scale >= 0.0) {
+            let e = errs.src.error(&path, format!("scale {scale}")).expected("≥ 0");
+            errs.push(e);
+        } else if let Some(j) = robot.group(g) {
+            for i in j {
+                kp[i] *= scale;
+            }
+        }
+    }
+    if let Some(i) = kp.iter().position(|v| v.is_nan()) {
+        if errs.count() == before_gains {
+            let e = errs
+                .src
+                .error("controller.kp", format!("joint `{}` has no Kp", robot.actuated[i]))
+                .expected("every actuated joint in exactly one group of [controller.kp]");
+            errs.push(e);
+        }
+    }
+    let kd = match &c.kd {
+        KdPolicy::DoubleDiagonalization { zeta } => KdPolicy::DoubleDiagonalization { zeta: *zeta },
+        KdPolicy::Constant { kd } => {
+            let v = per_joint(errs, "controller.kd.kd", kd, robot);
+            if v.iter().any(|x| x.is_nan()) && errs.count() == before_gains {
+                let e = errs
+                    .src
+                    .error("controller.kd.kd", "not every actuated joint has a Kd")
+                    .expected("every actuated joint in exactly one group");
+                errs.push(e);
+            }
+            KdPolicy::Constant { kd: v }
+        }
+    };
+    let gains_ok = errs.count() == before_gains;
+    if !(c.rate.is_finite() && c.rate > 0.0) {
+        let e = errs.src.error("controller.rate", format!("rate {} Hz", c.rate)).expected("> 0 Hz");
+        errs.push(e);
+    }
+    check_modes(errs, s, registry);
+    let na = robot.actuated.len();
+    let config = ControllerConfig {
+        law: c.modes.first().cloned().unwrap_or_default(),
+        params: Table::new(),
+        driven: c.driven.clone(),
+        compensating: c.compensating.clone(),
+        // Gains the harness already reported on are replaced, so the library does not repeat them.
+        kp: if gains_ok { kp } else { vec![0.0; na] },
+        kd: match kd {
+            KdPolicy::Constant { kd } if !gains_ok => KdPolicy::Constant { kd: vec![0.0; kd.len().max(na)] },
+            other => other,
+        },
+        base_state: c.base_state,
+        velocity_term: c.velocity_term,
+        compensating_reference: c.compensating_reference,
+        sigma_threshold: c.sigma_threshold,
+        period: if c.rate.is_finite() && c.rate > 0.0 { 1.0 / c.rate } else { 1.0 },
+        nulled_base: c.nulled_base.clone(),
+    };
+    if let Some((_, belief)) = models {
+        check_laws(errs, s, belief, &config, registry);
+    }
+    (config, driven, compensating)
+}
+
+/// `modes` lists registered laws, once each; every `[controller.law.<name>]` names one.
+fn check_modes(errs: &mut Errors, s: &Spec, registry: &Registry) {
+    let c = &s.controller;
+    let names: Vec<&str> = registry.names().collect();
+    if c.modes.is_empty() {
+        let e = errs.src.error("controller.modes", "no mode to run").expected("e.g. [\"off\", \"rns\"]");
+        errs.push(e);
+    }
+    let mut seen = BTreeSet::new();
+    for (i, m) in c.modes.iter().enumerate() {
+        let path = format!("controller.modes[{i}]");
+        if registry.get(m).is_none() {
+            let e = errs
+                .src
+                .error(&path, format!("unknown control law `{m}`"))
+                .expected(format!("a registered law: {}", one_of(names.iter().copied())))
+                .hint(did_you_mean(m, names.iter().copied()));
+            errs.push(e);
+        } else if !seen.insert(m.as_str()) {
+            let e = errs.src.error(&path, format!("mode `{m}` listed twice"));
+            errs.push(e);
+        }
+    }
+    for name in c.law.0.keys() {
+        if registry.get(name).is_none() {
+            let e = errs
+                .src
+                .key_error(&format!("controller.law.{name}"), format!("no control law `{name}`"))
+                .expected(format!("a registered law: {}", one_of(names.iter().copied())))
+                .hint(did_you_mean(name, names.iter().copied()));
+            errs.push(e);
+        }
+    }
+}
+
+/// The controller library's own checks (groups, Kd, σ threshold, nulled base
+/// rows) once, and every mode's law parameters, located under `controller`.
+fn check_laws(errs: &mut Errors, s: &Spec, belief: &Model, config: &ControllerConfig, registry: &Registry) {
+    let c = &s.controller;
+    let mut shared_reported = false;
+    for m in c.modes.iter().filter(|m| registry.get(m).is_some()) {
+        let mut cfg = config.clone();
+        cfg.law = m.clone();
+        cfg.params = c.law.0.get(m).cloned().unwrap_or_default();
+        if let Err(e) = Controller::validate_with(belief, &cfg, registry) {
+            let rns_controller::control::ControlError::Config(list) = e else { continue };
+            for fe in list {
+                let is_law = fe.field.starts_with("law.");
+                if is_law || !shared_reported {
+                    errs.field("controller", fe);
+                }
+            }
+            shared_reported = true;
+        }
+    }
+}
+
+/// The plant options (the plant's own validator) and the control period in whole plant steps.
+fn check_plant(errs: &mut Errors, p: &PlantOptions, period: f64, n_actuated: usize) {
+    for e in p.validate(n_actuated) {
+        errs.field("plant", e);
+    }
+    if p.dt.is_finite() && p.dt > 0.0 && period.is_finite() {
+        let steps = period / p.dt;
+        if (steps - steps.round()).abs() > 1e-6 * steps.max(1.0) || steps.round() < 1.0 {
+            let e = errs
+                .src
+                .error("plant.dt", format!("the control period {period} s is {steps} plant steps of {} s", p.dt))
+                .expected("a control period that is a whole number of plant steps (period / dt integer)");
+            errs.push(e);
+        }
+    }
+}
+
+/// The initial configuration: the base at rest, the pose, then `joints` on top.
+fn initial_q0(errs: &mut Errors, s: &Spec, robot: &Robot) -> Vec<f64> {
+    let m = &robot.nominal;
+    let nb = m.nb();
+    let mut q0 = vec![0.0; m.nq()];
+    for (k, b) in m.base.iter().enumerate() {
+        q0[k] = b.rest;
+    }
+    if let Some(pose) = &s.initial.pose {
+        match m.pose(pose) {
+            Some(v) => q0[nb..].copy_from_slice(&v.as_slice()[nb..]),
+            None => {
+                let names: Vec<&str> = m.poses.keys().map(String::as_str).collect();
+                let e = errs
+                    .src
+                    .error("initial.pose", format!("unknown pose `{pose}`"))
+                    .expected(format!("{} (poses of `{}`)", one_of(names.iter().copied()), m.name))
+                    .hint(did_you_mean(pose, names.iter().copied()));
+                errs.push(e);
+            }
+        }
+    }
+    if !s.initial.joints.is_empty() && s.initial.unit.is_none() {
+        let e = errs
+            .src
+            .error("initial.joints", "joint values without a unit")
+            .expected("initial.unit = \"deg\" or \"rad\"");
+        errs.push(e);
+    }
+    let unit = s.initial.unit.unwrap_or(crate::spec::Unit::Rad);
+    for (j, v) in &s.initial.joints {
+        match robot.actuated.iter().position(|a| a == j) {
+            Some(i) => q0[nb + i] = unit.to_rad(*v),
+            None => {
+                let e = robot.unknown_joint(errs.src, &format!("initial.joints.{j}"), j, true);
+                errs.push(e);
+            }
+        }
+    }
+    q0
+}
+
+/// The driven joints' references from the segments (in start order per joint).
+fn build_trajectory(errs: &mut Errors, s: &Spec, robot: &Robot, driven: &[usize], q0: &[f64]) -> Trajectory {
+    let nb = robot.nb();
+    let duration = s.scenario.duration;
+    let mut refs: Vec<JointReference> =
+        driven.iter().map(|&i| JointReference { q0: q0[nb + i], pieces: Vec::new() }).collect();
+    let mut order: Vec<usize> = (0..s.trajectory.len()).collect();
+    order.sort_by(|&a, &b| s.trajectory[a].start.total_cmp(&s.trajectory[b].start));
+    for k in order {
+        if let Some((di, piece)) = check_segment(errs, s, k, robot, driven, &refs, duration) {
+            refs[di].pieces.push(piece);
+        }
+    }
+    Trajectory { joints: refs }
+}
+
+/// One segment: its joint (in the driven set), times and target; None (with errors) when unusable.
+fn check_segment(
+    errs: &mut Errors,
+    s: &Spec,
+    k: usize,
+    robot: &Robot,
+    driven: &[usize],
+    refs: &[JointReference],
+    duration: f64,
+) -> Option<(usize, Piece)> {
+    let seg = &s.trajectory[k];
+    let path = format!("trajectory[{k}]");
+    let src = errs.src;
+    let Some(ai) = robot.actuated.iter().position(|a| *a == seg.joint) else {
+        let e = robot.unknown_joint(src, &format!("{path}.joint"), &seg.joint, false);
+        errs.push(e);
+        return None;
+    };
+    let Some(di) = driven.iter().position(|&d| d == ai) else {
+        let names: Vec<&str> = driven.iter().map(|&i| robot.actuated[i].as_str()).collect();
+        errs.push(
+            src.error(&format!("{path}.joint"), format!("joint `{}` is not in a driven group", seg.joint))
+                .expected(format!("a joint of the driven groups: {}", one_of(names.iter().copied()))),
+        );
+        return None;
+    };
+    if !(seg.start.is_finite() && seg.start >= 0.0) {
+        errs.push(src.error(&format!("{path}.start"), format!("start {} s", seg.start)).expected("≥ 0 s"));
+        return None;
+    }
+    if !(seg.duration.is_finite() && seg.duration > 0.0) {
+        errs.push(src.error(&format!("{path}.duration"), format!("duration {} s", seg.duration)).expected("> 0 s"));
+        return None;
+    }
+    let end = seg.start + seg.duration;
+    if end > duration + 1e-12 {
+        errs.push(
+            src.error(
+                &format!("{path}.duration"),
+                format!("the segment ends at {end} s, after the scenario ({duration} s)"),
+            )
+            .expected(format!("start + duration ≤ scenario.duration = {duration} s")),
+        );
+    }
+    let jr = &refs[di];
+    let from = jr.pieces.last().map(|p| p.to).unwrap_or(jr.q0);
+    if let Some(prev) = jr.pieces.last() {
+        if seg.start < prev.t1 - 1e-12 {
+            errs.push(
+                src.error(
+                    &format!("{path}.start"),
+                    format!("overlaps the previous segment of `{}` (ends at {} s)", seg.joint, prev.t1),
+                )
+                .expected(format!("start ≥ {} s", prev.t1)),
+            );
+        }
+    }
+    let to = match (seg.by, seg.to) {
+        (Some(by), None) => from + seg.unit.to_rad(by),
+        (None, Some(to)) => seg.unit.to_rad(to),
+        _ => {
+            errs.push(
+                src.error(&path, "give exactly one of `by` (relative) and `to` (absolute)")
+                    .expected("`by = 30.0` or `to = -0.5`"),
+            );
+            return None;
+        }
+    };
+    Some((di, Piece { t0: seg.start, t1: end, from, to, profile: seg.profile }))
+}
+
+/// The derived phases, `[phases]` on top, and `all`.
+fn build_phases(errs: &mut Errors, s: &Spec, trajectory: &Trajectory) -> Phases {
+    let duration = s.scenario.duration;
+    let window = trajectory.motion_window();
+    let mut windows = derived_phases(window, duration);
+    for (name, [a, b]) in &s.phases {
+        let path = format!("phases.{name}");
+        if name == "all" {
+            let e = errs.src.key_error(&path, "`all` is the whole run and cannot be redefined");
+            errs.push(e);
+            continue;
+        }
+        if !(a.is_finite() && b.is_finite() && *a >= 0.0 && a < b && *b <= duration + 1e-12) {
+            let e = errs
+                .src
+                .error(&path, format!("window [{a}, {b}] s"))
+                .expected(format!("0 ≤ start < end ≤ scenario.duration = {duration} s"));
+            errs.push(e);
+            continue;
+        }
+        match windows.iter_mut().find(|(n, _, _)| n == name) {
+            Some(w) => *w = (name.clone(), *a, *b),
+            None => windows.push((name.clone(), *a, *b)),
+        }
+    }
+    windows.push(("all".into(), 0.0, duration));
+    Phases { windows, motion_end: window.map(|w| w.1).unwrap_or(0.0) }
+}
+
+/// Each criterion: its metric (signal, statistic, phase), subject and bound.
+fn check_criteria(errs: &mut Errors, s: &Spec, layout: &Layout, phases: &Phases, motion: (bool, bool)) -> Vec<Check> {
+    let signals = layout.signal_names();
+    let mut out = Vec::new();
+    for (k, cr) in s.criteria.iter().enumerate() {
+        let path = format!("criteria[{k}]");
+        let metric = check_metric(errs, &format!("{path}.metric"), &cr.metric, &signals, phases, motion);
+        let subject = check_subject(errs, s, &path, cr);
+        let bound = check_bound(errs, &path, cr);
+        if let (Some(metric), Some(subject), Some(bound)) = (metric, subject, bound) {
+            let name = cr.name.clone().unwrap_or_else(|| metric.name());
+            out.push(Check { name, metric, subject, bound });
+        }
+    }
+    out
+}
+
+/// A metric name against the scenario's signals and phases.
+fn check_metric(
+    errs: &mut Errors,
+    path: &str,
+    name: &str,
+    signals: &[String],
+    phases: &Phases,
+    (has_motion, trajectory_failed): (bool, bool),
+) -> Option<Metric> {
+    let src = errs.src;
+    let metric = match Metric::parse(name) {
+        Ok(m) => m,
+        Err(e) => {
+            errs.push(
+                src.error(path, format!("bad metric `{name}`: {e}"))
+                    .expected(format!("`<signal>.<statistic>[.<phase>]`, statistic {}", one_of(Statistic::names()))),
+            );
+            return None;
+        }
+    };
+    let mut ok = true;
+    if !signals.contains(&metric.signal) {
+        errs.push(
+            src.error(path, format!("unknown signal `{}` in metric `{name}`", metric.signal))
+                .expected(format!(
+                    "a signal of this scenario, e.g. {}",
+                    one_of(signals.iter().take(8).map(String::as_str))
+                ))
+                .hint(did_you_mean(&metric.signal, signals.iter().map(String::as_str))),
+        );
+        ok = false;
+    }
+    if phases.get(&metric.phase).is_none() {
+        ok = false;
+        // A failed trajectory already has its error; its derived phases are missing because of it.
+        if has_motion || !trajectory_failed {
+            let names: Vec<&str> = phases.names().collect();
+            let derived = ["acceleration", "deceleration", "settling"].contains(&metric.phase.as_str());
+            let why = if derived && !has_motion {
+                format!("phase `{}` is derived from the trajectory, which is empty", metric.phase)
+            } else {
+                format!("unknown phase `{}` in metric `{name}`", metric.phase)
+            };
+            errs.push(
+                src.error(path, why)
+                    .expected(one_of(names.iter().copied()))
+                    .hint(did_you_mean(&metric.phase, names.iter().copied())),
+            );
+        }
+    }
+    ok.then_some(metric)
+}
+
+/// `mode` or `reduction`, with modes the scenario runs.
+fn check_subject(errs: &mut Errors, s: &Spec, path: &str, cr: &crate::spec::Criterion) -> Option<Subject> {
+    let src = errs.src;
+    let subject = match (&cr.mode, &cr.reduction) {
+        (Some(m), None) => Subject::Mode(m.clone()),
+        (None, Some(r)) => {
+            if r.of == r.against {
+                errs.push(
+                    src.error(&format!("{path}.reduction"), "a reduction of a mode against itself")
+                        .expected("two different modes"),
+                );
+            }
+            Subject::Reduction { of: r.of.clone(), against: r.against.clone() }
+        }
+        _ => {
+            errs.push(
+                src.error(path, "give exactly one of `mode` and `reduction`")
+                    .expected("`mode = \"rns\"` or `reduction = { of = \"rns\", against = \"off\" }`"),
+            );
+            return None;
+        }
+    };
+    let used: Vec<&String> = match &subject {
+        Subject::Mode(m) => vec![m],
+        Subject::Reduction { of, against } => vec![of, against],
+    };
+    let modes = &s.controller.modes;
+    let mut ok = true;
+    for m in used {
+        if !modes.contains(m) {
+            errs.push(
+                src.error(path, format!("mode `{m}` is not run by this scenario"))
+                    .expected(format!("a mode of controller.modes: {}", one_of(modes.iter().map(String::as_str)))),
+            );
+            ok = false;
+        }
+    }
+    ok.then_some(subject)
+}
+
+/// Exactly one of `at_least`, `at_most`, `between`.
+fn check_bound(errs: &mut Errors, path: &str, cr: &crate::spec::Criterion) -> Option<Bound> {
+    let src = errs.src;
+    match (cr.at_least, cr.at_most, cr.between) {
+        (Some(b), None, None) => Some(Bound::AtLeast(b)),
+        (None, Some(b), None) => Some(Bound::AtMost(b)),
+        (None, None, Some([a, b])) if a <= b => Some(Bound::Between(a, b)),
+        (None, None, Some([a, b])) => {
+            errs.push(
+                src.error(&format!("{path}.between"), format!("[{a}, {b}] is empty"))
+                    .expected("[low, high] with low ≤ high"),
+            );
+            None
+        }
+        _ => {
+            errs.push(src.error(path, "give exactly one bound").expected("`at_least`, `at_most` or `between`"));
+            None
+        }
+    }
+}
+
+fn check_overrides(errs: &mut Errors, section: &str, o: &ModelOverrides, links: &[&str]) {
+    let src = errs.src;
     let unknown_link = |path: &str, l: &str, key: bool| {
         let e = if key {
             src.key_error(path, format!("unknown link `{l}`"))

@@ -49,7 +49,7 @@ fn set_overrides_are_validated_like_the_file() {
         &[set("plant.kind=reference"), set("controller.kp_scale.left_arm=0.1")],
     )
     .unwrap();
-    assert_eq!(ok[0].spec.plant.kind, rns_harness::spec::PlantKind::Reference);
+    assert_eq!(ok[0].spec.plant.kind, rns_harness::plant::PlantKind::Reference);
     assert!((ok[0].config.kp[10] - 3.0).abs() < 1e-12, "left_arm_joint_1 Kp scaled: {:?}", ok[0].config.kp);
     let err =
         rns_harness::validate::load_str(f, text.clone(), &[set("plant.kindd=reference")]).unwrap_err().to_string();

@@ -12,9 +12,10 @@ fn runs_are_bitwise_reproducible_across_thread_counts() {
     let mut b = sc[0].clone();
     b.name.push_str("-copy");
     two.push(b);
-    let one_thread = rns_harness::runner::run_all(&two, 1, true);
-    let two_threads = rns_harness::runner::run_all(&two, 2, true);
-    let again = rns_harness::runner::run_all(&two, 2, true);
+    let reg = rns_controller::control::Registry::builtin();
+    let one_thread = rns_harness::runner::run_all(&two, 1, &reg, &|_, _| {});
+    let two_threads = rns_harness::runner::run_all(&two, 2, &reg, &|_, _| {});
+    let again = rns_harness::runner::run_all(&two, 2, &reg, &|_, _| {});
     let mut compared = 0;
     for ((a, b), c) in one_thread.iter().flatten().zip(two_threads.iter().flatten()).zip(again.iter().flatten()) {
         let (ta, tb, tc) = (a.trace.as_ref().unwrap(), b.trace.as_ref().unwrap(), c.trace.as_ref().unwrap());

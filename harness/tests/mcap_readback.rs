@@ -5,7 +5,6 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use rns_harness::spec::Mode;
 use rns_harness::trace::{PoseSample, Trace};
 
 #[test]
@@ -14,7 +13,7 @@ fn mcap_round_trip() {
     let sc = rns_harness::validate::load(&spec, &[]).unwrap().remove(0);
     let names = sc.layout.signal_names();
     let mut traces = Vec::new();
-    for (m, scale) in [(Mode::Off, 1.0), (Mode::Rns, 0.5)] {
+    for (m, scale) in [("off", 1.0), ("rns", 0.5)] {
         let mut tr = Trace::new(names.clone(), 10);
         for k in 0..10 {
             let row: Vec<f64> = (0..names.len()).map(|i| scale * (k * 100 + i) as f64).collect();
@@ -24,7 +23,7 @@ fn mcap_round_trip() {
         tr.poses.push(PoseSample { t: 0.0, poses: vec![([0.0, 0.0, 0.1], [0.0, 0.0, 0.0, 1.0]); 2] });
         traces.push((m, tr));
     }
-    let refs: Vec<(Mode, &Trace)> = traces.iter().map(|(m, t)| (*m, t)).collect();
+    let refs: Vec<(&str, &Trace)> = traces.iter().map(|(m, t)| (*m, t)).collect();
     let mut buf = std::io::Cursor::new(Vec::new());
     rns_harness::record::write(&mut buf, &sc, &refs, "abc123").unwrap();
     let bytes = buf.into_inner();

@@ -15,6 +15,18 @@ fn schema_file_is_current() {
 }
 
 #[test]
+fn generated_docs_are_current() {
+    let path = root().join("docs/spec-format.md");
+    let on_disk = std::fs::read_to_string(&path).unwrap();
+    let fresh = rns_harness::docs::regenerate(&on_disk).unwrap();
+    assert!(on_disk == fresh, "{}: the generated tables are stale: run `cargo xtask schema`", path.display());
+    // The tables are really there (the test exercises the generation).
+    assert!(fresh.contains("| `plant.dt` | `0.0005` |"), "defaults table lacks plant.dt");
+    assert!(fresh.contains("| `controller.sigma_threshold` | `0.001` |"), "defaults table lacks sigma_threshold");
+    assert!(fresh.contains("| `<base>_torque_change` | Nm |"), "signals table lacks the base torque change");
+}
+
+#[test]
 fn every_spec_validates_against_the_schema_and_loads() {
     let schema: serde_json::Value = serde_json::from_str(&rns_harness::spec::json_schema()).unwrap();
     let validator = jsonschema::validator_for(&schema).expect("the schema compiles");

@@ -5,7 +5,10 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod ci;
 mod dynamics;
+mod git;
+mod progress;
 mod scenarios;
 mod verify;
 
@@ -32,6 +35,8 @@ enum Command {
     Merge(scenarios::MergeArgs),
     /// Print H, c, g, mass, centre of mass and the partition blocks of a model at a configuration.
     Dynamics(dynamics::Args),
+    /// Everything CI runs, in order: format, clippy, the tests, model checks, verify.
+    Ci(ci::Args),
 }
 
 fn main() -> ExitCode {
@@ -44,6 +49,7 @@ fn main() -> ExitCode {
         Command::Schema(args) => scenarios::schema(args),
         Command::Merge(args) => scenarios::merge(args),
         Command::Dynamics(args) => dynamics::run(args),
+        Command::Ci(args) => ci::run(args),
     }
 }
 
@@ -53,12 +59,14 @@ pub fn workspace_root() -> std::path::PathBuf {
     manifest.parent().unwrap_or(manifest).to_path_buf()
 }
 
-/// A robot name (`justin` → `models/justin.toml`) or a path to a variant file.
+/// A robot name (`justin` → `models/justin.toml`) or a path to a variant file
+/// (relative to the working directory); names fall back to this workspace's models/.
 pub fn resolve_model(name: &str) -> std::path::PathBuf {
-    let p = std::path::Path::new(name);
-    if p.extension().is_some() || p.components().count() > 1 {
-        p.to_path_buf()
+    let cwd = std::env::current_dir().unwrap_or_else(|_| workspace_root());
+    let p = rns_harness::robots::resolve(&cwd, name);
+    if p.exists() {
+        p
     } else {
-        workspace_root().join("models").join(format!("{name}.toml"))
+        rns_harness::robots::resolve(&workspace_root(), name)
     }
 }

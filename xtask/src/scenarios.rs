@@ -7,10 +7,13 @@ use rns_harness::golden::{self, Status};
 use rns_harness::overrides::Set;
 use rns_harness::pipeline::{self, Outcome};
 use rns_harness::report::Results;
-use rns_harness::spec::Mode;
+use rns_harness::runner::Run;
+
+use crate::git::is_ci;
+use crate::progress::Progress;
 
 /// Options shared by verify and bless.
-#[derive(clap::Args)]
+#[derive(clap::Args, Default)]
 pub struct Common {
     /// Only scenarios (cases) whose name contains FILTER.
     pub filter: Option<String>,
@@ -49,8 +52,23 @@ fn parse_sets(sets: &[String]) -> Result<Vec<Set>, ExitCode> {
     })
 }
 
-fn is_ci() -> bool {
-    std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0")
+/// Run the scenarios with a progress display.
+fn run_with_progress(
+    scenarios: Vec<rns_harness::validate::Scenario>,
+    c: &Common,
+    golden_dir: Option<&Path>,
+) -> Vec<Outcome> {
+    let total = scenarios.iter().map(|s| s.modes.len()).sum();
+    let progress = Progress::new(total, c.quiet);
+    let on_run = |name: &str, run: &Run| progress.finish_one(name, run);
+    let outcomes = pipeline::run(scenarios, c.jobs, &registry(), golden_dir, &on_run);
+    progress.finish();
+    outcomes
+}
+
+/// The control laws scenarios may name.
+pub fn registry() -> rns_controller::control::Registry {
+    rns_controller::control::Registry::builtin()
 }
 
 /// Print an outcome: the verdicts, errors and golden status.
@@ -74,7 +92,9 @@ fn print_outcome(o: &Outcome) {
         ),
         Some(Status::Drift(d)) => {
             println!(
-                "  FAIL golden {} drifted; if the change is intended: `cargo xtask bless {}` (or `cargo insta review`)",
+                "  FAIL golden {} drifted; review it with `cargo insta review` (this run is in {}.new), or \
+                 accept it with `cargo xtask bless {}`",
+                golden_rel(&o.scenario.name),
                 golden_rel(&o.scenario.name),
                 o.scenario.name
             );
@@ -90,6 +110,20 @@ fn golden_rel(name: &str) -> String {
     format!("golden/{name}.snap")
 }
 
+/// A drifted or missing golden leaves this run's summary in `golden/<name>.snap.new`
+/// for `cargo insta review` (not in CI, where goldens are only checked); a
+/// matching one removes a stale pending file.
+fn record_pending(golden_dir: &Path, o: &Outcome) {
+    let r = match &o.golden {
+        Some(Status::Match) => golden::remove_pending(golden_dir, &o.scenario.name),
+        Some(_) if !is_ci() => golden::write_pending(golden_dir, &o.scenario.name, &o.summary),
+        _ => Ok(()),
+    };
+    if let Err(e) = r {
+        println!("  warning: {}.new: {e}", golden_rel(&o.scenario.name));
+    }
+}
+
 /// verify (and, with `write_goldens`, bless).
 pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) -> ExitCode {
     let root = crate::workspace_root();
@@ -98,11 +132,17 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
         Err(code) => return code,
     };
     let mut bad_input = false;
-    let schema_path = root.join("specs").join("scenario.schema.json");
-    let schema = rns_harness::spec::json_schema();
-    if std::fs::read_to_string(&schema_path).ok().as_deref() != Some(schema.as_str()) {
-        println!("FAIL {} is stale or missing: run `cargo xtask schema`", schema_path.display());
-        bad_input = true;
+    match stale_generated() {
+        Ok(stale) => {
+            for p in stale {
+                println!("FAIL {} is stale or missing: run `cargo xtask schema`", p.display());
+                bad_input = true;
+            }
+        }
+        Err(e) => {
+            println!("FAIL {e}");
+            bad_input = true;
+        }
     }
     let files = match pipeline::discover(&root.join("specs")) {
         Ok(f) => f,
@@ -111,7 +151,7 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
             return ExitCode::from(2);
         }
     };
-    let all = match pipeline::load_all(&files, &sets) {
+    let all = match pipeline::load_all(&files, &sets, &registry()) {
         Ok(a) => a,
         Err(e) => {
             eprintln!("{e}");
@@ -137,10 +177,10 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
         return ExitCode::from(2);
     }
     println!("running {} scenario(s) × modes ...", selected.len());
-    let outcomes = pipeline::run(selected, c.jobs, c.quiet, Some(&golden_dir));
+    let outcomes = run_with_progress(selected, c, Some(&golden_dir));
     let out = out_dir(&c.out);
     let _ = std::fs::create_dir_all(&out);
-    let rev = pipeline::git_revision(&root);
+    let rev = crate::git::revision(&root);
     let mut reports = Vec::new();
     for o in &outcomes {
         if write_goldens {
@@ -152,6 +192,7 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
             }
         } else {
             print_outcome(o);
+            record_pending(&golden_dir, o);
         }
         let (_, errs) = pipeline::write_scenario_outputs(o, &out, &rev);
         for e in errs {
@@ -164,6 +205,7 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
         Ok(md) => {
             if !write_goldens {
                 println!("\n{md}");
+                crate::git::step_summary(&md);
             }
         }
         Err(e) => println!("warning: reports: {e}"),
@@ -206,9 +248,11 @@ pub fn run(a: RunArgs) -> ExitCode {
         Err(code) => return code,
     };
     if !a.modes.is_empty() {
+        let reg = registry();
         for m in &a.modes {
-            if Mode::parse(m).is_none() {
-                eprintln!("error: unknown mode `{m}`; expected one of off, rns, rns_feedback");
+            if reg.get(m).is_none() {
+                let names: Vec<&str> = reg.names().collect();
+                eprintln!("error: unknown mode `{m}`; expected one of {}", names.join(", "));
                 return ExitCode::from(2);
             }
         }
@@ -217,7 +261,7 @@ pub fn run(a: RunArgs) -> ExitCode {
             value: toml::Value::Array(a.modes.iter().map(|m| toml::Value::String(m.clone())).collect()),
         });
     }
-    let scenarios = match rns_harness::validate::load(&a.spec, &sets) {
+    let scenarios = match rns_harness::validate::load_with(&a.spec, &sets, &registry()) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("{e}");
@@ -225,17 +269,18 @@ pub fn run(a: RunArgs) -> ExitCode {
         }
     };
     let root = crate::workspace_root();
-    let outcomes = pipeline::run(scenarios, a.jobs, false, Some(&root.join("golden")));
+    let common = Common { filter: None, jobs: a.jobs, out: a.out.clone(), sets: Vec::new(), quiet: false };
+    let outcomes = run_with_progress(scenarios, &common, Some(&root.join("golden")));
     let out = out_dir(&a.out);
     let _ = std::fs::create_dir_all(&out);
-    let rev = pipeline::git_revision(&root);
+    let rev = crate::git::revision(&root);
     let mut reports = Vec::new();
     for o in &outcomes {
         print_outcome(o);
         for m in &o.evaluated.modes {
             println!("  metrics of {} ({:.2} s wall):", m.mode, m.wall_s);
             for (k, v) in &m.metrics {
-                println!("    {k} = {}", golden::sig4(*v));
+                println!("    {k} = {}", rns_harness::fmt::sig4(*v));
             }
         }
         let (w, errs) = pipeline::write_scenario_outputs(o, &out, &rev);
@@ -283,7 +328,7 @@ pub struct NewArgs {
 const TEMPLATE: &str = include_str!("../template.toml");
 
 pub fn new(a: NewArgs) -> ExitCode {
-    if a.name.is_empty() || !a.name.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || "-_".contains(c)) {
+    if !rns_harness::validate::is_valid_name(&a.name) {
         eprintln!("error: scenario name `{}`: use lowercase letters, digits, `-` and `_`", a.name);
         return ExitCode::from(2);
     }
@@ -311,27 +356,52 @@ pub struct SchemaArgs {
     pub check: bool,
 }
 
+/// The generated files: the JSON Schema and docs/spec-format.md (its generated tables).
+fn generated() -> Result<Vec<(PathBuf, String)>, String> {
+    let root = crate::workspace_root();
+    let docs = root.join("docs").join("spec-format.md");
+    let text = std::fs::read_to_string(&docs).map_err(|e| format!("{}: {e}", docs.display()))?;
+    let text = rns_harness::docs::regenerate(&text).map_err(|e| format!("{}: {e}", docs.display()))?;
+    Ok(vec![(root.join("specs").join("scenario.schema.json"), rns_harness::spec::json_schema()), (docs, text)])
+}
+
+/// The generated files that are stale (empty: all current).
+pub fn stale_generated() -> Result<Vec<PathBuf>, String> {
+    Ok(generated()?
+        .into_iter()
+        .filter(|(p, s)| std::fs::read_to_string(p).ok().as_deref() != Some(s.as_str()))
+        .map(|(p, _)| p)
+        .collect())
+}
+
 pub fn schema(a: SchemaArgs) -> ExitCode {
-    let path = crate::workspace_root().join("specs").join("scenario.schema.json");
-    let s = rns_harness::spec::json_schema();
-    let current = std::fs::read_to_string(&path).ok().as_deref() == Some(s.as_str());
-    if a.check {
-        println!("{} {}", if current { "current:" } else { "stale:" }, path.display());
-        return if current { ExitCode::SUCCESS } else { ExitCode::from(1) };
-    }
-    if is_ci() && !current {
-        eprintln!("error: {} is stale; CI does not write it", path.display());
-        return ExitCode::from(1);
-    }
-    match std::fs::write(&path, s) {
-        Ok(()) => {
-            println!("wrote {}", path.display());
-            ExitCode::SUCCESS
-        }
+    let files = match generated() {
+        Ok(f) => f,
         Err(e) => {
-            eprintln!("error: {}: {e}", path.display());
-            ExitCode::from(2)
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
         }
+    };
+    let mut stale = false;
+    for (path, text) in files {
+        let current = std::fs::read_to_string(&path).ok().as_deref() == Some(text.as_str());
+        if a.check || (is_ci() && !current) {
+            println!("{} {}", if current { "current:" } else { "stale:" }, path.display());
+            stale |= !current;
+            continue;
+        }
+        match std::fs::write(&path, text) {
+            Ok(()) => println!("wrote {}", path.display()),
+            Err(e) => {
+                eprintln!("error: {}: {e}", path.display());
+                return ExitCode::from(2);
+            }
+        }
+    }
+    if stale {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
     }
 }
 

@@ -12,7 +12,7 @@ use std::process::ExitCode;
 use nalgebra::DVector;
 use rns_controller::{coupling, crba, gravity, rnea, velocity_term, Data, Model};
 
-#[derive(clap::Args)]
+#[derive(clap::Args, Default)]
 pub struct Args {
     #[command(flatten)]
     pub common: crate::scenarios::Common,

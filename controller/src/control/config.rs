@@ -1,9 +1,13 @@
-//! Validation of a [`ControllerConfig`] against a [`Model`], and defaults.
-//! Every error is a [`ControlError::Config`] naming the field; nothing here
-//! panics on bad input.
+//! Validation of the options every law shares ([`ControllerConfig`]) against
+//! a [`Model`], and their defaults. Every problem is a [`FieldError`] naming
+//! its field; all of them are reported at once; nothing here panics on bad
+//! input. A law's own parameters are checked by the law (see
+//! [`super::law::LawSpec::build`]).
 
-use super::VelocityTerm;
-use super::{BaseState, CompensatingReference, ControlError, ControllerConfig, FeedbackTuning, KdPolicy, Mode};
+use super::{
+    BaseState, CompensatingReference, ControllerConfig, KdPolicy, VelocityTerm, DEFAULT_LAW, DEFAULT_SIGMA_THRESHOLD,
+};
+use crate::error::{did_you_mean, one_of, FieldError};
 use crate::model::Model;
 use crate::partition::Partition;
 
@@ -13,7 +17,8 @@ impl Default for ControllerConfig {
     /// Kp are empty and must be set.
     fn default() -> Self {
         ControllerConfig {
-            mode: Mode::Rns,
+            law: DEFAULT_LAW.into(),
+            params: toml::Table::new(),
             driven: Vec::new(),
             compensating: Vec::new(),
             kp: Vec::new(),
@@ -21,70 +26,87 @@ impl Default for ControllerConfig {
             base_state: BaseState::Measured,
             velocity_term: VelocityTerm::Desired,
             compensating_reference: CompensatingReference::Regulate,
-            sigma_threshold: 1e-2,
+            sigma_threshold: DEFAULT_SIGMA_THRESHOLD,
             period: 1.0 / 3000.0,
-            feedback: FeedbackTuning::default(),
             nulled_base: Vec::new(),
         }
     }
 }
 
-fn err(field: impl Into<String>, message: impl Into<String>) -> ControlError {
-    ControlError::Config { field: field.into(), message: message.into() }
+/// `field` must be finite and ≥ 0 (the check of every gain and rate).
+pub fn non_negative(field: impl Into<String>, x: f64) -> Option<FieldError> {
+    (!(x.is_finite() && x >= 0.0)).then(|| FieldError::new(field, format!("got {x}")).expected("a finite value ≥ 0"))
 }
 
-fn check_gains(field: &str, v: &[f64], n: usize, names: &[&str]) -> Result<(), ControlError> {
-    if v.len() != n {
-        return Err(err(
-            field,
-            format!("has {} values, the model has {n} actuated joints ({})", v.len(), names.join(", ")),
-        ));
+/// `field` must be finite and > 0.
+pub fn positive(field: impl Into<String>, x: f64) -> Option<FieldError> {
+    (!(x.is_finite() && x > 0.0)).then(|| FieldError::new(field, format!("got {x}")).expected("a finite value > 0"))
+}
+
+fn check_gains(errs: &mut Vec<FieldError>, field: &str, v: &[f64], names: &[&str]) {
+    if v.len() != names.len() {
+        errs.push(FieldError::new(field, format!("has {} values", v.len())).expected(format!(
+            "{} values, one per actuated joint ({})",
+            names.len(),
+            names.join(", ")
+        )));
+        return;
     }
     for (i, &x) in v.iter().enumerate() {
-        if !x.is_finite() || x < 0.0 {
-            return Err(err(format!("{field}[{i}]"), format!("({}) must be finite and >= 0, got {x}", names[i])));
+        if let Some(e) = non_negative(format!("{field}[{i}]"), x) {
+            errs.push(FieldError { message: format!("({}) {}", names[i], e.message), ..e });
         }
     }
-    Ok(())
 }
 
-/// Check `config` against `model` and build the partition.
-pub fn validate(model: &Model, config: &ControllerConfig) -> Result<Partition, ControlError> {
-    let nb = model.nb();
-    if nb == 0 {
-        return Err(err("model", format!("model `{}` has no base coordinates: nothing to compensate", model.name)));
-    }
-    let names = model.independent_names();
-    let actuated = &names[nb..];
-    let na = actuated.len();
+fn check_groups(errs: &mut Vec<FieldError>, model: &Model, config: &ControllerConfig) {
     for (field, groups) in [("driven", &config.driven), ("compensating", &config.compensating)] {
         if groups.is_empty() {
-            return Err(err(field, "names no group"));
+            errs.push(FieldError::new(field, "names no group").expected("at least one group"));
         }
+        let known: Vec<&str> = model.groups.iter().map(|g| g.name.as_str()).collect();
         for (i, g) in groups.iter().enumerate() {
-            model.group(g).map_err(|e| err(format!("{field}[{i}]"), e.to_string()))?;
-            if groups[..i].contains(g) {
-                return Err(err(format!("{field}[{i}]"), format!("group `{g}` is named twice")));
+            if model.group(g).is_err() {
+                errs.push(
+                    FieldError::new(format!("{field}[{i}]"), format!("unknown group `{g}`"))
+                        .expected(format!("{} (groups of `{}`)", one_of(known.iter().copied()), model.name))
+                        .hint(did_you_mean(g, known.iter().copied())),
+                );
+            } else if groups[..i].contains(g) {
+                errs.push(FieldError::new(format!("{field}[{i}]"), format!("group `{g}` is named twice")));
             }
         }
     }
     for (i, g) in config.compensating.iter().enumerate() {
         if config.driven.contains(g) {
-            return Err(err(format!("compensating[{i}]"), format!("group `{g}` is also driven")));
+            errs.push(
+                FieldError::new(format!("compensating[{i}]"), format!("group `{g}` is both driven and compensating"))
+                    .expected("disjoint driven and compensating groups"),
+            );
         }
     }
+}
+
+/// The partition of a configuration whose groups are known to be valid.
+fn partition(errs: &mut Vec<FieldError>, model: &Model, config: &ControllerConfig) -> Option<Partition> {
     let driven: Vec<&str> = config.driven.iter().map(String::as_str).collect();
     let compensating: Vec<&str> = config.compensating.iter().map(String::as_str).collect();
-    let part = Partition::new(model, &driven, &compensating).map_err(|e| err("groups", e.to_string()))?;
+    let part = match Partition::new(model, &driven, &compensating) {
+        Ok(p) => p,
+        Err(e) => {
+            errs.push(FieldError::new("groups", e.to_string()));
+            return None;
+        }
+    };
     // Groups are independent coordinates; distinct groups may still share joints.
+    let names = model.independent_names();
     let mut seen = vec![false; model.nq()];
     for (set, idx) in [("driven", &part.r), ("compensating", &part.c)] {
         for &i in idx.iter() {
-            if i < nb {
-                return Err(err(set, format!("joint `{}` is a base coordinate, not actuated", names[i])));
-            }
-            if seen[i] {
-                return Err(err(
+            if i < model.nb() {
+                errs.push(FieldError::new(set, format!("joint `{}` is a base coordinate, not actuated", names[i])));
+            } else if seen[i] {
+                errs.push(FieldError::new(
                     set,
                     format!("joint `{}` belongs to more than one driven/compensating group", names[i]),
                 ));
@@ -92,56 +114,55 @@ pub fn validate(model: &Model, config: &ControllerConfig) -> Result<Partition, C
             seen[i] = true;
         }
     }
-    check_gains("kp", &config.kp, na, actuated)?;
-    match &config.kd {
-        KdPolicy::Constant { kd } => check_gains("kd.kd", kd, na, actuated)?,
-        KdPolicy::DoubleDiagonalization { zeta } => {
-            if !(zeta.is_finite() && *zeta > 0.0) {
-                return Err(err("kd.zeta", format!("must be finite and > 0, got {zeta}")));
-            }
-        }
-    }
-    if !(config.sigma_threshold.is_finite() && config.sigma_threshold >= 0.0) {
-        return Err(err("sigma_threshold", format!("must be finite and >= 0, got {}", config.sigma_threshold)));
-    }
-    if !(config.period.is_finite() && config.period > 0.0) {
-        return Err(err("period", format!("must be finite and > 0 s, got {}", config.period)));
-    }
-    let f = &config.feedback;
-    for (field, x) in
-        [("feedback.range_return_omega", f.range_return_omega), ("feedback.momentum_gain", f.momentum_gain)]
-    {
-        if !(x.is_finite() && x >= 0.0) {
-            return Err(err(field, format!("must be finite and >= 0, got {x}")));
-        }
-    }
+    Some(part)
+}
+
+fn check_nulled_base(errs: &mut Vec<FieldError>, model: &Model, config: &ControllerConfig) {
     let base_names: Vec<&str> = model.base.iter().map(|b| b.joint.as_str()).collect();
     for (i, n) in config.nulled_base.iter().enumerate() {
         if !base_names.contains(&n.as_str()) {
-            return Err(err(
-                format!("nulled_base[{i}]"),
-                format!(
-                    "`{n}` is not a base coordinate of `{}`{}",
-                    model.name,
-                    crate::error::hint_suffix(n, base_names.iter().copied())
-                ),
-            ));
-        }
-        if config.nulled_base[..i].contains(n) {
-            return Err(err(format!("nulled_base[{i}]"), format!("`{n}` is named twice")));
+            errs.push(
+                FieldError::new(format!("nulled_base[{i}]"), format!("`{n}` is not a base coordinate"))
+                    .expected(format!("{} (base coordinates of `{}`)", one_of(base_names.iter().copied()), model.name))
+                    .hint(did_you_mean(n, base_names.iter().copied())),
+            );
+        } else if config.nulled_base[..i].contains(n) {
+            errs.push(FieldError::new(format!("nulled_base[{i}]"), format!("`{n}` is named twice")));
         }
     }
-    if config.mode == Mode::RnsFeedback && !config.nulled_base.is_empty() && config.nulled_base.len() != nb {
-        return Err(err(
-            "nulled_base",
-            "rns_feedback nulls every base coordinate; a subset is not supported in this mode",
+}
+
+/// Check the shared options of `config` against `model` and build the
+/// partition; every problem is reported.
+pub fn validate(model: &Model, config: &ControllerConfig) -> Result<Partition, Vec<FieldError>> {
+    let mut errs = Vec::new();
+    if model.nb() == 0 {
+        errs.push(FieldError::new(
+            "model",
+            format!("model `{}` has no base coordinates: nothing to compensate", model.name),
         ));
+        return Err(errs);
     }
-    Ok(part)
+    check_groups(&mut errs, model, config);
+    let part = if errs.is_empty() { partition(&mut errs, model, config) } else { None };
+    let names = model.independent_names();
+    let actuated = &names[model.nb()..];
+    check_gains(&mut errs, "kp", &config.kp, actuated);
+    match &config.kd {
+        KdPolicy::Constant { kd } => check_gains(&mut errs, "kd.kd", kd, actuated),
+        KdPolicy::DoubleDiagonalization { zeta } => errs.extend(positive("kd.zeta", *zeta)),
+    }
+    errs.extend(non_negative("sigma_threshold", config.sigma_threshold));
+    errs.extend(positive("period", config.period));
+    check_nulled_base(&mut errs, model, config);
+    match part {
+        Some(p) if errs.is_empty() => Ok(p),
+        _ => Err(errs),
+    }
 }
 
 /// Indices of the base rows the compensation nulls (all when `nulled_base` is empty).
-pub(crate) fn nulled_rows(model: &Model, config: &ControllerConfig) -> Vec<usize> {
+pub fn nulled_rows(model: &Model, config: &ControllerConfig) -> Vec<usize> {
     if config.nulled_base.is_empty() {
         (0..model.nb()).collect()
     } else {

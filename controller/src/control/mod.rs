@@ -1,19 +1,28 @@
-//! The control law: augmented PD (mode `off`), the paper's Reaction Null
-//! Space feedforward (mode `rns`, eqs. (7)-(14)), and `rns_feedback`.
+//! The control laws and the tick that runs them.
+//!
+//! A control law is a [`ControlLaw`]: built from the model, the partition and
+//! its own parameter table, it fills the torques of one tick from a
+//! [`Tick`] context and keeps its own state between ticks. The laws are
+//! registered by name in a [`Registry`]: [`off`] (augmented PD, no
+//! compensating feedforward), [`rns`] (the paper's Reaction Null Space
+//! feedforward, eqs. (7)-(14)) and [`rns_feedback`] (beyond the paper: the
+//! feedback routed through the RNS as well). A law of one's own is one new
+//! file and one [`Registry::register`] call (docs/adding-a-law.md).
 //!
 //! "Actuated joints" are the model's independent coordinates without the
 //! base coordinates, in independent order (`model.independent_names()[nb..]`).
 //! Index sets (see [`crate::Partition`]): b base, r driven, c compensating,
 //! o held (actuated, neither driven nor compensating), a = r ∪ c ∪ o.
 //!
-//! One concept per file: this file holds the types (the interface the
-//! harness is written against), [`law`] the tick ([`Controller`]),
-//! [`config`] validation, [`pinv`] H_bc⁺ with the damped fallback,
+//! One concept per file: [`controller`] the tick every law shares
+//! ([`Controller`]), [`law`] the plug-in trait and its tick context,
+//! [`registry`] the laws by name, [`steps`] the computations laws are made
+//! of (each named by the equation it computes), [`config`] validation of the
+//! options every law shares, [`pinv`] H_bc⁺ with the damped fallback,
 //! [`gains`] the double diagonalisation, [`eigen`] the in-place Jacobi
-//! eigen-solver both use, [`rns_feedback`] the feedback law beyond the paper
-//! and its derivation.
+//! eigen-solver both use, [`track`] the integrated compensating reference.
 //!
-//! # The law, all modes (paper notation)
+//! # The law, all built-in modes (paper notation)
 //!
 //! With measured q (base coordinates measured or assumed zero) and the
 //! desired velocity q̇ᵈ = [0; q̇_rᵈ; q̇_cᵈ; 0] (q̇_cᵈ = 0 under `Regulate`):
@@ -43,40 +52,47 @@
 #![allow(non_snake_case)]
 
 pub mod config;
+pub mod controller;
 pub mod dense;
 pub mod eigen;
 pub mod gains;
 pub mod law;
+pub mod off;
 pub mod pinv;
+pub mod registry;
+pub mod rns;
 pub mod rns_feedback;
+pub mod steps;
+pub mod track;
 
+pub use controller::Controller;
 pub use gains::DoubleDiagonalization;
-pub use law::Controller;
+pub use law::{BuildContext, ControlLaw, LawSpec, NoParams, VelocityRef};
 pub use pinv::CouplingInverse;
+pub use registry::Registry;
+pub use steps::Tick;
 
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Mode {
-    Off,
-    Rns,
-    RnsFeedback,
-}
+use crate::error::FieldError;
 
-/// Kd policy.
+/// Kd policy. `K` is how the constant gains are given: one value per
+/// actuated joint in the library (`Vec<f64>`), per group in a scenario file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum KdPolicy {
-    /// Constant diagonal, one value per actuated joint.
-    Constant { kd: Vec<f64> },
-    /// Double diagonalisation of (H_aa, Kp) with damping ratio ζ, every tick.
+pub enum KdPolicy<K = Vec<f64>> {
+    /// Constant diagonal Kd, Nm·s/rad.
+    Constant { kd: K },
+    /// Configuration-dependent Kd by double diagonalisation of (H_aa, Kp)
+    /// with damping ratio ζ, every tick (Justin's impedance controller).
     DoubleDiagonalization { zeta: f64 },
 }
 
 /// Base coordinates in the controller's model.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum BaseState {
     /// Use the measured deflection and rate.
@@ -86,31 +102,44 @@ pub enum BaseState {
     AssumedZero,
 }
 
-/// Which velocity multiplies C(q, q̇) in c = C(q, q̇)·q̇_ref, in modes `off`
-/// and `rns`; `rns_feedback` always uses the measured velocity.
+/// Which velocity multiplies C(q, q̇) in c = C(q, q̇)·q̇_ref (a law may
+/// override it: `rns_feedback` always uses the measured velocity).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum VelocityTerm {
     /// The paper: desired velocities.
     #[default]
     Desired,
+    /// Measured velocities.
     Measured,
 }
 
 /// The compensating subsystem's reference.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum CompensatingReference {
     /// The paper: desired velocity 0 and the initial pose.
     #[default]
     Regulate,
-    /// Integrate q̈_c^d into q̇_c^d and q_c^d.
+    /// Integrate the commanded compensating acceleration q̈_cᵈ into q̇_cᵈ and q_cᵈ.
     Track,
 }
 
+/// Below this σ_min(H_bc) the pseudo-inverse is damped (the default of
+/// [`ControllerConfig::sigma_threshold`] and of the scenario files).
+pub const DEFAULT_SIGMA_THRESHOLD: f64 = 1e-3;
+
+/// The default control law.
+pub const DEFAULT_LAW: &str = "rns";
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControllerConfig {
-    pub mode: Mode,
+    /// The registered law to run (`off`, `rns`, `rns_feedback`, ...).
+    pub law: String,
+    /// The law's own parameters (`[controller.law.<name>]` of a scenario).
+    pub params: toml::Table,
     pub driven: Vec<String>,
     pub compensating: Vec<String>,
     /// Kp per actuated joint.
@@ -123,34 +152,12 @@ pub struct ControllerConfig {
     pub sigma_threshold: f64,
     /// Control period, s (for `Track` integration).
     pub period: f64,
-    /// Tuning of `rns_feedback` (ignored by the other modes).
-    pub feedback: FeedbackTuning,
     /// The base coordinates whose reaction the compensation nulls (the rows
     /// of H_bc in eq. (10)); empty = all. On a free-floating base a small
     /// compensating set can null the attitude rows only (Yoshida's
     /// reaction-null-space attitude control): `["float_roll", "float_pitch",
     /// "float_yaw"]`. Diagnostics still report every base coordinate.
     pub nulled_base: Vec<String>,
-}
-
-/// Tuning of `rns_feedback` (see [`rns_feedback`]).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct FeedbackTuning {
-    /// ω_ret, rad/s: natural frequency of the critically damped range-space
-    /// return of the compensating subsystem to its desired pose. It is the
-    /// only feedback allowed to cause a base reaction (H_bc r, bounded by
-    /// ω_ret² |e_c| + 2 ω_ret |ė_c|). 0 = regulate in the null space only.
-    pub range_return_omega: f64,
-    /// k_m, 1/s: coupling-momentum feedback, drives p = H_ba q̇_a (measured)
-    /// back to its value at reset with ṗ = −k_m (p − p₀). 0 = off.
-    pub momentum_gain: f64,
-}
-
-impl Default for FeedbackTuning {
-    fn default() -> Self {
-        FeedbackTuning { range_return_omega: 1.0, momentum_gain: 0.0 }
-    }
 }
 
 /// The measured state (all slices; actuated joints in independent order).
@@ -200,10 +207,19 @@ pub struct Output {
 
 #[derive(Debug, thiserror::Error)]
 pub enum ControlError {
-    #[error("controller: {field}: {message}")]
-    Config { field: String, message: String },
+    /// Configuration errors, each naming its field (relative to the
+    /// controller configuration, e.g. `kd.zeta`, `law.rns_feedback.momentum_gain`).
+    #[error("controller: {}", .0.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "))]
+    Config(Vec<FieldError>),
     #[error(transparent)]
     Model(#[from] crate::error::ModelError),
     #[error("controller: t = {t:.6} s: {message}")]
     Runtime { t: f64, message: String },
+}
+
+impl ControlError {
+    /// One configuration error.
+    pub fn config(field: impl Into<String>, message: impl Into<String>) -> ControlError {
+        ControlError::Config(vec![FieldError::new(field, message)])
+    }
 }

@@ -62,11 +62,97 @@
 #![allow(non_snake_case)]
 
 use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
 
+use super::config::non_negative;
+use super::law::{BuildContext, ControlLaw, LawSpec};
 use super::pinv::CouplingInverse;
-use super::FeedbackTuning;
+use super::steps::FeedbackParts;
+use super::track::TrackedReference;
+use super::{ControlError, Tick, VelocityTerm};
 use crate::cholesky;
+use crate::error::FieldError;
 use crate::partition::Partition;
+
+/// `[controller.law.rns_feedback]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(default, deny_unknown_fields)]
+pub struct Params {
+    /// ω_ret, rad/s: natural frequency of the critically damped range-space
+    /// return of the compensating subsystem to its desired pose. It is the
+    /// only feedback allowed to cause a base reaction (H_bc r, bounded by
+    /// ω_ret² |e_c| + 2 ω_ret |ė_c|). 0 = regulate in the null space only.
+    pub range_return_omega: f64,
+    /// k_m, 1/s: coupling-momentum feedback, drives p = H_ba q̇_a (measured)
+    /// back to its value at reset with ṗ = −k_m (p − p₀). 0 = off.
+    pub momentum_gain: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params { range_return_omega: 1.0, momentum_gain: 0.0 }
+    }
+}
+
+/// The registry entry.
+pub fn spec() -> LawSpec {
+    LawSpec::new(
+        "rns_feedback",
+        "RNS with the feedback routed through the Reaction Null Space (beyond the paper)",
+        build,
+    )
+}
+
+fn build(ctx: &BuildContext, p: Params) -> Result<Box<dyn ControlLaw>, Vec<FieldError>> {
+    let mut errs: Vec<FieldError> =
+        [non_negative("range_return_omega", p.range_return_omega), non_negative("momentum_gain", p.momentum_gain)]
+            .into_iter()
+            .flatten()
+            .collect();
+    let nulled = &ctx.config.nulled_base;
+    if !nulled.is_empty() && nulled.len() != ctx.nb() {
+        errs.push(
+            FieldError::new("", "rns_feedback nulls every base coordinate")
+                .expected("all base coordinates in controller.nulled_base, or another law"),
+        );
+    }
+    if !errs.is_empty() {
+        return Err(errs);
+    }
+    Ok(Box::new(Law {
+        params: p,
+        track: TrackedReference::new(ctx.config.compensating_reference, ctx.nc()),
+        fb: RnsFeedback::new(ctx.nb(), ctx.na(), ctx.nc()),
+    }))
+}
+
+struct Law {
+    params: Params,
+    track: TrackedReference,
+    fb: RnsFeedback,
+}
+
+impl ControlLaw for Law {
+    fn reset(&mut self, q_a: &[f64], partition: &Partition) {
+        self.track.reset(q_a, partition);
+        self.fb.p0_valid = false;
+    }
+
+    fn tick(&mut self, tick: &mut Tick<'_>) -> Result<(), ControlError> {
+        self.track.apply(tick);
+        // Always on measured velocities: with desired ones, c_b leaves out the
+        // compensating subsystem's own velocity terms and "zero predicted
+        // reaction" no longer holds the coupling momentum (pitfall 2 above).
+        tick.dynamics(VelocityTerm::Measured)?;
+        tick.rns_acceleration()?;
+        tick.feedforward()?;
+        tick.pd()?;
+        let qd_a = tick.measured.qd;
+        self.fb.route(tick.feedback_parts()?, qd_a, &self.params);
+        self.track.integrate(tick)
+    }
+}
 
 /// Workspace of the feedback routing.
 #[derive(Clone, Debug)]
@@ -85,19 +171,6 @@ pub struct RnsFeedback {
     pub p0_valid: bool,
 }
 
-/// What the routing reads.
-pub struct Inputs<'a> {
-    /// H of the independent coordinates (nq × nq).
-    pub H: &'a DMatrix<f64>,
-    /// Cholesky factor of H_aa.
-    pub L_aa: &'a DMatrix<f64>,
-    pub H_bc: &'a DMatrix<f64>,
-    /// Errors e, ė and measured q̇, actuated order (na).
-    pub e: &'a DVector<f64>,
-    pub ed: &'a DVector<f64>,
-    pub qd_a: &'a [f64],
-}
-
 impl RnsFeedback {
     pub fn new(nb: usize, na: usize, nc: usize) -> RnsFeedback {
         RnsFeedback {
@@ -111,27 +184,22 @@ impl RnsFeedback {
         }
     }
 
-    /// `tau_fb` holds τ_PD on entry and τ_PD + H_ac Δ_c on return.
-    pub fn route(
-        &mut self,
-        x: &Inputs,
-        part: &Partition,
-        tuning: &FeedbackTuning,
-        pinv: &mut CouplingInverse,
-        tau_fb: &mut DVector<f64>,
-    ) {
+    /// `x.tau_fb` holds τ_PD on entry and τ_PD + H_ac Δ_c on return.
+    pub fn route(&mut self, x: FeedbackParts, qd_a: &[f64], params: &Params) {
+        let part = x.partition;
         let nb = part.b.len();
-        let na = tau_fb.len();
-        let H = x.H;
-        self.v.copy_from(tau_fb);
+        let na = x.tau_fb.len();
+        let H: &DMatrix<f64> = x.H;
+        let pinv: &mut CouplingInverse = x.pinv;
+        self.v.copy_from(x.tau_fb);
         cholesky::solve(x.L_aa, &mut self.v);
-        let w = tuning.range_return_omega;
+        let w = params.range_return_omega;
         for i in 0..nb {
             let mut rho = 0.0;
             let mut p = 0.0;
             for k in 0..na {
                 rho += H[(i, nb + k)] * self.v[k];
-                p += H[(i, nb + k)] * x.qd_a[k];
+                p += H[(i, nb + k)] * qd_a[k];
             }
             self.rho[i] = rho;
             self.p[i] = p;
@@ -147,7 +215,7 @@ impl RnsFeedback {
                 let k = cj - nb;
                 Hr += x.H_bc[(i, j)] * (-w * w * x.e[k] - 2.0 * w * x.ed[k]);
             }
-            self.nu[i] = self.rho[i] - Hr + tuning.momentum_gain * (self.p[i] - self.p0[i]);
+            self.nu[i] = self.rho[i] - Hr + params.momentum_gain * (self.p[i] - self.p0[i]);
         }
         pinv.apply(x.H_bc, &self.nu, &mut self.delta_c);
         self.delta_c.neg_mut();
@@ -156,7 +224,7 @@ impl RnsFeedback {
             for (j, &cj) in part.c.iter().enumerate() {
                 s += H[(nb + k, cj)] * self.delta_c[j];
             }
-            tau_fb[k] += s;
+            x.tau_fb[k] += s;
         }
     }
 }

@@ -58,26 +58,30 @@ mod sensors;
 mod simulated;
 
 use nalgebra::{DVector, Vector6};
+use rns_controller::control::config::{non_negative, positive};
+use rns_controller::error::FieldError;
 use rns_controller::Model;
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 pub use simulated::Simulated;
 
 /// Which simulator.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum PlantKind {
     /// rapier3d-f64 reduced-coordinate multibody (default).
     #[default]
     Rapier,
-    /// Our own forward dynamics, RK4, on a separate Model instance.
+    /// Our own forward dynamics (CRBA + RNEA + Cholesky), RK4, on a separate Model instance: the yardstick.
     Reference,
 }
 
 /// Sensor noise, seeded (ChaCha8).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct NoiseOptions {
+    /// ChaCha8 seed.
     pub seed: u64,
     /// Standard deviation of the joint position noise, rad.
     #[serde(default)]
@@ -90,17 +94,19 @@ pub struct NoiseOptions {
     pub base_torque_std: f64,
 }
 
-/// Plant options (from the scenario's `[plant]` table).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// Plant options: the scenario's `[plant]` table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlantOptions {
+    /// Which simulator.
     #[serde(default)]
     pub kind: PlantKind,
-    /// Integration step, s (one substep's length is dt).
+    /// Integration step, s; the control period must be a whole number of steps.
+    #[serde(default = "default_dt")]
     pub dt: f64,
-    /// Plant steps per control period are computed by the runner as
-    /// period / dt; `substeps` is rapier's internal substep count per dt.
-    #[serde(default = "one")]
+    /// rapier's internal substeps per `dt` (the plant steps per control
+    /// period are period / dt).
+    #[serde(default = "default_substeps")]
     pub substeps: usize,
     /// Viscous friction per actuated joint, Nm·s/rad (empty = none; one value = all joints).
     #[serde(default)]
@@ -108,9 +114,10 @@ pub struct PlantOptions {
     /// Coulomb friction per actuated joint, Nm (empty = none; one value = all joints).
     #[serde(default)]
     pub coulomb_friction: Vec<f64>,
-    /// Apply the URDF effort limits as torque saturation.
+    /// Saturate torques at the URDF effort limits.
     #[serde(default)]
     pub torque_limits: bool,
+    /// Seeded sensor noise (none when absent).
     #[serde(default)]
     pub noise: Option<NoiseOptions>,
     /// Encoder resolution, rad (0 = none): positions are quantised to it.
@@ -123,8 +130,11 @@ pub struct PlantOptions {
     pub coulomb_velocity: f64,
 }
 
-fn one() -> usize {
-    1
+fn default_dt() -> f64 {
+    DEFAULT_DT
+}
+fn default_substeps() -> usize {
+    DEFAULT_SUBSTEPS
 }
 
 fn default_coulomb_velocity() -> f64 {
@@ -154,46 +164,33 @@ pub const DEFAULT_DT: f64 = 5e-4;
 pub const DEFAULT_SUBSTEPS: usize = 1;
 
 impl PlantOptions {
-    /// Check the options against a model with `n_actuated` actuated joints.
-    /// The error names the offending field.
-    pub fn validate(&self, n_actuated: usize) -> Result<(), String> {
-        if !(self.dt.is_finite() && self.dt > 0.0) {
-            return Err(format!("plant.dt: expected a finite time step > 0 s, found {}", self.dt));
-        }
+    /// Check the options against a model with `n_actuated` actuated joints;
+    /// every problem names its field (relative to `[plant]`).
+    pub fn validate(&self, n_actuated: usize) -> Vec<FieldError> {
+        let mut errs: Vec<FieldError> = Vec::new();
+        errs.extend(positive("dt", self.dt).map(|e| e.expected("a finite time step > 0 s")));
         if self.substeps == 0 || self.substeps > 1000 {
-            return Err(format!("plant.substeps: expected 1..=1000, found {}", self.substeps));
+            errs.push(FieldError::new("substeps", format!("{} substeps", self.substeps)).expected("1..=1000"));
         }
         for (field, v) in [("viscous_friction", &self.viscous_friction), ("coulomb_friction", &self.coulomb_friction)] {
             if !(v.is_empty() || v.len() == 1 || v.len() == n_actuated) {
-                return Err(format!(
-                    "plant.{field}: expected 0, 1 or {n_actuated} values (one per actuated joint), found {}",
-                    v.len()
-                ));
+                errs.push(
+                    FieldError::new(field, format!("{} values", v.len()))
+                        .expected(format!("0, 1 or {n_actuated} values (one per actuated joint)")),
+                );
             }
-            if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !(x.is_finite() && **x >= 0.0)) {
-                return Err(format!("plant.{field}[{i}]: expected a finite value >= 0, found {x}"));
-            }
+            errs.extend(v.iter().enumerate().filter_map(|(i, x)| non_negative(format!("{field}[{i}]"), *x)));
         }
-        if !(self.coulomb_velocity.is_finite() && self.coulomb_velocity > 0.0) {
-            return Err(format!(
-                "plant.coulomb_velocity: expected a finite value > 0 rad/s, found {}",
-                self.coulomb_velocity
-            ));
-        }
-        if !(self.encoder_resolution.is_finite() && self.encoder_resolution >= 0.0) {
-            return Err(format!(
-                "plant.encoder_resolution: expected a finite value >= 0 rad, found {}",
-                self.encoder_resolution
-            ));
-        }
+        errs.extend(
+            positive("coulomb_velocity", self.coulomb_velocity).map(|e| e.expected("a finite value > 0 rad/s")),
+        );
+        errs.extend(non_negative("encoder_resolution", self.encoder_resolution));
         if let Some(n) = &self.noise {
             for (field, x) in [("q_std", n.q_std), ("qd_std", n.qd_std), ("base_torque_std", n.base_torque_std)] {
-                if !(x.is_finite() && x >= 0.0) {
-                    return Err(format!("plant.noise.{field}: expected a finite value >= 0, found {x}"));
-                }
+                errs.extend(non_negative(format!("noise.{field}"), x));
             }
         }
-        Ok(())
+        errs
     }
 }
 

@@ -130,7 +130,11 @@ pub(crate) fn start_configuration(
     options: &PlantOptions,
     q0: &[f64],
 ) -> Result<DVector<f64>, PlantError> {
-    options.validate(model.nq() - model.nb()).map_err(PlantError::Build)?;
+    let errs = options.validate(model.nq() - model.nb());
+    if !errs.is_empty() {
+        let msgs: Vec<String> = errs.into_iter().map(|e| e.under("plant").to_string()).collect();
+        return Err(PlantError::Build(msgs.join("; ")));
+    }
     if q0.len() != model.nq() {
         return Err(PlantError::Build(format!(
             "q0 has {} values, model `{}` has {} independent coordinates",

@@ -1,17 +1,19 @@
 //! The static base equilibrium the runs start from.
 
+mod common;
+
+use rns_controller::equilibrium::{base_equilibrium, EquilibriumError};
 use rns_controller::{coupling, Data, Model, ModelOverrides};
-use rns_harness::runner::static_equilibrium;
 
 fn model(name: &str, ov: &ModelOverrides) -> Model {
-    Model::load_with(format!("{}/../models/{name}.toml", env!("CARGO_MANIFEST_DIR")), ov).unwrap()
+    Model::load_with(common::model_path(name), ov).unwrap()
 }
 
 #[test]
 fn springs_balance_gravity_at_the_equilibrium() {
     let m = model("justin", &ModelOverrides::default());
     let q0 = m.pose("arms_extended").unwrap().clone();
-    let q = static_equilibrium(&m, q0.as_slice()).unwrap();
+    let q = base_equilibrium(&m, q0.as_slice()).unwrap();
     let mut d = Data::new(&m);
     coupling::gravity_independent(&m, &mut d, &q);
     for (k, b) in m.base.iter().enumerate() {
@@ -26,9 +28,10 @@ fn springs_balance_gravity_at_the_equilibrium() {
 fn a_free_base_without_gravity_stays_at_rest_and_with_gravity_is_an_error() {
     let m = model("ets7", &ModelOverrides::default());
     let q0 = m.pose("ready").unwrap().clone();
-    let q = static_equilibrium(&m, q0.as_slice()).unwrap();
+    let q = base_equilibrium(&m, q0.as_slice()).unwrap();
     assert_eq!(&q[..m.nb()], &q0.as_slice()[..m.nb()]);
     let heavy = model("ets7", &ModelOverrides { gravity: Some([0.0, 0.0, -9.81]), ..Default::default() });
-    let e = static_equilibrium(&heavy, q0.as_slice()).unwrap_err();
-    assert!(e.contains("float_z") && e.contains("no spring") && e.contains("base = \"rest\""), "{e}");
+    let e = base_equilibrium(&heavy, q0.as_slice()).unwrap_err();
+    assert!(matches!(&e, EquilibriumError::Unsprung { joint, .. } if joint == "float_z"), "{e}");
+    assert!(e.to_string().contains("no spring"), "{e}");
 }

@@ -1,0 +1,487 @@
+//! The steps control laws are made of, each named by the equation it
+//! computes, on one preallocated workspace ([`Workspace`]) and one tick's
+//! context ([`Tick`]). Each step runs at most once per tick and pulls in
+//! what it needs (the RNS acceleration needs H_bc⁺, which needs the
+//! dynamics); nothing allocates after the controller is built.
+#![allow(non_snake_case)]
+
+use std::sync::Arc;
+
+use nalgebra::{DMatrix, DVector};
+
+use super::gains::DoubleDiagonalization;
+use super::pinv::CouplingInverse;
+use super::{BaseState, ControlError, ControllerConfig, KdPolicy, Measured, Output, Reference, VelocityTerm};
+use crate::cholesky;
+use crate::coupling::dynamics_independent;
+use crate::data::Data;
+use crate::model::Model;
+use crate::partition::Partition;
+
+/// The workspace every law shares. Built once per controller.
+pub struct Workspace {
+    pub(crate) model: Arc<Model>,
+    pub(crate) partition: Partition,
+    pub(crate) config: ControllerConfig,
+    data: Data,
+    pub(crate) nb: usize,
+    pub(crate) na: usize,
+    /// Independent coordinates of the model: position, measured velocity,
+    /// the velocity C multiplies, desired velocity and acceleration (nq).
+    q: DVector<f64>,
+    qd: DVector<f64>,
+    qd_ref: DVector<f64>,
+    pub(crate) qd_des: DVector<f64>,
+    pub(crate) qdd_des: DVector<f64>,
+    /// Initial actuated pose (na).
+    pub(crate) q0_a: DVector<f64>,
+    kp: DVector<f64>,
+    Kd: DMatrix<f64>,
+    H_aa: DMatrix<f64>,
+    L_aa: DMatrix<f64>,
+    dd: DoubleDiagonalization,
+    H_bc: DMatrix<f64>,
+    pub(crate) pinv: CouplingInverse,
+    t_b: DVector<f64>,
+    /// The base rows the compensation nulls (indices into the base coordinates).
+    rows: Vec<usize>,
+    /// The other base rows (free coordinates, eliminated: see
+    /// [`Tick::coupling_inverse`]), H_FF, its Cholesky factor, one scratch column.
+    free: Vec<usize>,
+    H_ff: DMatrix<f64>,
+    L_ff: DMatrix<f64>,
+    y_f: DVector<f64>,
+    e: DVector<f64>,
+    ed: DVector<f64>,
+    qdd_a: DVector<f64>,
+    // What this tick has computed.
+    dynamics: Option<VelocityTerm>,
+    coupling: bool,
+    gains: bool,
+}
+
+impl Workspace {
+    pub(crate) fn new(model: Arc<Model>, partition: Partition, config: ControllerConfig) -> Workspace {
+        let rows = super::config::nulled_rows(&model, &config);
+        let free: Vec<usize> = (0..model.nb()).filter(|k| !rows.contains(k)).collect();
+        let (nb, nq) = (model.nb(), model.nq());
+        let na = nq - nb;
+        let nc = partition.c.len();
+        let mut Kd = DMatrix::zeros(na, na);
+        if let KdPolicy::Constant { kd } = &config.kd {
+            for (i, &k) in kd.iter().enumerate() {
+                Kd[(i, i)] = k;
+            }
+        }
+        Workspace {
+            data: Data::new(&model),
+            nb,
+            na,
+            q: DVector::zeros(nq),
+            qd: DVector::zeros(nq),
+            qd_ref: DVector::zeros(nq),
+            qd_des: DVector::zeros(nq),
+            qdd_des: DVector::zeros(nq),
+            q0_a: DVector::zeros(na),
+            kp: DVector::from_column_slice(&config.kp),
+            Kd,
+            H_aa: DMatrix::zeros(na, na),
+            L_aa: DMatrix::zeros(na, na),
+            dd: DoubleDiagonalization::new(na),
+            H_bc: DMatrix::zeros(rows.len(), nc),
+            pinv: CouplingInverse::new(rows.len()),
+            t_b: DVector::zeros(rows.len()),
+            H_ff: DMatrix::zeros(free.len(), free.len()),
+            L_ff: DMatrix::zeros(free.len(), free.len()),
+            y_f: DVector::zeros(free.len()),
+            rows,
+            free,
+            e: DVector::zeros(na),
+            ed: DVector::zeros(na),
+            qdd_a: DVector::zeros(na),
+            dynamics: None,
+            coupling: false,
+            gains: false,
+            model,
+            partition,
+            config,
+        }
+    }
+
+    /// Forget the warm start of the gains (a new run).
+    pub(crate) fn reset(&mut self, q_a: &[f64]) {
+        self.q0_a.copy_from_slice(q_a);
+        self.dd.reset();
+    }
+
+    /// The model state [Δξ; q], [ν_b; q̇] and the desired state of the driven
+    /// and held joints: q̇ᵈ = [0; q̇_rᵈ; 0; 0], q_aᵈ = the initial pose with
+    /// q_rᵈ, q̈ᵈ = [0; q̈_rᵈ; 0; 0]. The law may set the compensating part.
+    pub(crate) fn begin(&mut self, m: &Measured, r: &Reference, out: &mut Output) {
+        let (nb, na) = (self.nb, self.na);
+        let measured_base = self.config.base_state == BaseState::Measured;
+        for i in 0..nb {
+            self.q[i] = if measured_base { m.base_q[i] } else { 0.0 };
+            self.qd[i] = if measured_base { m.base_qd[i] } else { 0.0 };
+        }
+        self.q.rows_mut(nb, na).copy_from_slice(m.q);
+        self.qd.rows_mut(nb, na).copy_from_slice(m.qd);
+        self.qd_des.fill(0.0);
+        for (j, &i) in self.partition.r.iter().enumerate() {
+            self.qd_des[i] = r.qd_r[j];
+        }
+        out.q_des.copy_from(&self.q0_a);
+        for (j, &i) in self.partition.r.iter().enumerate() {
+            out.q_des[i - nb] = r.q_r[j];
+        }
+        self.qdd_des.fill(0.0);
+        for (j, &i) in self.partition.r.iter().enumerate() {
+            self.qdd_des[i] = r.qdd_r[j];
+        }
+        out.diagnostics.qdd_c.fill(0.0);
+        out.tau_ff.fill(0.0);
+        out.tau_fb.fill(0.0);
+        self.dynamics = None;
+        self.coupling = false;
+        self.gains = false;
+    }
+}
+
+/// One tick's context: the measured state, the driven reference, the output
+/// being filled, and the steps (methods) a law is made of.
+pub struct Tick<'a> {
+    pub(crate) ws: &'a mut Workspace,
+    /// Simulation (or controller) time, s.
+    pub t: f64,
+    pub measured: Measured<'a>,
+    pub reference: Reference<'a>,
+    /// The output being filled: a law writes `tau_ff` and `tau_fb` (and may
+    /// set the compensating entries of `q_des` with [`Tick::set_compensating_desired`]).
+    pub out: &'a mut Output,
+}
+
+/// The dynamics of the current tick, independent coordinates.
+pub struct Dynamics<'a> {
+    pub H: &'a DMatrix<f64>,
+    pub c: &'a DVector<f64>,
+    pub g: &'a DVector<f64>,
+}
+
+/// What the feedback routing of `rns_feedback` reads and writes (disjoint borrows).
+pub struct FeedbackParts<'a> {
+    pub partition: &'a Partition,
+    pub H: &'a DMatrix<f64>,
+    pub L_aa: &'a DMatrix<f64>,
+    pub H_bc: &'a DMatrix<f64>,
+    pub e: &'a DVector<f64>,
+    pub ed: &'a DVector<f64>,
+    pub pinv: &'a mut CouplingInverse,
+    pub tau_fb: &'a mut DVector<f64>,
+}
+
+fn runtime(t: f64, message: String) -> ControlError {
+    ControlError::Runtime { t, message }
+}
+
+impl Tick<'_> {
+    pub fn model(&self) -> &Model {
+        &self.ws.model
+    }
+    pub fn partition(&self) -> &Partition {
+        &self.ws.partition
+    }
+    /// The options every law shares.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.ws.config
+    }
+    /// The initial actuated pose (the regulation target of c and o).
+    pub fn initial_pose(&self) -> &DVector<f64> {
+        &self.ws.q0_a
+    }
+    /// The desired accelerations q̈ᵈ (independent coordinates, base first):
+    /// q̈_rᵈ from the reference, q̈_cᵈ after [`Tick::rns_acceleration`].
+    pub fn qdd_des(&mut self) -> &mut DVector<f64> {
+        &mut self.ws.qdd_des
+    }
+
+    /// The compensating subsystem's desired position and velocity (compensating
+    /// order), e.g. an integrated reference; call before [`Tick::dynamics`].
+    pub fn set_compensating_desired(&mut self, q_c: &DVector<f64>, qd_c: &DVector<f64>) {
+        let nb = self.ws.nb;
+        for (j, &i) in self.ws.partition.c.iter().enumerate() {
+            self.ws.qd_des[i] = qd_c[j];
+            self.out.q_des[i - nb] = q_c[j];
+        }
+    }
+
+    /// H(q), c = C(q, q̇) q̇_ref and g(q) with q̇_ref the desired (`Desired`)
+    /// or measured (`Measured`) velocity. Computed once per tick: asking
+    /// again with another velocity reference is an error.
+    pub fn dynamics(&mut self, v: VelocityTerm) -> Result<Dynamics<'_>, ControlError> {
+        match self.ws.dynamics {
+            Some(done) if done != v => {
+                return Err(runtime(
+                    self.t,
+                    format!("the dynamics of this tick were computed with {done:?} velocities"),
+                ))
+            }
+            Some(_) => {}
+            None => {
+                let ws = &mut *self.ws;
+                match v {
+                    VelocityTerm::Measured => ws.qd_ref.copy_from(&ws.qd),
+                    VelocityTerm::Desired => ws.qd_ref.copy_from(&ws.qd_des),
+                }
+                dynamics_independent(&ws.model, &mut ws.data, ws.q.as_slice(), ws.qd.as_slice(), ws.qd_ref.as_slice());
+                ws.dynamics = Some(v);
+            }
+        }
+        let d = &self.ws.data;
+        Ok(Dynamics { H: &d.H_ind, c: &d.c_ind, g: &d.g_ind })
+    }
+
+    /// The dynamics of this tick, computed with the configured velocity term
+    /// if no law asked for them yet.
+    fn ensure_dynamics(&mut self) -> Result<(), ControlError> {
+        let v = self.ws.dynamics.unwrap_or(self.ws.config.velocity_term);
+        self.dynamics(v).map(|_| ())
+    }
+
+    /// H_bc⁺ and its conditioning (σ_min, damping). With a subset N of the
+    /// base rows nulled, the other base coordinates F move freely (no
+    /// spring: a free-floating base), ν̇_F = −H_FF⁻¹(H_FN ν̇_N + H_Fa q̈_a + c_F);
+    /// substituted into rows N, the reaction on N is the Schur complement
+    /// Ĥ_Nx = H_Nx − H_NF H_FF⁻¹ H_Fx, ĉ_N = c_N − H_NF H_FF⁻¹ c_F. Nulling it
+    /// keeps ν̇_N = 0 (e.g. the attitude, with the position free).
+    pub fn coupling_inverse(&mut self) -> Result<&CouplingInverse, ControlError> {
+        if !self.ws.coupling {
+            self.ensure_dynamics()?;
+            let t = self.t;
+            let ws = &mut *self.ws;
+            let H = &ws.data.H_ind;
+            for (a, &bi) in ws.rows.iter().enumerate() {
+                for (j, &ci) in ws.partition.c.iter().enumerate() {
+                    ws.H_bc[(a, j)] = H[(bi, ci)];
+                }
+            }
+            if !ws.free.is_empty() {
+                for (a, &fa) in ws.free.iter().enumerate() {
+                    for (b, &fb) in ws.free.iter().enumerate() {
+                        ws.H_ff[(a, b)] = H[(fa, fb)];
+                    }
+                }
+                if let Err(pivot) = cholesky::factor(&ws.H_ff, &mut ws.L_ff) {
+                    return Err(runtime(t, format!("H_FF of the free base coordinates is singular (pivot {pivot})")));
+                }
+                for (j, &ci) in ws.partition.c.iter().enumerate() {
+                    let H_bc = &mut ws.H_bc;
+                    schur_column(
+                        H,
+                        &ws.free,
+                        &ws.rows,
+                        &ws.L_ff,
+                        &mut ws.y_f,
+                        |f| H[(f, ci)],
+                        |a, v| H_bc[(a, j)] -= v,
+                    );
+                }
+            }
+            ws.pinv.update(&ws.H_bc, ws.config.sigma_threshold);
+            ws.coupling = true;
+        }
+        Ok(&self.ws.pinv)
+    }
+
+    /// Eq. (10): q̈_cᵈ = −H_bc⁺ (H_br q̈_rᵈ + c_b), into `qdd_des` and the
+    /// diagnostics. Free (eliminated) base coordinates do accelerate,
+    /// ν̇_F = −H_FF⁻¹(H_Fa q̈ᵈ_a + c_F), and that goes into `qdd_des` too, so
+    /// the feedforward commands the accelerations the free-floating system performs.
+    pub fn rns_acceleration(&mut self) -> Result<(), ControlError> {
+        self.coupling_inverse()?;
+        let ws = &mut *self.ws;
+        let (nb, na) = (ws.nb, ws.na);
+        let (H, c) = (&ws.data.H_ind, &ws.data.c_ind);
+        let part = &ws.partition;
+        let qdd_r = self.reference.qdd_r;
+        for (a, &bi) in ws.rows.iter().enumerate() {
+            let mut s = c[bi];
+            for (j, &i) in part.r.iter().enumerate() {
+                s += H[(bi, i)] * qdd_r[j];
+            }
+            ws.t_b[a] = s;
+        }
+        let eliminate = !ws.free.is_empty();
+        if eliminate {
+            // The same elimination for H_br q̈_r + c_b, as one column.
+            let col = |f: usize| c[f] + part.r.iter().enumerate().map(|(j, &i)| H[(f, i)] * qdd_r[j]).sum::<f64>();
+            let t_b = &mut ws.t_b;
+            schur_column(H, &ws.free, &ws.rows, &ws.L_ff, &mut ws.y_f, col, |a, v| t_b[a] -= v);
+        }
+        let qdd_c = &mut self.out.diagnostics.qdd_c;
+        ws.pinv.apply(&ws.H_bc, &ws.t_b, qdd_c);
+        qdd_c.neg_mut();
+        for (j, &i) in part.c.iter().enumerate() {
+            ws.qdd_des[i] = qdd_c[j];
+        }
+        if eliminate {
+            for (k, &f) in ws.free.iter().enumerate() {
+                let mut s = c[f];
+                for j in nb..(nb + na) {
+                    s += H[(f, j)] * ws.qdd_des[j];
+                }
+                ws.y_f[k] = s;
+            }
+            cholesky::solve(&ws.L_ff, &mut ws.y_f);
+            for (k, &f) in ws.free.iter().enumerate() {
+                ws.qdd_des[f] = -ws.y_f[k];
+            }
+        }
+        Ok(())
+    }
+
+    /// Eq. (11), actuated rows (= eqs. (13), (14)): τ_ff = [H q̈ᵈ + c + g]_a,
+    /// into `out.tau_ff` (the base columns of q̈ᵈ are zero unless free base
+    /// coordinates were eliminated).
+    pub fn feedforward(&mut self) -> Result<(), ControlError> {
+        self.ensure_dynamics()?;
+        let ws = &*self.ws;
+        let (nb, na) = (ws.nb, ws.na);
+        let (H, c, g) = (&ws.data.H_ind, &ws.data.c_ind, &ws.data.g_ind);
+        for k in 0..na {
+            let i = nb + k;
+            let mut s = c[i] + g[i];
+            for j in 0..(nb + na) {
+                s += H[(i, j)] * ws.qdd_des[j];
+            }
+            self.out.tau_ff[k] = s;
+        }
+        Ok(())
+    }
+
+    /// K_d (constant, or by double diagonalisation of (H_aa, K_p)) and the
+    /// Cholesky factor of H_aa (for the diagnostics and `rns_feedback`).
+    pub fn gains(&mut self) -> Result<(&DVector<f64>, &DMatrix<f64>), ControlError> {
+        if !self.ws.gains {
+            self.ensure_dynamics()?;
+            let ws = &mut *self.ws;
+            let (nb, na) = (ws.nb, ws.na);
+            let H = &ws.data.H_ind;
+            for a in 0..na {
+                for b in 0..na {
+                    ws.H_aa[(a, b)] = H[(nb + a, nb + b)];
+                }
+            }
+            let pd = match ws.config.kd {
+                KdPolicy::Constant { .. } => cholesky::factor(&ws.H_aa, &mut ws.L_aa),
+                KdPolicy::DoubleDiagonalization { zeta } => {
+                    let r = ws.dd.compute(&ws.H_aa, &ws.kp, zeta, &mut ws.Kd);
+                    ws.L_aa.copy_from(&ws.dd.L);
+                    r
+                }
+            };
+            if let Err(pivot) = pd {
+                return Err(runtime(self.t, format!("H_aa is not positive definite (Cholesky pivot {pivot})")));
+            }
+            ws.gains = true;
+        }
+        Ok((&self.ws.kp, &self.ws.Kd))
+    }
+
+    /// τ_PD = −K_d ė − K_p e with e = q_a − q_aᵈ, ė = q̇_a − q̇_aᵈ, into `out.tau_fb`.
+    pub fn pd(&mut self) -> Result<(), ControlError> {
+        self.gains()?;
+        let ws = &mut *self.ws;
+        let (nb, na) = (ws.nb, ws.na);
+        for k in 0..na {
+            ws.e[k] = self.measured.q[k] - self.out.q_des[k];
+            ws.ed[k] = self.measured.qd[k] - ws.qd_des[nb + k];
+        }
+        for k in 0..na {
+            let mut s = -ws.kp[k] * ws.e[k];
+            for j in 0..na {
+                s -= ws.Kd[(k, j)] * ws.ed[j];
+            }
+            self.out.tau_fb[k] = s;
+        }
+        Ok(())
+    }
+
+    /// The quantities the feedback routing of `rns_feedback` works on, after
+    /// [`Tick::pd`] and [`Tick::coupling_inverse`].
+    pub fn feedback_parts(&mut self) -> Result<FeedbackParts<'_>, ControlError> {
+        self.coupling_inverse()?;
+        self.gains()?;
+        let ws = &mut *self.ws;
+        Ok(FeedbackParts {
+            partition: &ws.partition,
+            H: &ws.data.H_ind,
+            L_aa: &ws.L_aa,
+            H_bc: &ws.H_bc,
+            e: &ws.e,
+            ed: &ws.ed,
+            pinv: &mut ws.pinv,
+            tau_fb: &mut self.out.tau_fb,
+        })
+    }
+
+    /// After the law: τ = τ_ff + τ_fb; the predicted base reaction with the
+    /// base held, q̈*_a = q̈ᵈ_a + H_aa⁻¹ τ_fb; the conditioning of H_bc (for
+    /// every law: the monitor the paper asks for); a non-finite τ is an error.
+    pub(crate) fn finish(&mut self) -> Result<(), ControlError> {
+        self.coupling_inverse()?;
+        self.gains()?;
+        let ws = &mut *self.ws;
+        let (nb, na) = (ws.nb, ws.na);
+        let out = &mut *self.out;
+        for k in 0..na {
+            out.tau[k] = out.tau_ff[k] + out.tau_fb[k];
+        }
+        ws.qdd_a.copy_from(&out.tau_fb);
+        cholesky::solve(&ws.L_aa, &mut ws.qdd_a);
+        let (H, c) = (&ws.data.H_ind, &ws.data.c_ind);
+        let d = &mut out.diagnostics;
+        for bi in 0..nb {
+            let mut ff = c[bi];
+            let mut fb = 0.0;
+            for k in 0..na {
+                ff += H[(bi, nb + k)] * ws.qdd_des[nb + k];
+                fb += H[(bi, nb + k)] * ws.qdd_a[k];
+            }
+            d.base_reaction_ff[bi] = ff;
+            d.predicted_base_reaction[bi] = ff + fb;
+        }
+        d.sigma_min = ws.pinv.sigma_min;
+        d.sigma_max = ws.pinv.sigma_max;
+        d.condition = ws.pinv.condition;
+        d.damped = ws.pinv.damped;
+        out.qd_des.copy_from(&ws.qd_des.rows(nb, na));
+        if let Some(k) = out.tau.iter().position(|x| !x.is_finite()) {
+            return Err(runtime(self.t, format!("tau[{k}] is not finite")));
+        }
+        Ok(())
+    }
+}
+
+/// For one column x: y = H_FF⁻¹ x_F (x_F from `col`), then `sub(a, (H_NF y)_a)`
+/// for each nulled row a. Allocation-free.
+fn schur_column(
+    H: &DMatrix<f64>,
+    free: &[usize],
+    rows: &[usize],
+    L_ff: &DMatrix<f64>,
+    y: &mut DVector<f64>,
+    col: impl Fn(usize) -> f64,
+    mut sub: impl FnMut(usize, f64),
+) {
+    for (k, &f) in free.iter().enumerate() {
+        y[k] = col(f);
+    }
+    cholesky::solve(L_ff, y);
+    for (a, &n) in rows.iter().enumerate() {
+        let mut v = 0.0;
+        for (k, &f) in free.iter().enumerate() {
+            v += H[(n, f)] * y[k];
+        }
+        sub(a, v);
+    }
+}

@@ -1,0 +1,53 @@
+//! Where robot variants are found: the one resolver of robot names and
+//! paths, used by specs (relative to the spec file) and by the command line
+//! (relative to the working directory).
+
+use std::path::{Path, PathBuf};
+
+/// A robot name (`justin` → the nearest `models/justin.toml` in `dir` or a
+/// folder above it) or a path to a variant file (relative to `dir`).
+pub fn resolve(dir: &Path, robot: &str) -> PathBuf {
+    let p = Path::new(robot);
+    if p.extension().is_some() || p.components().count() > 1 {
+        return dir.join(p);
+    }
+    let start = absolute(dir);
+    let mut cur = Some(start.as_path());
+    while let Some(d) = cur {
+        let cand = d.join("models").join(format!("{robot}.toml"));
+        if cand.exists() {
+            return cand;
+        }
+        cur = d.parent();
+    }
+    dir.join("models").join(format!("{robot}.toml"))
+}
+
+/// The variant names in the nearest `models/` folder at or above `dir`.
+pub fn known(dir: &Path) -> Vec<String> {
+    let start = absolute(dir);
+    let mut cur = Some(start.as_path());
+    while let Some(d) = cur {
+        if let Ok(rd) = std::fs::read_dir(d.join("models")) {
+            let mut v: Vec<String> = rd
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                .filter_map(|p| p.file_stem().and_then(|s| s.to_str()).map(str::to_string))
+                .collect();
+            v.sort();
+            return v;
+        }
+        cur = d.parent();
+    }
+    Vec::new()
+}
+
+fn absolute(dir: &Path) -> PathBuf {
+    let d = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    d.canonicalize().unwrap_or_else(|_| d.to_path_buf())
+}
+
+/// The folder a spec's relative paths start from.
+pub fn spec_dir(spec_file: &Path) -> &Path {
+    spec_file.parent().unwrap_or(Path::new("."))
+}

@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use rns_controller::control::{
+use rns_controller::control::{KdFrom, 
     BaseState, CompensatingReference, Controller, KdPolicy, Measured, Reference, VelocityTerm,
 };
 
@@ -31,7 +31,7 @@ fn tick_does_not_allocate_after_the_first_call() {
             ] {
                 let mut cfg = justin_config(&m, mode, &["right_arm"], &["torso", "left_arm"]);
                 if dd {
-                    cfg.kd = KdPolicy::DoubleDiagonalization { zeta: 0.7 };
+                    cfg.kd = KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled };
                 }
                 cfg.velocity_term = vt;
                 cfg.compensating_reference = cr;

@@ -9,7 +9,7 @@ mod common;
 
 use common::*;
 use nalgebra::DVector;
-use rns_controller::control::{Controller, ControllerConfig, KdPolicy, Measured, Reference, VelocityTerm};
+use rns_controller::control::{KdFrom, Controller, ControllerConfig, KdPolicy, Measured, Reference, VelocityTerm};
 use rns_controller::coupling::{forward_dynamics_independent, gravity_independent};
 use rns_controller::partition::{Partition, Set};
 use rns_controller::{Data, Model};
@@ -41,7 +41,7 @@ fn feedback_through_the_rns_causes_no_base_reaction() {
     for (mode, omega) in [("rns", 0.0), ("rns_feedback", 0.0), ("rns_feedback", 2.0)] {
         for kd in [
             KdPolicy::Constant { kd: justin_kp(&m).iter().map(|k| 0.1 * k).collect() },
-            KdPolicy::DoubleDiagonalization { zeta: 0.7 },
+            KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled },
         ] {
             let mut cfg = justin_config(&m, mode, DRIVEN, COMP);
             cfg.kd = kd;
@@ -172,7 +172,7 @@ fn closed_loop_trade_off_on_the_own_model() {
     let m = justin();
     let base = |mode: &str, vt: VelocityTerm, omega: f64, km: f64| {
         let mut c = justin_config(&m, mode, DRIVEN, &["torso", "left_arm"]);
-        c.kd = KdPolicy::DoubleDiagonalization { zeta: 0.7 };
+        c.kd = KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled };
         c.velocity_term = vt;
         if mode == "rns_feedback" {
             c.params = feedback_params(omega, km);

@@ -247,3 +247,48 @@ fn singular_H_bc_is_detected_and_damped_not_inverted() {
     println!("justin left_arm: sigma_min {:.4}, condition {:.2}", out.diagnostics.sigma_min, out.diagnostics.condition);
     assert!(!out.diagnostics.damped && out.diagnostics.sigma_min > 0.1);
 }
+
+/// The weighted pseudo-inverse: H_bc q̈_c still cancels the reaction, and
+/// q̈_c is W⁻¹ H_bcᵀ (H_bc W⁻¹ H_bcᵀ)⁻¹ (−H_br q̈_r − c_b), computed here with
+/// nalgebra's dense inverse independently of the controller's factorisations.
+#[test]
+fn weighted_pseudo_inverses_still_cancel_the_reaction_and_minimise_their_norm() {
+    use rns_controller::control::PinvWeights;
+    let m = justin();
+    let nb = m.nb();
+    let q0 = m.pose("arms_extended").unwrap().clone();
+    let q_a0: Vec<f64> = q0.as_slice()[nb..].to_vec();
+    let r_idx = actuated_of(&m, DRIVEN);
+    let q_r: Vec<f64> = r_idx.iter().map(|&k| q_a0[k]).collect();
+    let (_, qd_r, qdd_r) = reference(&q_r, false);
+    let comp = ["torso", "left_arm"];
+    let p = Partition::new(&m, DRIVEN, &comp).unwrap();
+    let H = H_of(&m, &q0);
+    let H_bc = p.block(&H, Set::B, Set::C);
+    let rhs = -(p.block(&H, Set::B, Set::R) * DVector::from_column_slice(&qdd_r));
+    let nc = p.c.len();
+    let kp = justin_kp(&m);
+    let diag: Vec<f64> = (0..nc).map(|j| 1.0 + j as f64).collect();
+    for (weights, W) in [
+        (PinvWeights::Identity, DMatrix::identity(nc, nc)),
+        (PinvWeights::Kp, DMatrix::from_diagonal(&DVector::from_iterator(nc, p.c.iter().map(|&i| kp[i - nb])))),
+        (PinvWeights::Inertia, p.block(&H, Set::C, Set::C)),
+        (PinvWeights::Diagonal(diag.clone()), DMatrix::from_diagonal(&DVector::from_column_slice(&diag))),
+    ] {
+        let mut cfg = justin_config(&m, "rns", DRIVEN, &comp);
+        cfg.pinv_weights = weights.clone();
+        let mut ctl = Controller::new(m.clone(), cfg).unwrap();
+        let z = vec![0.0; q_a0.len()];
+        let meas = Measured { q: &q_a0, qd: &z, base_q: &[0.0; 2], base_qd: &[0.0; 2] };
+        ctl.reset(&meas);
+        let out = ctl.tick(0.0, &meas, &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r }).unwrap();
+        let Wi = W.clone().try_inverse().unwrap();
+        let expected = &Wi * H_bc.transpose() * (&H_bc * &Wi * H_bc.transpose()).try_inverse().unwrap() * &rhs;
+        let err = (&out.diagnostics.qdd_c - &expected).amax() / expected.amax();
+        let reaction = held_base_reaction(&m, &q0, &z, &out.tau);
+        println!("{weights:?}: |q̈_c − formula|/|q̈_c| {err:.1e}, base reaction {:.1e} Nm", reaction.amax());
+        // measured 1e-15 .. 1e-13 relative; reactions ~1e-13 Nm
+        assert!(err < 1e-10, "{weights:?}: q̈_c off by {err:e}");
+        assert!(reaction.amax() < 1e-9, "{weights:?}: reaction {:e}", reaction.amax());
+    }
+}

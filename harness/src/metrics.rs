@@ -1,6 +1,23 @@
 //! Metrics: pure functions of a trace, named `<signal>.<statistic>[.<phase>]`
-//! (no phase = `all`). Samples with a ≤ t ≤ b belong to the phase [a, b].
-//! The statistics are [`Statistic`].
+//! (no phase = `all`). The statistics are [`Statistic`].
+//!
+//! **Phases are half-open**, `[a, b)`: a sample at t belongs to the phase
+//! when a ≤ t < b, so a sample on a boundary counts in one phase only. A
+//! phase that ends at the end of the run is closed, `[a, end]` (the last
+//! sample belongs to it), and so is `all`. A *settled* value is a plain
+//! statistic over a trailing window, e.g. `peak_abs` over
+//! `settled = ["end-0.5", "end"]`: the largest |x| over the last 0.5 s, not
+//! the value at one instant.
+//!
+//! **Damping.** `zero_crossings` and `damping_ratio` work on the deviation
+//! d = x − x_ref from the window's final level x_ref (the mean of its last
+//! 10 % of samples), with a deadband of 2 % of max |d| so that round-off and
+//! the final creep do not count: `zero_crossings` counts the changes between
+//! d > band and d < −band; `damping_ratio` estimates ζ from the logarithmic
+//! decrement of the successive half-cycle extrema A_k of d (δ = 2·mean
+//! ln(A_k / A_{k+1}), ζ = δ / √(4π² + δ²)); with fewer than two extrema the
+//! response does not oscillate and the statistic is 1 (critically damped or
+//! overdamped). Under-damped versus over-damped is then a measurable claim.
 
 use std::fmt;
 use std::str::FromStr;
@@ -24,10 +41,14 @@ pub enum Statistic {
     /// The time from the end of the motion until the signal stays within
     /// [`SETTLING_BAND`] of its largest excursion from its final value (no phase).
     SettlingTime,
+    /// Sign changes of the deviation from the final level (module doc).
+    ZeroCrossings,
+    /// ζ from the logarithmic decrement of the deviation's extrema; 1 when it does not oscillate.
+    DampingRatio,
 }
 
 impl Statistic {
-    pub const ALL: [Statistic; 8] = [
+    pub const ALL: [Statistic; 10] = [
         Statistic::PeakAbs,
         Statistic::Rms,
         Statistic::Max,
@@ -36,6 +57,8 @@ impl Statistic {
         Statistic::Final,
         Statistic::PeakToPeak,
         Statistic::SettlingTime,
+        Statistic::ZeroCrossings,
+        Statistic::DampingRatio,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -48,6 +71,8 @@ impl Statistic {
             Statistic::Final => "final",
             Statistic::PeakToPeak => "peak_to_peak",
             Statistic::SettlingTime => "settling_time",
+            Statistic::ZeroCrossings => "zero_crossings",
+            Statistic::DampingRatio => "damping_ratio",
         }
     }
 
@@ -112,20 +137,46 @@ impl Metric {
     }
 }
 
+/// One named window of a run, s.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Window {
+    pub name: String,
+    pub start: f64,
+    pub end: f64,
+    /// Whether the end belongs to the window (it ends at the end of the run).
+    pub closed: bool,
+}
+
+impl Window {
+    /// `[start, end)`, or `[start, end]` when the window reaches `duration`.
+    pub fn new(name: impl Into<String>, start: f64, end: f64, duration: f64) -> Window {
+        let closed = end >= duration - 1e-9 * duration.abs().max(1.0);
+        Window { name: name.into(), start, end, closed }
+    }
+
+    /// Whether a sample at `t` belongs to the window. Half a nanosecond of
+    /// slack so that boundaries on tick times are decided by the tick, not by
+    /// the rounding of `k · period`.
+    pub fn contains(&self, t: f64) -> bool {
+        let eps = 1e-9 * self.end.abs().max(1.0);
+        t >= self.start - eps && (t < self.end - eps || (self.closed && t <= self.end + eps))
+    }
+}
+
 /// Named phase windows of a scenario (including `all`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Phases {
-    pub windows: Vec<(String, f64, f64)>,
+    pub windows: Vec<Window>,
     /// End of the motion (settling time reference), s.
     pub motion_end: f64,
 }
 
 impl Phases {
-    pub fn get(&self, name: &str) -> Option<(f64, f64)> {
-        self.windows.iter().find(|(n, _, _)| n == name).map(|(_, a, b)| (*a, *b))
+    pub fn get(&self, name: &str) -> Option<&Window> {
+        self.windows.iter().find(|w| w.name == name)
     }
     pub fn names(&self) -> impl Iterator<Item = &str> {
-        self.windows.iter().map(|(n, _, _)| n.as_str())
+        self.windows.iter().map(|w| w.name.as_str())
     }
 }
 
@@ -137,30 +188,72 @@ pub fn evaluate(trace: &Trace, phases: &Phases, m: &Metric) -> Option<f64> {
     if m.statistic == Statistic::SettlingTime {
         return settling_time(t, x, phases.motion_end);
     }
-    let (a, b) = phases.get(&m.phase)?;
-    // Half a tick of slack so that windows on tick boundaries include them despite rounding.
-    let eps = 1e-9 * b.abs().max(1.0);
-    let w: Vec<f64> = t.iter().zip(x).filter(|(ti, _)| **ti >= a - eps && **ti <= b + eps).map(|(_, v)| *v).collect();
-    if w.is_empty() {
+    let window = phases.get(&m.phase)?;
+    let w: Vec<f64> = t.iter().zip(x).filter(|(ti, _)| window.contains(**ti)).map(|(_, v)| *v).collect();
+    if w.is_empty() || w.iter().any(|v| !v.is_finite()) {
         return None;
     }
+    let v = statistic(m.statistic, &w)?;
+    v.is_finite().then_some(v)
+}
+
+/// A statistic of the samples of one window (in time order, all finite).
+pub fn statistic(s: Statistic, w: &[f64]) -> Option<f64> {
     let n = w.len() as f64;
-    let v = match m.statistic {
+    let max = || w.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let min = || w.iter().cloned().fold(f64::INFINITY, f64::min);
+    Some(match s {
         Statistic::PeakAbs => w.iter().fold(0.0f64, |acc, v| acc.max(v.abs())),
         Statistic::Rms => (w.iter().map(|v| v * v).sum::<f64>() / n).sqrt(),
-        Statistic::Max => w.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-        Statistic::Min => w.iter().cloned().fold(f64::INFINITY, f64::min),
+        Statistic::Max => max(),
+        Statistic::Min => min(),
         Statistic::Mean => w.iter().sum::<f64>() / n,
         Statistic::Final => *w.last()?,
-        Statistic::PeakToPeak => {
-            w.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - w.iter().cloned().fold(f64::INFINITY, f64::min)
-        }
+        Statistic::PeakToPeak => max() - min(),
+        Statistic::ZeroCrossings => half_cycles(w).len().saturating_sub(1) as f64,
+        Statistic::DampingRatio => damping_ratio(&half_cycles(w)),
         Statistic::SettlingTime => return None,
-    };
-    if w.iter().any(|v| !v.is_finite()) {
-        return None;
+    })
+}
+
+/// The extrema |d| of the half-cycles of d = x − x_ref outside the deadband
+/// (module doc), in time order.
+fn half_cycles(w: &[f64]) -> Vec<f64> {
+    let tail = (w.len() / 10).max(1);
+    let x_ref = w[w.len() - tail..].iter().sum::<f64>() / tail as f64;
+    let band = 0.02 * w.iter().fold(0.0f64, |m, x| m.max((x - x_ref).abs()));
+    if band == 0.0 {
+        return Vec::new();
     }
-    v.is_finite().then_some(v)
+    let mut extrema: Vec<f64> = Vec::new();
+    let mut sign = 0.0;
+    for x in w {
+        let d = x - x_ref;
+        if d.abs() <= band {
+            continue;
+        }
+        if d.signum() != sign {
+            sign = d.signum();
+            extrema.push(d.abs());
+        } else if let Some(last) = extrema.last_mut() {
+            *last = last.max(d.abs());
+        }
+    }
+    extrema
+}
+
+/// ζ from the logarithmic decrement of successive half-cycle extrema.
+fn damping_ratio(extrema: &[f64]) -> f64 {
+    if extrema.len() < 2 {
+        return 1.0;
+    }
+    let pairs = extrema.windows(2).map(|p| (p[0] / p[1]).ln());
+    let delta_half = pairs.sum::<f64>() / (extrema.len() - 1) as f64;
+    let delta = 2.0 * delta_half;
+    if delta <= 0.0 {
+        return 0.0;
+    }
+    delta / (4.0 * std::f64::consts::PI.powi(2) + delta * delta).sqrt()
 }
 
 fn settling_time(t: &[f64], x: &[f64], motion_end: f64) -> Option<f64> {
@@ -189,7 +282,10 @@ mod tests {
             let t = k as f64 * 0.1;
             tr.push(t, &[if k <= 5 { k as f64 } else { -(k as f64) }]);
         }
-        let ph = Phases { windows: vec![("all".into(), 0.0, 1.0), ("first".into(), 0.0, 0.3)], motion_end: 0.5 };
+        let ph = Phases {
+            windows: vec![Window::new("all", 0.0, 1.0, 1.0), Window::new("first", 0.0, 0.3, 1.0), Window::new("last", 0.3, 1.0, 1.0)],
+            motion_end: 0.5,
+        };
         (tr, ph)
     }
 
@@ -198,10 +294,13 @@ mod tests {
         let (tr, ph) = trace();
         let ev = |n: &str| evaluate(&tr, &ph, &Metric::parse(n).unwrap());
         assert_eq!(ev("x.peak_abs.all"), Some(10.0));
-        assert_eq!(ev("x.max.first"), Some(3.0));
+        // Half-open: the sample at 0.3 s belongs to `last`, not to `first`.
+        assert_eq!(ev("x.max.first"), Some(2.0));
+        assert_eq!(ev("x.min.last"), Some(-10.0));
+        assert_eq!(ev("x.peak_abs.last"), Some(10.0));
         assert_eq!(ev("x.final"), Some(-10.0));
-        assert_eq!(ev("x.mean.first"), Some(1.5));
-        assert_eq!(ev("x.rms.first"), Some((14.0f64 / 4.0).sqrt()));
+        assert_eq!(ev("x.mean.first"), Some(1.0));
+        assert_eq!(ev("x.rms.first"), Some((5.0f64 / 3.0).sqrt()));
         assert_eq!(ev("x.peak_to_peak.all"), Some(15.0));
         assert_eq!(ev("x.min.nowhere"), None);
         assert_eq!(ev("y.min.all"), None);
@@ -211,5 +310,24 @@ mod tests {
         assert!(Metric::parse("x.settling_time.first").is_err());
         assert!(Metric::parse("x.bogus").is_err());
         assert!(Metric::parse("x").is_err());
+    }
+
+    /// A damped oscillation x = e^(−ζωt) cos(ω_d t) sampled finely: the
+    /// log-decrement estimate recovers ζ, and the crossings count its half-cycles.
+    #[test]
+    fn damping_statistics_recover_a_known_damping_ratio() {
+        for zeta in [0.05, 0.2, 0.5] {
+            let w = 2.0 * std::f64::consts::PI;
+            let wd = w * (1.0 - zeta * zeta).sqrt();
+            let x: Vec<f64> = (0..20000).map(|k| k as f64 * 1e-3).map(|t| (-zeta * w * t).exp() * (wd * t).cos()).collect();
+            let est = statistic(Statistic::DampingRatio, &x).unwrap();
+            // measured |est − ζ| < 2e-3 for these three (the deadband trims the last tiny cycles)
+            assert!((est - zeta).abs() < 0.01, "ζ {zeta}: estimated {est}");
+            assert!(statistic(Statistic::ZeroCrossings, &x).unwrap() >= 2.0);
+        }
+        // Over-damped: a monotonic creep does not oscillate.
+        let creep: Vec<f64> = (0..2000).map(|k| (-(k as f64) * 1e-3).exp()).collect();
+        assert_eq!(statistic(Statistic::ZeroCrossings, &creep), Some(0.0));
+        assert_eq!(statistic(Statistic::DampingRatio, &creep), Some(1.0));
     }
 }

@@ -51,6 +51,28 @@ pub fn load_all(files: &[PathBuf], sets: &[Set], registry: &Registry) -> Result<
     }
 }
 
+/// The claims in `claims_dir`, checked against every loaded scenario; each
+/// scenario is told which extra metrics the claims read from it.
+pub fn load_claims(claims_dir: &Path, scenarios: &mut [Scenario]) -> Result<Vec<crate::claims::Claims>, Vec<String>> {
+    let claims = crate::claims::load_dir(claims_dir).map_err(|e| vec![e])?;
+    let errs = crate::claims::Catalogue { scenarios } .check(&claims);
+    if !errs.is_empty() {
+        return Err(errs);
+    }
+    for (target, metric) in crate::claims::Catalogue::wanted(&claims) {
+        for sc in scenarios.iter_mut() {
+            let hit = match target.strip_suffix('@') {
+                Some(sweep) => sc.name.starts_with(&format!("{sweep}@")),
+                None => sc.name == target,
+            };
+            if hit && !sc.extra_metrics.contains(&metric) {
+                sc.extra_metrics.push(metric.clone());
+            }
+        }
+    }
+    Ok(claims)
+}
+
 /// Keep the cases whose name contains `filter`, then shard `k` of `n` (1-based):
 /// the i-th selected case (by sorted name) belongs to shard i mod n + 1.
 pub fn select(mut all: Vec<Scenario>, filter: Option<&str>, shard: Option<(usize, usize)>) -> Vec<Scenario> {
@@ -189,7 +211,7 @@ pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str) -> (Written, V
 /// Write matrix.md, results.json and junit.xml; returns the matrix.
 pub fn write_reports(results: &Results, out: &Path) -> Result<String, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let md = crate::report::matrix_md(results);
+    let md = crate::report::matrix_md(results) + &crate::report::claims_md(results);
     let w = |name: &str, text: &str| std::fs::write(out.join(name), text).map_err(|e| format!("{name}: {e}"));
     w("matrix.md", &md)?;
     w("results.json", &(serde_json::to_string_pretty(results).map_err(|e| e.to_string())? + "\n"))?;

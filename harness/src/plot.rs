@@ -135,11 +135,11 @@ pub fn svg(sc: &Scenario, runs: &[(&str, &Trace)]) -> Result<String, String> {
                 .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
                 .map_err(e)?;
             chart.configure_mesh().x_desc("t [s]").y_desc(p.unit).light_line_style(WHITE.mix(0.0)).draw().map_err(e)?;
-            for (phase, a, b) in &sc.phases.windows {
-                if phase == "all" {
+            for w in &sc.phases.windows {
+                if w.name == "all" {
                     continue;
                 }
-                for x in [*a, *b] {
+                for x in [w.start, w.end] {
                     chart
                         .draw_series(LineSeries::new(vec![(x, lo - pad), (x, hi + pad)], BLACK.mix(0.15)))
                         .map_err(e)?;

@@ -7,7 +7,11 @@
 //!       "golden": "match" | "drift" | "missing" | "not_checked",
 //!       "modes": { "<mode>": { "error": null | "…", "wall_s": f, "metrics": { "<metric>": f } } },
 //!       "criteria": [ { "name", "metric", "subject", "actual": f|null, "bound", "margin": f|null,
-//!                       "pass": bool, "reason"? } ] } ] }
+//!                       "pass": bool, "reason"? } ] } ],
+//!   "claims": [ { "name", "kind": "claim" | "requirement", "source", "reading"?, "reason",
+//!       "expected": verdict | null, "verdict": "reproduces" | "does_not_reproduce" | "partly" | null,
+//!       "margin": f|null, "status": "ok" | "changed" | "not_evaluated" | "error", "note"?,
+//!       "tests": [ { "label", "quantity", "value": f|null, "bound", "margin": f|null, "holds": bool } ] } ] }
 //! ```
 //! `merge` reads several `results.json` (shards) back with [`read_results`].
 
@@ -60,6 +64,9 @@ pub struct Results {
     pub git_revision: String,
     pub pass: bool,
     pub scenarios: Vec<ScenarioReport>,
+    /// Every claim and cross-scenario requirement (`specs/claims/`), evaluated.
+    #[serde(default)]
+    pub claims: Vec<crate::claims::ClaimReport>,
 }
 
 pub const SCHEMA: &str = "rns-results/1";
@@ -68,8 +75,15 @@ impl Results {
     pub fn new(git_revision: String, mut scenarios: Vec<ScenarioReport>) -> Results {
         scenarios.sort_by(|a, b| a.name.cmp(&b.name));
         let pass = scenarios.iter().all(|s| s.pass);
-        Results { schema: SCHEMA.into(), git_revision, pass, scenarios }
+        Results { schema: SCHEMA.into(), git_revision, pass, scenarios, claims: Vec::new() }
     }
+    /// Evaluate the claims from these results; a failing claim fails the results.
+    pub fn evaluate_claims(&mut self, claims: &[crate::claims::Claims]) {
+        let reports = crate::claims::evaluate(claims, &crate::claims::ResultsSource { results: self });
+        self.pass = self.scenarios.iter().all(|s| s.pass) && reports.iter().all(|c| !c.fails());
+        self.claims = reports;
+    }
+
     /// Join shards (a scenario present twice keeps the first).
     pub fn merge(parts: Vec<Results>) -> Results {
         let rev = parts.first().map(|p| p.git_revision.clone()).unwrap_or_default();
@@ -153,6 +167,38 @@ pub fn matrix_md(r: &Results) -> String {
     s
 }
 
+/// The claims table (Markdown): one row per claim with its verdict and margin.
+pub fn claims_md(r: &Results) -> String {
+    let mut s = String::new();
+    if r.claims.is_empty() {
+        return s;
+    }
+    let ok = r.claims.iter().filter(|c| c.status == "ok").count();
+    let _ = writeln!(s, "\n### Claims: {ok}/{} as expected\n", r.claims.len());
+    let _ = writeln!(s, "| claim | verdict | expected | margin | tests |");
+    let _ = writeln!(s, "|---|---|---|---|---|");
+    for c in &r.claims {
+        let mark = match c.status.as_str() {
+            "ok" => "✅",
+            "not_evaluated" => "⏸",
+            _ => "❌",
+        };
+        let verdict = c.verdict.map(|v| v.as_str().to_string()).unwrap_or_else(|| c.status.replace('_', " "));
+        let expected = c.expected.map(|v| v.as_str()).unwrap_or("requirement");
+        let margin = c.margin.map(sig4).unwrap_or_else(|| "—".into());
+        let tests: Vec<String> = c
+            .tests
+            .iter()
+            .map(|t| {
+                let v = t.value.map(sig4).unwrap_or_else(|| "n/a".into());
+                format!("{} {} = {v} ({})", if t.holds { "✔" } else { "✘" }, t.label, t.bound)
+            })
+            .collect();
+        let _ = writeln!(s, "| {mark} `{}` | {verdict} | {expected} | {margin} | {} |", c.name, tests.join("<br>"));
+    }
+    s
+}
+
 fn xml_escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
@@ -188,6 +234,21 @@ pub fn junit_xml(r: &Results) -> String {
             let _ = writeln!(s, "/>");
         } else {
             let _ = writeln!(s, ">\n      <failure message=\"golden: {}\"/>\n    </testcase>", xml_escape(&sc.golden));
+        }
+        let _ = writeln!(s, "  </testsuite>");
+    }
+    if !r.claims.is_empty() {
+        let f = r.claims.iter().filter(|c| c.fails()).count();
+        let _ = writeln!(s, "  <testsuite name=\"claims\" tests=\"{}\" failures=\"{f}\">", r.claims.len());
+        for c in &r.claims {
+            let _ = write!(s, "    <testcase classname=\"claims\" name=\"{}\"", xml_escape(&c.name));
+            if c.status == "not_evaluated" {
+                let _ = writeln!(s, ">\n      <skipped message=\"{}\"/>\n    </testcase>", xml_escape(&c.line()));
+            } else if c.fails() {
+                let _ = writeln!(s, ">\n      <failure message=\"{}\"/>\n    </testcase>", xml_escape(&c.line()));
+            } else {
+                let _ = writeln!(s, "/>");
+            }
         }
         let _ = writeln!(s, "  </testsuite>");
     }

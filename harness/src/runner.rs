@@ -218,15 +218,16 @@ impl Evaluated {
 
 /// The metrics every scenario reports (goldens, matrix, results.json): the
 /// key signals' peak_abs and rms in every phase, final values, the base
-/// torques' settling times and the smallest σ(H_bc); plus the criteria's.
+/// torques' settling times and the smallest σ(H_bc); plus the criteria's and
+/// those the claims read.
 pub fn standard_metrics(sc: &Scenario) -> Vec<Metric> {
     let metric =
         |signal: &str, statistic, phase: &str| Metric { signal: signal.into(), statistic, phase: phase.into() };
     let mut out = Vec::new();
     for s in &sc.layout.key_signals() {
-        for (ph, _, _) in &sc.phases.windows {
+        for w in &sc.phases.windows {
             for st in [Statistic::PeakAbs, Statistic::Rms] {
-                out.push(metric(s, st, ph));
+                out.push(metric(s, st, &w.name));
             }
         }
         out.push(metric(s, Statistic::Final, "all"));
@@ -235,9 +236,9 @@ pub fn standard_metrics(sc: &Scenario) -> Vec<Metric> {
         out.push(metric(&format!("{b}_torque"), Statistic::SettlingTime, "all"));
     }
     out.push(metric("hbc_sigma_min", Statistic::Min, "all"));
-    for c in &sc.criteria {
-        if !out.contains(&c.metric) {
-            out.push(c.metric.clone());
+    for m in sc.criteria.iter().map(|c| &c.metric).chain(&sc.extra_metrics) {
+        if !out.contains(m) {
+            out.push(m.clone());
         }
     }
     out

@@ -16,7 +16,7 @@
 use std::collections::BTreeMap;
 
 use rns_controller::control::{
-    BaseState, CompensatingReference, KdPolicy, Registry, VelocityTerm, DEFAULT_SIGMA_THRESHOLD,
+    BaseState, CompensatingReference, KdPolicy, PinvWeights, Registry, VelocityTerm, DEFAULT_SIGMA_THRESHOLD,
 };
 use rns_controller::ModelOverrides;
 use schemars::JsonSchema;
@@ -46,17 +46,49 @@ pub struct Spec {
     /// Point-to-point segments of the driven joints.
     #[serde(default)]
     pub trajectory: Vec<Segment>,
-    /// Named time windows `[start, end]` in s; `acceleration`, `deceleration`
-    /// and `settling` are derived from the trajectory unless given here; `all`
-    /// is the whole run and cannot be redefined.
+    /// Named time windows `[start, end)`: seconds, `"end"` or `"end-<s>"` (relative to the
+    /// end of the run); half-open, a window reaching the end is closed. `acceleration`,
+    /// `deceleration` and `settling` are derived from the trajectory unless given here;
+    /// `all` is the whole run and cannot be redefined.
     #[serde(default)]
-    pub phases: BTreeMap<String, [f64; 2]>,
+    pub phases: BTreeMap<String, [PhaseTime; 2]>,
     /// Pass criteria; a criterion that cannot be evaluated fails.
     #[serde(default)]
     pub criteria: Vec<Criterion>,
     /// Expand this spec into several named cases.
     #[serde(default)]
     pub sweep: Option<Sweep>,
+}
+
+/// A phase boundary: seconds, `"end"`, or `"end-<seconds>"`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(untagged)]
+pub enum PhaseTime {
+    Seconds(f64),
+    /// `"end"` or `"end-0.5"`.
+    FromEnd(String),
+}
+
+impl PhaseTime {
+    /// The time in s for a run of `duration` s, or what is wrong.
+    pub fn resolve(&self, duration: f64) -> Result<f64, String> {
+        match self {
+            PhaseTime::Seconds(t) => Ok(*t),
+            PhaseTime::FromEnd(s) => {
+                let rest = s.trim().strip_prefix("end").ok_or_else(|| format!("`{s}` is not `end` or `end-<s>`"))?;
+                let rest = rest.trim();
+                if rest.is_empty() {
+                    return Ok(duration);
+                }
+                let back: f64 = rest
+                    .strip_prefix('-')
+                    .map(str::trim)
+                    .and_then(|x| x.parse().ok())
+                    .ok_or_else(|| format!("`{s}` is not `end` or `end-<s>`"))?;
+                Ok(duration - back)
+            }
+        }
+    }
 }
 
 /// `[scenario]`: identity and length of the run.
@@ -87,6 +119,9 @@ fn default_rate() -> f64 {
 fn default_sigma() -> f64 {
     DEFAULT_SIGMA_THRESHOLD
 }
+fn is_identity(w: &PinvWeights) -> bool {
+    *w == PinvWeights::Identity
+}
 
 /// `[controller]`: the control laws and their gains.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -105,7 +140,8 @@ pub struct ControllerSection {
     #[serde(default)]
     pub kp_scale: BTreeMap<String, f64>,
     /// Kd: `{ kind = "constant", kd = { <group> = [..] } }` (Nm·s/rad per joint) or
-    /// `{ kind = "double_diagonalization", zeta = 0.7 }`.
+    /// `{ kind = "double_diagonalization", zeta = 0.7 }` (with `from = "unscaled"`: designed for
+    /// the Kp before `kp_scale`, so scaling P leaves D unchanged).
     pub kd: KdPolicy<PerGroup>,
     /// Control laws to run and compare (registered names: `off`, `rns`, `rns_feedback`, ...).
     #[serde(default = "default_modes")]
@@ -123,6 +159,10 @@ pub struct ControllerSection {
     /// Below this σ_min(H_bc) the pseudo-inverse is damped.
     #[serde(default = "default_sigma")]
     pub sigma_threshold: f64,
+    /// Weights W of the compensating pseudo-inverse (minimum ‖q̈_c‖_W): `identity` (the
+    /// paper), `kp`, `inertia` (H_cc, dynamically consistent) or `{ diagonal = [..] }`.
+    #[serde(default, skip_serializing_if = "is_identity")]
+    pub pinv_weights: PinvWeights,
     /// Base coordinates whose reaction the compensation nulls (empty = all),
     /// e.g. the attitude rows of a free-floating base: `["float_roll", "float_pitch", "float_yaw"]`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]

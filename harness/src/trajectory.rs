@@ -2,6 +2,7 @@
 //! Reference trajectories of the driven joints: point-to-point segments with
 //! cubic or quintic time scaling, and the phases derived from them.
 
+use crate::metrics::Window;
 use crate::spec::Profile;
 
 /// One segment, in radians and seconds.
@@ -83,14 +84,22 @@ impl Trajectory {
     }
 }
 
-/// The derived phases: acceleration = first half of the motion window,
-/// deceleration = second half, settling = from the end of the motion to the
-/// end of the run.
-pub fn derived_phases(window: Option<(f64, f64)>, duration: f64) -> Vec<(String, f64, f64)> {
+/// The derived phases when a spec gives none: acceleration = the first half
+/// of the motion window, deceleration = its second half, settling = from the
+/// end of the motion to the end of the run (half-open, the last one closed).
+/// For a cubic or quintic segment the halves are where the acceleration
+/// changes sign. The paper's windows differ (its Sec. V: the first 0.35 s,
+/// 0.35–0.7 s, after 0.7 s, for a motion of about 0.55 s); the paper specs
+/// write them out.
+pub fn derived_phases(window: Option<(f64, f64)>, duration: f64) -> Vec<Window> {
     match window {
         Some((a, b)) => {
             let mid = 0.5 * (a + b);
-            vec![("acceleration".into(), a, mid), ("deceleration".into(), mid, b), ("settling".into(), b, duration)]
+            vec![
+                Window::new("acceleration", a, mid, duration),
+                Window::new("deceleration", mid, b, duration),
+                Window::new("settling", b, duration, duration),
+            ]
         }
         None => Vec::new(),
     }
@@ -136,7 +145,8 @@ mod tests {
     #[test]
     fn phases_split_the_motion_in_halves() {
         let p = derived_phases(Some((0.1, 0.65)), 1.5);
-        assert_eq!(p[0], ("acceleration".into(), 0.1, 0.375));
-        assert_eq!(p[2], ("settling".into(), 0.65, 1.5));
+        assert_eq!((p[0].name.as_str(), p[0].start, p[0].end, p[0].closed), ("acceleration", 0.1, 0.375, false));
+        assert_eq!((p[2].name.as_str(), p[2].start, p[2].end, p[2].closed), ("settling", 0.65, 1.5, true));
+        assert!(!p[0].contains(0.375) && p[1].contains(0.375), "the boundary sample counts once");
     }
 }

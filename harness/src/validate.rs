@@ -15,14 +15,14 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use rns_controller::control::{Controller, ControllerConfig, KdPolicy, Registry};
+use rns_controller::control::{Controller, ControllerConfig, KdFrom, KdPolicy, Registry};
 use rns_controller::error::FieldError;
 use rns_controller::{Model, ModelOverrides};
 use toml::Table;
 
 use crate::criteria::{Bound, Check, Subject};
 use crate::diagnostic::{did_you_mean, one_of, Source, SpecError, SpecErrors};
-use crate::metrics::{Metric, Phases, Statistic};
+use crate::metrics::{Metric, Phases, Statistic, Window};
 use crate::overrides::{self, Set};
 use crate::plant::PlantOptions;
 use crate::spec::{PerGroup, Spec};
@@ -57,6 +57,8 @@ pub struct Scenario {
     pub phases: Phases,
     pub criteria: Vec<Check>,
     pub layout: Layout,
+    /// Metrics others need from this scenario (the claims), computed with the standard ones.
+    pub extra_metrics: Vec<Metric>,
 }
 
 impl Scenario {
@@ -305,6 +307,7 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>, registry: &Registry) -> Re
         phases,
         criteria,
         layout,
+        extra_metrics: Vec::new(),
         spec,
     })
 }
@@ -434,6 +437,7 @@ fn check_controller(
     let (driven, compensating) = (collect(&c.driven), collect(&c.compensating));
     let before_gains = errs.count();
     let mut kp = per_joint(errs, "controller.kp", &c.kp, robot);
+    let kp_unscaled = kp.clone();
     for (g, scale) in &c.kp_scale {
         let path = format!("controller.kp_scale.{g}");
         if !c.kp.contains_key(g) {
@@ -461,7 +465,7 @@ fn check_controller(
         }
     }
     let kd = match &c.kd {
-        KdPolicy::DoubleDiagonalization { zeta } => KdPolicy::DoubleDiagonalization { zeta: *zeta },
+        KdPolicy::DoubleDiagonalization { zeta, from } => KdPolicy::DoubleDiagonalization { zeta: *zeta, from: *from },
         KdPolicy::Constant { kd } => {
             let v = per_joint(errs, "controller.kd.kd", kd, robot);
             if v.iter().any(|x| x.is_nan()) && errs.count() == before_gains {
@@ -487,6 +491,12 @@ fn check_controller(
         driven: c.driven.clone(),
         compensating: c.compensating.clone(),
         // Gains the harness already reported on are replaced, so the library does not repeat them.
+        kd_stiffness: match c.kd {
+            KdPolicy::DoubleDiagonalization { from: KdFrom::Unscaled, .. } if gains_ok => Some(kp_unscaled),
+            KdPolicy::DoubleDiagonalization { from: KdFrom::Unscaled, .. } => Some(vec![0.0; na]),
+            _ => None,
+        },
+        pinv_weights: c.pinv_weights.clone(),
         kp: if gains_ok { kp } else { vec![0.0; na] },
         kd: match kd {
             KdPolicy::Constant { kd } if !gains_ok => KdPolicy::Constant { kd: vec![0.0; kd.len().max(na)] },
@@ -720,20 +730,29 @@ fn build_phases(errs: &mut Errors, s: &Spec, trajectory: &Trajectory) -> Phases 
             errs.push(e);
             continue;
         }
-        if !(a.is_finite() && b.is_finite() && *a >= 0.0 && a < b && *b <= duration + 1e-12) {
+        let (a, b) = match (a.resolve(duration), b.resolve(duration)) {
+            (Ok(a), Ok(b)) => (a, b),
+            (Err(e), _) | (_, Err(e)) => {
+                let e = errs.src.error(&path, e).expected("seconds, `\"end\"` or `\"end-<s>\"`");
+                errs.push(e);
+                continue;
+            }
+        };
+        if !(a.is_finite() && b.is_finite() && a >= 0.0 && a < b && b <= duration + 1e-12) {
             let e = errs
                 .src
-                .error(&path, format!("window [{a}, {b}] s"))
+                .error(&path, format!("window [{a}, {b}) s"))
                 .expected(format!("0 ≤ start < end ≤ scenario.duration = {duration} s"));
             errs.push(e);
             continue;
         }
-        match windows.iter_mut().find(|(n, _, _)| n == name) {
-            Some(w) => *w = (name.clone(), *a, *b),
-            None => windows.push((name.clone(), *a, *b)),
+        let w = Window::new(name.clone(), a, b, duration);
+        match windows.iter_mut().find(|x| x.name == *name) {
+            Some(x) => *x = w,
+            None => windows.push(w),
         }
     }
-    windows.push(("all".into(), 0.0, duration));
+    windows.push(Window::new("all", 0.0, duration, duration));
     Phases { windows, motion_end: window.map(|w| w.1).unwrap_or(0.0) }
 }
 

@@ -41,6 +41,11 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     Ok((k, n))
 }
 
+/// `specs/claims/`: the published claims and cross-scenario requirements.
+pub fn claims_dir() -> PathBuf {
+    crate::workspace_root().join("specs").join("claims")
+}
+
 fn out_dir(out: &Option<PathBuf>) -> PathBuf {
     out.clone().unwrap_or_else(|| crate::workspace_root().join("target").join("rns"))
 }
@@ -151,10 +156,19 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
             return ExitCode::from(2);
         }
     };
-    let all = match pipeline::load_all(&files, &sets, &registry()) {
+    let mut all = match pipeline::load_all(&files, &sets, &registry()) {
         Ok(a) => a,
         Err(e) => {
             eprintln!("{e}");
+            return ExitCode::from(2);
+        }
+    };
+    let claims = match pipeline::load_claims(&claims_dir(), &mut all) {
+        Ok(c) => c,
+        Err(errs) => {
+            for e in errs {
+                eprintln!("error: {e}");
+            }
             return ExitCode::from(2);
         }
     };
@@ -200,7 +214,14 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
         }
         reports.push(o.report());
     }
-    let results = Results::new(rev, reports);
+    let mut results = Results::new(rev, reports);
+    results.evaluate_claims(&claims);
+    if !write_goldens {
+        for c in &results.claims {
+            println!("{}", c.line());
+        }
+    }
+    let claims_failed = results.claims.iter().filter(|c| c.fails()).count();
     match pipeline::write_reports(&results, &out) {
         Ok(md) => {
             if !write_goldens {
@@ -216,10 +237,10 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
         return ExitCode::SUCCESS;
     }
     println!("outputs in {}", out.display());
-    println!("{passed} passed, {failed} failed");
+    println!("{passed} passed, {failed} failed; claims: {claims_failed} changed or failing of {}", results.claims.len());
     if bad_input {
         ExitCode::from(2)
-    } else if failed > 0 || !orphans.is_empty() {
+    } else if failed > 0 || !orphans.is_empty() || claims_failed > 0 {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS
@@ -362,7 +383,11 @@ fn generated() -> Result<Vec<(PathBuf, String)>, String> {
     let docs = root.join("docs").join("spec-format.md");
     let text = std::fs::read_to_string(&docs).map_err(|e| format!("{}: {e}", docs.display()))?;
     let text = rns_harness::docs::regenerate(&text).map_err(|e| format!("{}: {e}", docs.display()))?;
-    Ok(vec![(root.join("specs").join("scenario.schema.json"), rns_harness::spec::json_schema()), (docs, text)])
+    Ok(vec![
+        (root.join("specs").join("scenario.schema.json"), rns_harness::spec::json_schema()),
+        (root.join("specs").join("claims.schema.json"), rns_harness::claims::json_schema()),
+        (docs, text),
+    ])
 }
 
 /// The generated files that are stale (empty: all current).
@@ -425,7 +450,17 @@ pub fn merge(a: MergeArgs) -> ExitCode {
             }
         }
     }
-    let merged = Results::merge(parts);
+    let mut merged = Results::merge(parts);
+    match rns_harness::claims::load_dir(&claims_dir()) {
+        Ok(claims) => merged.evaluate_claims(&claims),
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    for c in &merged.claims {
+        println!("{}", c.line());
+    }
     let out = out_dir(&a.out);
     match pipeline::write_reports(&merged, &out) {
         Ok(md) => println!("{md}\nmerged {} scenario(s) into {}", merged.scenarios.len(), out.display()),

@@ -5,7 +5,8 @@
 //! [`super::law::LawSpec::build`]).
 
 use super::{
-    BaseState, CompensatingReference, ControllerConfig, KdPolicy, VelocityTerm, DEFAULT_LAW, DEFAULT_SIGMA_THRESHOLD,
+    BaseState, CompensatingReference, ControllerConfig, KdFrom, KdPolicy, PinvWeights, VelocityTerm, DEFAULT_LAW,
+    DEFAULT_SIGMA_THRESHOLD,
 };
 use crate::error::{did_you_mean, one_of, FieldError};
 use crate::model::Model;
@@ -22,12 +23,14 @@ impl Default for ControllerConfig {
             driven: Vec::new(),
             compensating: Vec::new(),
             kp: Vec::new(),
-            kd: KdPolicy::DoubleDiagonalization { zeta: 0.7 },
+            kd: KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled },
             base_state: BaseState::Measured,
             velocity_term: VelocityTerm::Desired,
             compensating_reference: CompensatingReference::Regulate,
             sigma_threshold: DEFAULT_SIGMA_THRESHOLD,
             period: 1.0 / 3000.0,
+            kd_stiffness: None,
+            pinv_weights: PinvWeights::Identity,
             nulled_base: Vec::new(),
         }
     }
@@ -150,7 +153,20 @@ pub fn validate(model: &Model, config: &ControllerConfig) -> Result<Partition, V
     check_gains(&mut errs, "kp", &config.kp, actuated);
     match &config.kd {
         KdPolicy::Constant { kd } => check_gains(&mut errs, "kd.kd", kd, actuated),
-        KdPolicy::DoubleDiagonalization { zeta } => errs.extend(positive("kd.zeta", *zeta)),
+        KdPolicy::DoubleDiagonalization { zeta, from } => {
+            errs.extend(positive("kd.zeta", *zeta));
+            match (from, &config.kd_stiffness) {
+                (KdFrom::Unscaled, Some(k)) => check_gains(&mut errs, "kd_stiffness", k, actuated),
+                (KdFrom::Unscaled, None) => errs.push(
+                    FieldError::new("kd.from", "`unscaled` without the unscaled stiffness")
+                        .expected("kd_stiffness: the Kp before scaling, one per actuated joint"),
+                ),
+                (KdFrom::Scaled, _) => {}
+            }
+        }
+    }
+    if let Some(p) = &part {
+        check_weights(&mut errs, config, p, model.nb());
     }
     errs.extend(non_negative("sigma_threshold", config.sigma_threshold));
     errs.extend(positive("period", config.period));
@@ -158,6 +174,32 @@ pub fn validate(model: &Model, config: &ControllerConfig) -> Result<Partition, V
     match part {
         Some(p) if errs.is_empty() => Ok(p),
         _ => Err(errs),
+    }
+}
+
+fn check_weights(errs: &mut Vec<FieldError>, config: &ControllerConfig, part: &Partition, nb: usize) {
+    let nc = part.c.len();
+    match &config.pinv_weights {
+        PinvWeights::Identity | PinvWeights::Inertia => {}
+        PinvWeights::Kp => {
+            for &i in &part.c {
+                if config.kp.get(i - nb).is_some_and(|k| !(k.is_finite() && *k > 0.0)) {
+                    errs.push(
+                        FieldError::new("pinv_weights", format!("Kp of compensating joint {} is {}", i - nb, config.kp[i - nb]))
+                            .expected("Kp > 0 on every compensating joint (the weights are Kp)"),
+                    );
+                }
+            }
+        }
+        PinvWeights::Diagonal(w) => {
+            if w.len() != nc {
+                errs.push(
+                    FieldError::new("pinv_weights.diagonal", format!("{} weights", w.len()))
+                        .expected(format!("{nc}, one per compensating joint")),
+                );
+            }
+            errs.extend(w.iter().enumerate().filter_map(|(i, x)| positive(format!("pinv_weights.diagonal[{i}]"), *x)));
+        }
     }
 }
 

@@ -87,7 +87,45 @@ pub enum KdPolicy<K = Vec<f64>> {
     Constant { kd: K },
     /// Configuration-dependent Kd by double diagonalisation of (H_aa, Kp)
     /// with damping ratio ζ, every tick (Justin's impedance controller).
-    DoubleDiagonalization { zeta: f64 },
+    DoubleDiagonalization {
+        zeta: f64,
+        /// The stiffness the damping is designed for: `scaled` (the Kp in use)
+        /// or `unscaled` (the Kp before a scenario's `kp_scale`: scaling P then
+        /// leaves D as it was, so the damping ratio changes).
+        #[serde(default)]
+        from: KdFrom,
+    },
+}
+
+/// The stiffness a double-diagonalised Kd is designed for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum KdFrom {
+    /// The Kp in use (every mode keeps the damping ratio ζ).
+    #[default]
+    Scaled,
+    /// [`ControllerConfig::kd_stiffness`]: the Kp before scaling.
+    Unscaled,
+}
+
+/// Weights of the compensating pseudo-inverse, H_bc⁺_W = W⁻¹ H_bcᵀ (H_bc W⁻¹ H_bcᵀ)⁻¹:
+/// the minimum-‖q̈_c‖_W solution of eq. (10). The paper's is the identity.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum PinvWeights {
+    /// W = I: the Moore–Penrose inverse (the paper).
+    #[default]
+    Identity,
+    /// W = K_p of the compensating joints: stiff joints take a small share of
+    /// the compensation, so their PD fights the feedforward less.
+    Kp,
+    /// W = H_cc: the dynamically consistent inverse (least kinetic energy of
+    /// the compensating motion).
+    Inertia,
+    /// W = diag(w), one positive weight per compensating joint.
+    Diagonal(Vec<f64>),
 }
 
 /// Base coordinates in the controller's model.
@@ -152,6 +190,10 @@ pub struct ControllerConfig {
     pub sigma_threshold: f64,
     /// Control period, s (for `Track` integration).
     pub period: f64,
+    /// The Kp a double-diagonalised Kd is designed for under `from = "unscaled"` (per actuated joint).
+    pub kd_stiffness: Option<Vec<f64>>,
+    /// Weights of H_bc⁺ (every law that uses it).
+    pub pinv_weights: PinvWeights,
     /// The base coordinates whose reaction the compensation nulls (the rows
     /// of H_bc in eq. (10)); empty = all. On a free-floating base a small
     /// compensating set can null the attitude rows only (Yoshida's

@@ -66,7 +66,6 @@ use serde::{Deserialize, Serialize};
 
 use super::config::non_negative;
 use super::law::{BuildContext, ControlLaw, LawSpec};
-use super::pinv::CouplingInverse;
 use super::steps::FeedbackParts;
 use super::track::TrackedReference;
 use super::{ControlError, Tick, VelocityTerm};
@@ -190,7 +189,7 @@ impl RnsFeedback {
         let nb = part.b.len();
         let na = x.tau_fb.len();
         let H: &DMatrix<f64> = x.H;
-        let pinv: &mut CouplingInverse = x.pinv;
+        let mut coupling = x.coupling;
         self.v.copy_from(x.tau_fb);
         cholesky::solve(x.L_aa, &mut self.v);
         let w = params.range_return_omega;
@@ -217,7 +216,7 @@ impl RnsFeedback {
             }
             self.nu[i] = self.rho[i] - Hr + params.momentum_gain * (self.p[i] - self.p0[i]);
         }
-        pinv.apply(x.H_bc, &self.nu, &mut self.delta_c);
+        coupling.apply(&self.nu, &mut self.delta_c);
         self.delta_c.neg_mut();
         for k in 0..na {
             let mut s = 0.0;

@@ -11,7 +11,9 @@ use nalgebra::{DMatrix, DVector};
 
 use super::gains::DoubleDiagonalization;
 use super::pinv::CouplingInverse;
-use super::{BaseState, ControlError, ControllerConfig, KdPolicy, Measured, Output, Reference, VelocityTerm};
+use super::{
+    BaseState, ControlError, ControllerConfig, KdFrom, KdPolicy, Measured, Output, PinvWeights, Reference, VelocityTerm,
+};
 use crate::cholesky;
 use crate::coupling::dynamics_independent;
 use crate::data::Data;
@@ -36,12 +38,17 @@ pub struct Workspace {
     /// Initial actuated pose (na).
     pub(crate) q0_a: DVector<f64>,
     kp: DVector<f64>,
+    /// The stiffness a double-diagonalised Kd is designed for (kp, or the unscaled Kp).
+    kp_dd: DVector<f64>,
     Kd: DMatrix<f64>,
     H_aa: DMatrix<f64>,
     L_aa: DMatrix<f64>,
     dd: DoubleDiagonalization,
     H_bc: DMatrix<f64>,
     pub(crate) pinv: CouplingInverse,
+    /// Weighted H_bc⁺: H̃ = H_bc W^{-1/2} (what `pinv` inverts), W^{-1/2} of a
+    /// diagonal W, and the Cholesky factor of W = H_cc.
+    weights: Weighting,
     t_b: DVector<f64>,
     /// The base rows the compensation nulls (indices into the base coordinates).
     rows: Vec<usize>,
@@ -84,12 +91,17 @@ impl Workspace {
             qdd_des: DVector::zeros(nq),
             q0_a: DVector::zeros(na),
             kp: DVector::from_column_slice(&config.kp),
+            kp_dd: DVector::from_column_slice(match (&config.kd, &config.kd_stiffness) {
+                (KdPolicy::DoubleDiagonalization { from: KdFrom::Unscaled, .. }, Some(k)) => k,
+                _ => &config.kp,
+            }),
             Kd,
             H_aa: DMatrix::zeros(na, na),
             L_aa: DMatrix::zeros(na, na),
             dd: DoubleDiagonalization::new(na),
             H_bc: DMatrix::zeros(rows.len(), nc),
             pinv: CouplingInverse::new(rows.len()),
+            weights: Weighting::new(&config, &partition, nb, rows.len()),
             t_b: DVector::zeros(rows.len()),
             H_ff: DMatrix::zeros(free.len(), free.len()),
             L_ff: DMatrix::zeros(free.len(), free.len()),
@@ -175,8 +187,23 @@ pub struct FeedbackParts<'a> {
     pub H_bc: &'a DMatrix<f64>,
     pub e: &'a DVector<f64>,
     pub ed: &'a DVector<f64>,
-    pub pinv: &'a mut CouplingInverse,
+    /// `out = H_bc⁺ x` with the configured weights.
+    pub coupling: CouplingSolve<'a>,
     pub tau_fb: &'a mut DVector<f64>,
+}
+
+/// Applies this tick's (weighted) H_bc⁺.
+pub struct CouplingSolve<'a> {
+    weights: &'a mut Weighting,
+    pinv: &'a mut CouplingInverse,
+    H_bc: &'a DMatrix<f64>,
+}
+
+impl CouplingSolve<'_> {
+    /// `out = H_bc⁺ x` (nc from nb).
+    pub fn apply(&mut self, x: &DVector<f64>, out: &mut DVector<f64>) {
+        self.weights.apply(self.pinv, self.H_bc, x, out);
+    }
 }
 
 fn runtime(t: f64, message: String) -> ControlError {
@@ -286,7 +313,11 @@ impl Tick<'_> {
                     );
                 }
             }
-            ws.pinv.update(&ws.H_bc, ws.config.sigma_threshold);
+            ws.weights.update(H, &ws.partition, &ws.H_bc).map_err(|pivot| {
+                runtime(t, format!("H_cc of the compensating joints is singular (pivot {pivot}): no inertia weights"))
+            })?;
+            let inverted = if ws.weights.is_identity() { &ws.H_bc } else { &ws.weights.H_w };
+            ws.pinv.update(inverted, ws.config.sigma_threshold);
             ws.coupling = true;
         }
         Ok(&self.ws.pinv)
@@ -318,7 +349,7 @@ impl Tick<'_> {
             schur_column(H, &ws.free, &ws.rows, &ws.L_ff, &mut ws.y_f, col, |a, v| t_b[a] -= v);
         }
         let qdd_c = &mut self.out.diagnostics.qdd_c;
-        ws.pinv.apply(&ws.H_bc, &ws.t_b, qdd_c);
+        ws.weights.apply(&mut ws.pinv, &ws.H_bc, &ws.t_b, qdd_c);
         qdd_c.neg_mut();
         for (j, &i) in part.c.iter().enumerate() {
             ws.qdd_des[i] = qdd_c[j];
@@ -373,8 +404,8 @@ impl Tick<'_> {
             }
             let pd = match ws.config.kd {
                 KdPolicy::Constant { .. } => cholesky::factor(&ws.H_aa, &mut ws.L_aa),
-                KdPolicy::DoubleDiagonalization { zeta } => {
-                    let r = ws.dd.compute(&ws.H_aa, &ws.kp, zeta, &mut ws.Kd);
+                KdPolicy::DoubleDiagonalization { zeta, .. } => {
+                    let r = ws.dd.compute(&ws.H_aa, &ws.kp_dd, zeta, &mut ws.Kd);
                     ws.L_aa.copy_from(&ws.dd.L);
                     r
                 }
@@ -419,7 +450,7 @@ impl Tick<'_> {
             H_bc: &ws.H_bc,
             e: &ws.e,
             ed: &ws.ed,
-            pinv: &mut ws.pinv,
+            coupling: CouplingSolve { weights: &mut ws.weights, pinv: &mut ws.pinv, H_bc: &ws.H_bc },
             tau_fb: &mut self.out.tau_fb,
         })
     }
@@ -459,6 +490,105 @@ impl Tick<'_> {
             return Err(runtime(self.t, format!("tau[{k}] is not finite")));
         }
         Ok(())
+    }
+}
+
+/// The weighting of H_bc⁺ (see [`PinvWeights`]): with W = Vᵀ V, the weighted
+/// inverse is H_bc⁺_W = V⁻¹ H̃⁺ with H̃ = H_bc V⁻¹, so the unweighted
+/// pseudo-inverse of H̃ (and its conditioning, damping and diagnostics)
+/// serves every weighting. Diagonal W: V⁻¹ = W^{-1/2}; W = H_cc = L Lᵀ:
+/// V = Lᵀ, H̃ᵀ = L⁻¹ H_bcᵀ (forward substitution), V⁻¹ y = L⁻ᵀ y.
+pub(crate) struct Weighting {
+    kind: PinvWeights,
+    /// W^{-1/2} for a diagonal W (nc).
+    w_isqrt: DVector<f64>,
+    /// H̃ (rows × nc).
+    pub(crate) H_w: DMatrix<f64>,
+    H_cc: DMatrix<f64>,
+    L_cc: DMatrix<f64>,
+    y: DVector<f64>,
+}
+
+impl Weighting {
+    fn new(config: &ControllerConfig, part: &Partition, nb: usize, rows: usize) -> Weighting {
+        let nc = part.c.len();
+        let w_isqrt = match &config.pinv_weights {
+            PinvWeights::Kp => DVector::from_iterator(nc, part.c.iter().map(|&i| 1.0 / config.kp[i - nb].sqrt())),
+            PinvWeights::Diagonal(w) => DVector::from_iterator(nc, w.iter().map(|x| 1.0 / x.sqrt())),
+            PinvWeights::Identity | PinvWeights::Inertia => DVector::from_element(nc, 1.0),
+        };
+        let n_cc = if config.pinv_weights == PinvWeights::Inertia { nc } else { 0 };
+        Weighting {
+            kind: config.pinv_weights.clone(),
+            w_isqrt,
+            H_w: DMatrix::zeros(rows, nc),
+            H_cc: DMatrix::zeros(n_cc, n_cc),
+            L_cc: DMatrix::zeros(n_cc, n_cc),
+            y: DVector::zeros(nc),
+        }
+    }
+
+    fn is_identity(&self) -> bool {
+        self.kind == PinvWeights::Identity
+    }
+
+    /// H̃ for this tick's H_bc; errors with the pivot when H_cc is not positive definite.
+    fn update(&mut self, H: &DMatrix<f64>, part: &Partition, H_bc: &DMatrix<f64>) -> Result<(), usize> {
+        let (rows, nc) = H_bc.shape();
+        match self.kind {
+            PinvWeights::Identity => {}
+            PinvWeights::Kp | PinvWeights::Diagonal(_) => {
+                for a in 0..rows {
+                    for j in 0..nc {
+                        self.H_w[(a, j)] = H_bc[(a, j)] * self.w_isqrt[j];
+                    }
+                }
+            }
+            PinvWeights::Inertia => {
+                for (a, &i) in part.c.iter().enumerate() {
+                    for (b, &j) in part.c.iter().enumerate() {
+                        self.H_cc[(a, b)] = H[(i, j)];
+                    }
+                }
+                cholesky::factor(&self.H_cc, &mut self.L_cc)?;
+                for a in 0..rows {
+                    // row a of H̃ = (L⁻¹ H_bc[a, :]ᵀ)ᵀ
+                    for j in 0..nc {
+                        let mut s = H_bc[(a, j)];
+                        for k in 0..j {
+                            s -= self.L_cc[(j, k)] * self.H_w[(a, k)];
+                        }
+                        self.H_w[(a, j)] = s / self.L_cc[(j, j)];
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `out = H_bc⁺_W x` with `pinv` updated for H̃.
+    fn apply(&mut self, pinv: &mut CouplingInverse, H_bc: &DMatrix<f64>, x: &DVector<f64>, out: &mut DVector<f64>) {
+        match self.kind {
+            PinvWeights::Identity => pinv.apply(H_bc, x, out),
+            PinvWeights::Kp | PinvWeights::Diagonal(_) => {
+                pinv.apply(&self.H_w, x, out);
+                for j in 0..out.len() {
+                    out[j] *= self.w_isqrt[j];
+                }
+            }
+            PinvWeights::Inertia => {
+                pinv.apply(&self.H_w, x, &mut self.y);
+                // out = L⁻ᵀ y (back substitution)
+                let n = out.len();
+                for i in (0..n).rev() {
+                    let mut s = self.y[i];
+                    for k in (i + 1)..n {
+                        s -= self.L_cc[(k, i)] * out[k];
+                    }
+                    out[i] = s / self.L_cc[(i, i)];
+                }
+            }
+        }
     }
 }
 

@@ -1,42 +1,138 @@
 //! Typed errors for model loading. Every variant names the file and the
-//! element at fault; nothing in model loading panics on bad input.
+//! element at fault, with the line (and column) where the file has it;
+//! nothing in model loading panics on bad input.
+//!
+//! Loading collects every independent problem it finds (all bad inertias,
+//! all unknown names, ...) into one [`ModelErrors`], printed one per line,
+//! so a user fixes a URDF in one pass instead of one run per error.
 
-use std::path::PathBuf;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Where an error is: a file and, when known, the 1-based line and column.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Location {
+    pub file: PathBuf,
+    pub line: Option<u32>,
+    pub column: Option<u32>,
+}
+
+impl Location {
+    /// The whole file (no position known).
+    pub fn file(file: impl AsRef<Path>) -> Location {
+        Location { file: file.as_ref().to_path_buf(), line: None, column: None }
+    }
+    /// A line and column in a file.
+    pub fn at(file: impl AsRef<Path>, line: usize, column: usize) -> Location {
+        let n = |x: usize| Some(u32::try_from(x).unwrap_or(u32::MAX));
+        Location { file: file.as_ref().to_path_buf(), line: n(line), column: n(column) }
+    }
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some(l) = self.line {
+            write!(f, ":{l}")?;
+            if let Some(c) = self.column {
+                write!(f, ":{c}")?;
+            }
+        }
+        Ok(())
+    }
+}
 
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
-    #[error("{file}: cannot read: {source}")]
+    #[error("{at}: cannot read: {source}")]
     Io {
-        file: PathBuf,
+        at: Location,
         #[source]
         source: std::io::Error,
     },
-    #[error("{file}: not a valid URDF: {message}")]
-    UrdfParse { file: PathBuf, message: String },
-    #[error("{file}: not a valid robot variant: {message}")]
-    VariantParse { file: PathBuf, message: String },
-    #[error("{file}: joint `{joint}`: {message}")]
-    Joint { file: PathBuf, joint: String, message: String },
-    #[error("{file}: link `{link}`: {message}")]
-    Link { file: PathBuf, link: String, message: String },
-    #[error("{file}: the kinematic tree has {count} roots ({roots}); exactly one link must have no parent")]
-    Roots { file: PathBuf, count: usize, roots: String },
-    #[error("{file}: kinematic loop: link `{link}` is the child of more than one joint")]
-    Loop { file: PathBuf, link: String },
-    #[error("{file}: link `{link}`: inertia is not positive definite (eigenvalues {eigenvalues:?})")]
-    InertiaNotPositive { file: PathBuf, link: String, eigenvalues: [f64; 3] },
-    #[error("{file}: link `{link}`: principal moments {moments:?} violate the triangle inequality")]
-    InertiaTriangle { file: PathBuf, link: String, moments: [f64; 3] },
-    #[error("{file}: {field}: unknown joint `{joint}`{hint}")]
-    UnknownJoint { file: PathBuf, field: String, joint: String, hint: String },
-    #[error("{file}: {field}: unknown link `{link}`{hint}")]
-    UnknownLink { file: PathBuf, field: String, link: String, hint: String },
-    #[error("{file}: {field}: {message}")]
-    Variant { file: PathBuf, field: String, message: String },
+    #[error("{at}: not a valid URDF: {message}")]
+    UrdfParse { at: Location, message: String },
+    #[error("{at}: not a valid robot variant: {message}")]
+    VariantParse { at: Location, message: String },
+    #[error("{at}: joint `{joint}`: {message}")]
+    Joint { at: Location, joint: String, message: String },
+    #[error("{at}: link `{link}`: {message}")]
+    Link { at: Location, link: String, message: String },
+    #[error("{at}: the kinematic tree has {count} roots ({roots}); exactly one link must have no parent")]
+    Roots { at: Location, count: usize, roots: String },
+    #[error("{at}: kinematic loop: link `{link}` is the child of more than one joint")]
+    Loop { at: Location, link: String },
+    #[error("{at}: link `{link}`: inertia is not positive definite (eigenvalues {eigenvalues:?}){detail}")]
+    InertiaNotPositive { at: Location, link: String, eigenvalues: [f64; 3], detail: String },
+    #[error("{at}: link `{link}`: principal moments {moments:?} violate the triangle inequality{detail}")]
+    InertiaTriangle { at: Location, link: String, moments: [f64; 3], detail: String },
+    /// A moving body (a joint's child link with the links fixed to it) whose
+    /// merged mass or inertia the plants cannot simulate.
+    #[error("{at}: joint `{joint}`: the body it moves ({links}) has {message}")]
+    BodyInertia { at: Location, joint: String, links: String, message: String },
+    #[error("{at}: {field}: unknown joint `{joint}`{hint}")]
+    UnknownJoint { at: Location, field: String, joint: String, hint: String },
+    #[error("{at}: {field}: unknown link `{link}`{hint}")]
+    UnknownLink { at: Location, field: String, link: String, hint: String },
+    #[error("{at}: {field}: {message}")]
+    Variant { at: Location, field: String, message: String },
+    /// A problem with the parameter overrides (they come from a scenario, not a file).
+    #[error("overrides: {0}")]
+    Overrides(FieldError),
     #[error("unknown group `{group}`{hint}")]
     UnknownGroup { group: String, hint: String },
     #[error("partition: {message}")]
     Partition { message: String },
+}
+
+/// Every error of one load, in the order found (file order within a file).
+#[derive(Debug)]
+pub struct ModelErrors(pub Vec<ModelError>);
+
+impl ModelErrors {
+    pub fn iter(&self) -> std::slice::Iter<'_, ModelError> {
+        self.0.iter()
+    }
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
+impl From<ModelError> for ModelErrors {
+    fn from(e: ModelError) -> ModelErrors {
+        ModelErrors(vec![e])
+    }
+}
+
+impl From<Vec<ModelError>> for ModelErrors {
+    fn from(v: Vec<ModelError>) -> ModelErrors {
+        ModelErrors(v)
+    }
+}
+
+impl fmt::Display for ModelErrors {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, e) in self.0.iter().enumerate() {
+            if i > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "{e}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for ModelErrors {}
+
+impl IntoIterator for ModelErrors {
+    type Item = ModelError;
+    type IntoIter = std::vec::IntoIter<ModelError>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.0.into_iter()
+    }
 }
 
 /// A problem with one field of a configuration: the field's path relative to

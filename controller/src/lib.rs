@@ -14,24 +14,32 @@
 // Index loops read like the equations in numeric code.
 #![allow(clippy::needless_range_loop)]
 
+pub mod cable;
 pub mod cholesky;
 pub mod control;
 pub mod coupling;
+pub(crate) mod coupling_spec;
 pub mod crba;
 pub mod data;
 pub mod error;
 pub mod forward_dynamics;
 pub mod gravity;
+pub mod inertia_check;
 pub mod kinematics;
+pub mod lock;
 pub mod model;
+pub mod overrides;
 pub mod partition;
 pub mod rnea;
 pub mod spatial;
 pub mod urdf;
+pub mod urdf_source;
 pub mod variant;
+pub mod variant_source;
 pub mod velocity_term;
+pub mod virtual_base;
 
 pub use data::Data;
-pub use error::ModelError;
+pub use error::{ModelError, ModelErrors};
 pub use model::{Model, ModelOverrides};
 pub use partition::{Partition, Set};

@@ -3,24 +3,40 @@
 //!
 //! **Joint order.** Bodies (one per moving joint) are numbered depth-first
 //! from the root, visiting a link's child joints in the order they appear in
-//! the URDF file. Full coordinates `q_full` follow that order; the base
-//! coordinates must come first (they are the root-most joints). Independent
-//! coordinates `q` are the full coordinates without the coupled (dependent)
-//! joints, in the same order: `q_full = S·q + q_offset`.
+//! the URDF file. Base coordinates declared in the variant come first (a
+//! chain of virtual bodies above the URDF root, `virtual_base.rs`); base
+//! coordinates that are URDF joints must be the next, root-most joints. Full
+//! coordinates `q_full` follow that order. Independent coordinates `q` are
+//! the full coordinates without the coupled (dependent) joints, in the same
+//! order: `q_full = S·q + q_offset`.
 //!
-//! Fixed joints are merged into their parent body; every URDF link stays
-//! available as a [`Frame`] for kinematics.
+//! Fixed joints and locked joints (`lock.rs`) are merged into their parent
+//! body; every URDF link stays available as a [`Frame`] for kinematics.
+//!
+//! **Loading** ([`Model::load`]) is a pipeline of named steps, each
+//! collecting every error it finds: the URDF's XML pass
+//! (`urdf_source.rs`), urdf-rs, the declared base coordinates, the overrides,
+//! the locks, the couplings (`coupling_spec.rs`), the tree
+//! (`urdf.rs`), then [`base_coordinates`], [`couplings`], [`coupling_map`],
+//! [`groups`], [`poses`] and the cables chosen for couplings without one
+//! (`cable.rs`). All errors come back together as [`ModelErrors`].
 #![allow(non_snake_case)]
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
-use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, SymmetricEigen, Unit, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Unit, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{hint_suffix, ModelError};
+use crate::coupling_spec::{CouplingDecl, CouplingInput};
+use crate::error::{hint_suffix, Location, ModelError, ModelErrors};
+use crate::lock::{JointInfo, LockedJoint};
+pub use crate::overrides::{ModelOverrides, Payload};
 use crate::spatial::{SpatialInertia, Transform};
+use crate::urdf::TreeInput;
+use crate::urdf_source::UrdfSource;
 use crate::variant::{AngleUnit, CableSpec, VariantFile};
+use crate::variant_source::VariantSource;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum JointType {
@@ -72,6 +88,41 @@ pub struct BaseCoordinate {
     pub stiffness: f64,
     pub damping: f64,
     pub rest: f64,
+    /// Declared in the variant (a virtual joint above the URDF root), not a URDF joint.
+    pub declared: bool,
+}
+
+/// Where a coupling comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CouplingOrigin {
+    /// A `[[coupling]]` of the variant.
+    Variant,
+    /// A URDF `<mimic>`.
+    Mimic,
+}
+
+/// Where a coupling's cable comes from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CableSource {
+    /// The variant's `cable = { stiffness, damping }`.
+    Variant,
+    /// Chosen by the loader (`cable.rs`) from the effective inertia the cable
+    /// sees at the zero configuration, kg·m² (or kg), for natural frequency
+    /// `omega` (rad/s) and damping ratio `zeta`.
+    FromInertia { inertia: f64, omega: f64, zeta: f64 },
+}
+
+impl std::fmt::Display for CableSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CableSource::Variant => write!(f, "from the variant"),
+            CableSource::FromInertia { inertia, omega, zeta } => write!(
+                f,
+                "chosen from the inertia {inertia:.4e} it sees: {:.1} Hz, zeta {zeta}",
+                omega / (2.0 * std::f64::consts::PI)
+            ),
+        }
+    }
 }
 
 /// `q_full[joint] = offset + Σ coefficient · q_full[source]`, sources independent.
@@ -80,7 +131,11 @@ pub struct Coupling {
     pub joint: usize,
     pub sources: Vec<(usize, f64)>,
     pub offset: f64,
+    /// How the plants realise it: a spring-damper on the violation. Always
+    /// set by the loader (from the variant or chosen, see `cable_source`).
     pub cable: Option<CableSpec>,
+    pub origin: CouplingOrigin,
+    pub cable_source: CableSource,
 }
 
 /// A named, ordered set of independent coordinates.
@@ -89,46 +144,6 @@ pub struct Group {
     pub name: String,
     /// Indices into the independent coordinates.
     pub indices: Vec<usize>,
-}
-
-/// Parameter changes applied before the model is built: how the plant's truth
-/// or the controller's belief differ from the nominal URDF.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ModelOverrides {
-    /// Scale on every link's mass and inertia.
-    #[serde(default)]
-    pub mass_scale: Option<f64>,
-    /// Scale on the named links' mass and inertia (applied after `mass_scale`).
-    #[serde(default)]
-    pub link_mass_scale: BTreeMap<String, f64>,
-    /// Links whose mass is not modelled (dropped), e.g. hands and head.
-    #[serde(default)]
-    pub unmodelled: Vec<String>,
-    /// Extra point-ish masses fixed to links.
-    #[serde(default)]
-    pub payloads: Vec<Payload>,
-    /// Scale on every base coordinate's stiffness / damping.
-    #[serde(default)]
-    pub base_stiffness_scale: Option<f64>,
-    #[serde(default)]
-    pub base_damping_scale: Option<f64>,
-    /// Gravity replacement, m/s².
-    #[serde(default)]
-    pub gravity: Option<[f64; 3]>,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Payload {
-    pub link: String,
-    pub mass: f64,
-    /// Centre of mass in the link frame, m.
-    #[serde(default)]
-    pub com: [f64; 3],
-    /// Principal moments about the CoM (link axes), kg·m².
-    #[serde(default)]
-    pub inertia: [f64; 3],
 }
 
 /// The robot: kinematic tree, inertias, coordinates, groups. Immutable.
@@ -154,6 +169,11 @@ pub struct Model {
     pub groups: Vec<Group>,
     /// Named poses in independent coordinates.
     pub poses: BTreeMap<String, DVector<f64>>,
+    /// Joints held fixed by the variant's `lock` (merged into their parent body), in URDF order.
+    pub locked: Vec<LockedJoint>,
+    /// What the loader repaired or chose that a user should know (e.g. a
+    /// round-off inertia clamped), one sentence each, naming file, line and element.
+    pub warnings: Vec<String>,
 }
 
 impl Model {
@@ -205,253 +225,207 @@ impl Model {
     }
 
     /// Load a robot variant file and its URDF.
-    pub fn load(variant_path: impl AsRef<Path>) -> Result<Model, ModelError> {
+    pub fn load(variant_path: impl AsRef<Path>) -> Result<Model, ModelErrors> {
         Self::load_with(variant_path, &ModelOverrides::default())
     }
 
     /// Load with parameter overrides applied.
-    pub fn load_with(variant_path: impl AsRef<Path>, overrides: &ModelOverrides) -> Result<Model, ModelError> {
+    pub fn load_with(variant_path: impl AsRef<Path>, overrides: &ModelOverrides) -> Result<Model, ModelErrors> {
         let vpath = variant_path.as_ref();
         let text = read(vpath)?;
-        let variant: VariantFile = toml::from_str(&text)
-            .map_err(|e| ModelError::VariantParse { file: vpath.to_path_buf(), message: e.to_string() })?;
+        let (variant, vsrc) = VariantSource::parse(vpath, &text)?;
         let urdf_path = vpath.parent().unwrap_or(Path::new(".")).join(&variant.urdf);
         let urdf_text = read(&urdf_path)?;
-        Self::from_strings(&urdf_text, &urdf_path, &variant, vpath, overrides)
+        build(&urdf_text, &urdf_path, &variant, &vsrc, overrides)
     }
 
-    /// Build from URDF text and a parsed variant; the paths are for messages.
+    /// Build from URDF and variant texts; the paths are for messages (and
+    /// errors in either file carry their lines).
+    pub fn from_texts(
+        urdf_text: &str,
+        urdf_path: &Path,
+        variant_text: &str,
+        variant_path: &Path,
+        overrides: &ModelOverrides,
+    ) -> Result<Model, ModelErrors> {
+        let (variant, vsrc) = VariantSource::parse(variant_path, variant_text)?;
+        build(urdf_text, urdf_path, &variant, &vsrc, overrides)
+    }
+
+    /// Build from URDF text and an already parsed variant; the paths are for
+    /// messages (variant errors name the field but no line).
     pub fn from_strings(
         urdf_text: &str,
         urdf_path: &Path,
         variant: &VariantFile,
         variant_path: &Path,
         overrides: &ModelOverrides,
-    ) -> Result<Model, ModelError> {
-        let robot = urdf_rs::read_from_string(urdf_text)
-            .map_err(|e| ModelError::UrdfParse { file: urdf_path.to_path_buf(), message: e.to_string() })?;
-        let tree = crate::urdf::build_tree(&robot, urdf_path, overrides)?;
-        finish(tree, variant, urdf_path, variant_path, overrides)
+    ) -> Result<Model, ModelErrors> {
+        build(urdf_text, urdf_path, variant, &VariantSource::unlocated(variant_path), overrides)
     }
 }
 
 fn read(path: &Path) -> Result<String, ModelError> {
-    std::fs::read_to_string(path).map_err(|e| ModelError::Io { file: path.to_path_buf(), source: e })
+    std::fs::read_to_string(path).map_err(|e| ModelError::Io { at: Location::file(path), source: e })
 }
 
-/// What `urdf::build_tree` produces: bodies, frames and the mimic joints.
+/// What `urdf::build_tree` produces: bodies, frames, and warnings.
 pub(crate) struct Tree {
     pub root_link: String,
     pub bodies: Vec<Body>,
     pub frames: Vec<Frame>,
-    /// (joint, source joint, multiplier, offset) for URDF `<mimic>`.
-    pub mimics: Vec<(String, String, f64, f64)>,
+    pub warnings: Vec<String>,
+}
+
+/// The whole pipeline, its errors in file and line order.
+fn build(
+    urdf_text: &str,
+    urdf_path: &Path,
+    variant: &VariantFile,
+    vsrc: &VariantSource,
+    overrides: &ModelOverrides,
+) -> Result<Model, ModelErrors> {
+    pipeline(urdf_text, urdf_path, variant, vsrc, overrides).map_err(|mut e| {
+        e.0.sort_by_key(sort_key);
+        e
+    })
+}
+
+/// (file, line, column) of an error; errors without a file (overrides) last.
+fn sort_key(e: &ModelError) -> (bool, PathBuf, u32, u32) {
+    let at = match e {
+        ModelError::Io { at, .. }
+        | ModelError::UrdfParse { at, .. }
+        | ModelError::VariantParse { at, .. }
+        | ModelError::Joint { at, .. }
+        | ModelError::Link { at, .. }
+        | ModelError::Roots { at, .. }
+        | ModelError::Loop { at, .. }
+        | ModelError::InertiaNotPositive { at, .. }
+        | ModelError::InertiaTriangle { at, .. }
+        | ModelError::BodyInertia { at, .. }
+        | ModelError::UnknownJoint { at, .. }
+        | ModelError::UnknownLink { at, .. }
+        | ModelError::Variant { at, .. } => at,
+        _ => return (true, PathBuf::new(), 0, 0),
+    };
+    (false, at.file.clone(), at.line.unwrap_or(0), at.column.unwrap_or(0))
+}
+
+/// Every step; every independent error collected.
+fn pipeline(
+    urdf_text: &str,
+    urdf_path: &Path,
+    variant: &VariantFile,
+    vsrc: &VariantSource,
+    overrides: &ModelOverrides,
+) -> Result<Model, ModelErrors> {
+    let src = UrdfSource::scan(urdf_path, urdf_text)?;
+    let robot = urdf_rs::read_from_string(src.stripped())
+        .map_err(|e| ModelError::UrdfParse { at: src.whole(), message: e.to_string() })?;
+    let mut errors = Vec::new();
+    let urdf_joints: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
+    let mut links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
+    let declared = crate::virtual_base::declared(variant, &urdf_joints, &links, vsrc, &mut errors);
+    links.extend(declared.iter().map(|d| d.link.as_str()));
+    let override_errors = overrides.validate(&links);
+    // Invalid overrides would make the tree's inertias meaningless: build it
+    // without them so the URDF's own errors are reported without cascades.
+    let default_overrides = ModelOverrides::default();
+    let tree_overrides = if override_errors.is_empty() { overrides } else { &default_overrides };
+    errors.extend(override_errors.into_iter().map(ModelError::Overrides));
+    let base_names: Vec<&str> = variant.base.iter().map(|b| b.joint.as_str()).collect();
+    let info: Vec<JointInfo> = robot
+        .joints
+        .iter()
+        .map(|j| JointInfo { name: &j.name, kind: &j.joint_type, lower: j.limit.lower, upper: j.limit.upper })
+        .collect();
+    let mut locked = crate::lock::resolve(&variant.lock, &info, &base_names, vsrc, &mut errors);
+    let cin = CouplingInput { robot: &robot, src: &src, variant, vsrc, base: &base_names };
+    let decls = crate::coupling_spec::declared_couplings(&cin, &mut errors);
+    let decls = crate::coupling_spec::apply_locks(decls, &mut locked, &variant.lock, vsrc, &mut errors);
+    let input = TreeInput { robot: &robot, src: &src, overrides: tree_overrides, locked: &locked, declared: &declared };
+    let tree = match crate::urdf::build_tree(&input) {
+        Ok(t) => t,
+        Err(e) => {
+            errors.extend(e);
+            return Err(ModelErrors(errors));
+        }
+    };
+    let locked: Vec<LockedJoint> = robot.joints.iter().filter_map(|j| locked.get(&j.name).cloned()).collect();
+    let parts = Parts { tree, declared: declared.len(), decls, locked, urdf_path: urdf_path.to_path_buf() };
+    finish(parts, variant, vsrc, overrides, errors)
+}
+
+/// The tree and what was resolved by name before it.
+struct Parts {
+    tree: Tree,
+    /// Number of declared (virtual) base coordinates: bodies 0..declared.
+    declared: usize,
+    decls: Vec<CouplingDecl>,
+    locked: Vec<LockedJoint>,
+    urdf_path: PathBuf,
+}
+
+/// Joint-name lookups on the tree with the loader's messages.
+struct Names<'a> {
+    by_name: HashMap<&'a str, usize>,
+    bodies: &'a [Body],
+    locked: &'a [LockedJoint],
+    vsrc: &'a VariantSource,
+}
+
+impl Names<'_> {
+    /// Full index of a moving joint named in the variant at `field`.
+    fn lookup(&self, field: &str, name: &str, key: bool) -> Result<usize, ModelError> {
+        if let Some(&i) = self.by_name.get(name) {
+            return Ok(i);
+        }
+        let at = if key { self.vsrc.locate_key(field) } else { self.vsrc.locate(field) };
+        if let Some(l) = self.locked.iter().find(|l| l.joint == name) {
+            return Err(ModelError::Variant {
+                at,
+                field: field.to_string(),
+                message: format!("joint `{name}` is locked (by `{}`); only moving joints can be named here", l.pattern),
+            });
+        }
+        Err(ModelError::UnknownJoint {
+            at,
+            field: field.to_string(),
+            joint: name.to_string(),
+            hint: hint_suffix(name, self.bodies.iter().map(|b| b.joint.as_str())),
+        })
+    }
 }
 
 fn finish(
-    tree: Tree,
+    parts: Parts,
     variant: &VariantFile,
-    urdf_path: &Path,
-    vpath: &Path,
+    vsrc: &VariantSource,
     overrides: &ModelOverrides,
-) -> Result<Model, ModelError> {
-    let file = vpath.to_path_buf();
-    let n = tree.bodies.len();
-    let by_name: HashMap<&str, usize> = tree.bodies.iter().enumerate().map(|(i, b)| (b.joint.as_str(), i)).collect();
-    let joint_names = || tree.bodies.iter().map(|b| b.joint.as_str());
-    let lookup = |field: String, name: &str| -> Result<usize, ModelError> {
-        by_name.get(name).copied().ok_or_else(|| ModelError::UnknownJoint {
-            file: file.clone(),
-            field,
-            joint: name.to_string(),
-            hint: hint_suffix(name, joint_names()),
-        })
+    mut errors: Vec<ModelError>,
+) -> Result<Model, ModelErrors> {
+    let Parts { tree, declared, decls, locked, urdf_path } = parts;
+    let names = Names {
+        by_name: tree.bodies.iter().enumerate().map(|(i, b)| (b.joint.as_str(), i)).collect(),
+        bodies: &tree.bodies,
+        locked: &locked,
+        vsrc,
     };
-
-    // Base coordinates: root-most joints, in order.
-    let mut base = Vec::new();
-    for (k, b) in variant.base.iter().enumerate() {
-        let field = format!("base[{k}].joint");
-        let i = lookup(field.clone(), &b.joint)?;
-        if i != k {
-            return Err(ModelError::Variant {
-                file: file.clone(),
-                field,
-                message: format!(
-                    "base coordinates must be the first {} joints of the tree in order, but `{}` is joint {} ({} expected)",
-                    variant.base.len(),
-                    b.joint,
-                    i,
-                    tree.bodies.get(k).map(|b| b.joint.as_str()).unwrap_or("?")
-                ),
-            });
-        }
-        for (what, v) in [("stiffness", b.stiffness), ("damping", b.damping)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ModelError::Variant {
-                    file: file.clone(),
-                    field: format!("base[{k}].{what}"),
-                    message: format!("expected a finite value >= 0, found {v}"),
-                });
-            }
-        }
-        base.push(BaseCoordinate {
-            index: i,
-            joint: b.joint.clone(),
-            stiffness: b.stiffness * overrides.base_stiffness_scale.unwrap_or(1.0),
-            damping: b.damping * overrides.base_damping_scale.unwrap_or(1.0),
-            rest: b.rest,
-        });
-    }
-
-    // Couplings: variant entries and URDF mimics.
-    let mut couplings: Vec<Coupling> = Vec::new();
-    for (k, c) in variant.coupling.iter().enumerate() {
-        let j = lookup(format!("coupling[{k}].joint"), &c.joint)?;
-        let mut sources = Vec::new();
-        for (s, &coef) in &c.sources {
-            let si = lookup(format!("coupling[{k}].sources.{s}"), s)?;
-            if si == j {
-                return Err(ModelError::Variant {
-                    file: file.clone(),
-                    field: format!("coupling[{k}].sources.{s}"),
-                    message: "a joint cannot be coupled to itself".into(),
-                });
-            }
-            sources.push((si, coef));
-        }
-        sources.sort_by_key(|s| s.0);
-        couplings.push(Coupling { joint: j, sources, offset: c.offset, cable: c.cable });
-    }
-    for (joint, src, mult, off) in &tree.mimics {
-        let urdf_file = urdf_path.to_path_buf();
-        let j = by_name[joint.as_str()];
-        let si = by_name.get(src.as_str()).copied().ok_or_else(|| ModelError::UnknownJoint {
-            file: urdf_file.clone(),
-            field: format!("joint `{joint}` mimic"),
-            joint: src.clone(),
-            hint: hint_suffix(src, joint_names()),
-        })?;
-        if couplings.iter().any(|c| c.joint == j) {
-            return Err(ModelError::Variant {
-                file: file.clone(),
-                field: "coupling".into(),
-                message: format!("joint `{joint}` has a URDF <mimic> and a variant coupling; keep one"),
-            });
-        }
-        couplings.push(Coupling { joint: j, sources: vec![(si, *mult)], offset: *off, cable: None });
-    }
-    for c in &couplings {
-        let name = &tree.bodies[c.joint].joint;
-        if c.joint < base.len() {
-            return Err(ModelError::Variant {
-                file: file.clone(),
-                field: "coupling".into(),
-                message: format!("base coordinate `{name}` cannot be coupled"),
-            });
-        }
-        if couplings.iter().filter(|d| d.joint == c.joint).count() > 1 {
-            return Err(ModelError::Variant {
-                file: file.clone(),
-                field: "coupling".into(),
-                message: format!("joint `{name}` is coupled twice"),
-            });
-        }
-        for (s, _) in &c.sources {
-            if couplings.iter().any(|d| d.joint == *s) {
-                return Err(ModelError::Variant {
-                    file: file.clone(),
-                    field: "coupling".into(),
-                    message: format!(
-                        "joint `{name}` depends on `{}`, which is itself coupled; couplings must name independent joints",
-                        tree.bodies[*s].joint
-                    ),
-                });
-            }
-        }
-    }
-    let dependent: Vec<bool> = (0..n).map(|i| couplings.iter().any(|c| c.joint == i)).collect();
-    let independent: Vec<usize> = (0..n).filter(|&i| !dependent[i]).collect();
+    let base = base_coordinates(&names, variant, declared, overrides, &mut errors);
+    let couplings = couplings(&names, &decls, &mut errors);
+    let (independent, S, S_entries, q_offset) = coupling_map(tree.bodies.len(), &couplings);
     let col_of: HashMap<usize, usize> = independent.iter().enumerate().map(|(c, &i)| (i, c)).collect();
-    let mut S = DMatrix::zeros(n, independent.len());
-    let mut q_offset = DVector::zeros(n);
-    for (c, &i) in independent.iter().enumerate() {
-        S[(i, c)] = 1.0;
+    let groups = groups(&names, variant, base.len(), &col_of, &mut errors);
+    let poses = poses(&names, variant, &col_of, &mut errors);
+    if !errors.is_empty() {
+        return Err(ModelErrors(errors));
     }
-    for cp in &couplings {
-        for &(s, coef) in &cp.sources {
-            S[(cp.joint, col_of[&s])] += coef;
-        }
-        q_offset[cp.joint] = cp.offset;
-    }
-    let mut S_entries = Vec::new();
-    for i in 0..n {
-        for c in 0..independent.len() {
-            if S[(i, c)] != 0.0 {
-                S_entries.push((i, c, S[(i, c)]));
-            }
-        }
-    }
-
-    // Groups of independent joints; no overlaps, no base coordinates.
-    let mut groups = Vec::new();
-    let mut owner: HashMap<usize, String> = HashMap::new();
-    for (gname, joints) in &variant.groups {
-        let mut indices = Vec::new();
-        for (k, jn) in joints.iter().enumerate() {
-            let field = format!("groups.{gname}[{k}]");
-            let i = lookup(field.clone(), jn)?;
-            let Some(&c) = col_of.get(&i) else {
-                return Err(ModelError::Variant {
-                    file: file.clone(),
-                    field,
-                    message: format!("joint `{jn}` is coupled (dependent); groups list independent joints only"),
-                });
-            };
-            if i < base.len() {
-                return Err(ModelError::Variant {
-                    file: file.clone(),
-                    field,
-                    message: format!("joint `{jn}` is a base coordinate; groups list actuated joints only"),
-                });
-            }
-            if let Some(other) = owner.insert(c, gname.clone()) {
-                return Err(ModelError::Variant {
-                    file: file.clone(),
-                    field,
-                    message: format!("joint `{jn}` is already in group `{other}`; groups must not overlap"),
-                });
-            }
-            indices.push(c);
-        }
-        groups.push(Group { name: gname.clone(), indices });
-    }
-
-    // Named poses (independent coordinates).
-    let mut poses = BTreeMap::new();
-    for (pname, p) in &variant.poses {
-        let mut q = DVector::zeros(independent.len());
-        for (jn, &v) in &p.joints {
-            let field = format!("poses.{pname}.joints.{jn}");
-            let i = lookup(field.clone(), jn)?;
-            let Some(&c) = col_of.get(&i) else {
-                return Err(ModelError::Variant {
-                    file: file.clone(),
-                    field,
-                    message: format!("joint `{jn}` is coupled; poses set independent joints only"),
-                });
-            };
-            let is_rev = tree.bodies[i].joint_type == JointType::Revolute;
-            q[c] = if p.unit == AngleUnit::Deg && is_rev { v.to_radians() } else { v };
-        }
-        poses.insert(pname.clone(), q);
-    }
-
     let g = overrides.gravity.unwrap_or(variant.gravity);
-    Ok(Model {
+    let mut model = Model {
         name: variant.name.clone(),
-        source: vpath.to_path_buf(),
-        urdf_path: urdf_path.to_path_buf(),
+        source: vsrc.file().to_path_buf(),
+        urdf_path,
         root_link: tree.root_link,
         bodies: tree.bodies,
         frames: tree.frames,
@@ -464,32 +438,245 @@ fn finish(
         q_offset,
         groups,
         poses,
+        locked,
+        warnings: tree.warnings,
+    };
+    choose_cables(&mut model, &decls)?;
+    Ok(model)
+}
+
+/// Base coordinates: the declared ones (bodies 0..declared), then URDF
+/// joints that must be the next joints of the tree, in order.
+fn base_coordinates(
+    names: &Names<'_>,
+    variant: &VariantFile,
+    declared: usize,
+    overrides: &ModelOverrides,
+    errors: &mut Vec<ModelError>,
+) -> Vec<BaseCoordinate> {
+    let mut base = Vec::new();
+    for (k, b) in variant.base.iter().enumerate() {
+        let field = format!("base[{k}].joint");
+        let i = match names.lookup(&field, &b.joint, false) {
+            Ok(i) => i,
+            Err(e) => {
+                // A declared joint that failed its own checks has no body; it is reported already.
+                if !already_reported(errors, &format!("base[{k}]")) {
+                    errors.push(e);
+                }
+                continue;
+            }
+        };
+        if i != k {
+            errors.push(ModelError::Variant {
+                at: names.vsrc.locate(&field),
+                field,
+                message: format!(
+                    "base coordinates must be the first {} joints of the tree in order, but `{}` is joint {} ({} expected); \
+                     to put the robot on a base without editing the URDF, declare the base joints here with `type` and `axis`",
+                    variant.base.len(),
+                    b.joint,
+                    i,
+                    names.bodies.get(k).map(|b| b.joint.as_str()).unwrap_or("?")
+                ),
+            });
+        }
+        for (what, v) in [("stiffness", b.stiffness), ("damping", b.damping)] {
+            if !(v.is_finite() && v >= 0.0) {
+                let f = format!("base[{k}].{what}");
+                errors.push(ModelError::Variant {
+                    at: names.vsrc.locate(&f),
+                    field: f,
+                    message: format!("expected a finite value >= 0, found {v}"),
+                });
+            }
+        }
+        base.push(BaseCoordinate {
+            index: i,
+            joint: b.joint.clone(),
+            stiffness: b.stiffness * overrides.base_stiffness_scale.unwrap_or(1.0),
+            damping: b.damping * overrides.base_damping_scale.unwrap_or(1.0),
+            rest: b.rest,
+            declared: k < declared,
+        });
+    }
+    base
+}
+
+fn already_reported(errors: &[ModelError], prefix: &str) -> bool {
+    errors.iter().any(|e| match e {
+        ModelError::UnknownJoint { field, .. } | ModelError::Variant { field, .. } => field.starts_with(prefix),
+        _ => false,
     })
+}
+
+/// The couplings by index: variant entries (file order), then mimics (tree order).
+fn couplings(names: &Names<'_>, decls: &[CouplingDecl], errors: &mut Vec<ModelError>) -> Vec<Coupling> {
+    let mut out: Vec<Coupling> = Vec::new();
+    for d in decls {
+        let (Some(&j), Some(sources)) = (
+            names.by_name.get(d.joint.as_str()),
+            d.sources.iter().map(|(s, a)| names.by_name.get(s.as_str()).map(|&i| (i, *a))).collect::<Option<Vec<_>>>(),
+        ) else {
+            // Every name was checked against the URDF's moving joints and the locks.
+            errors.push(ModelError::Variant {
+                at: d.at.clone(),
+                field: d.field.clone(),
+                message: format!("coupling of `{}` names a joint the model does not have", d.joint),
+            });
+            continue;
+        };
+        let mut sources = sources;
+        sources.sort_by_key(|s| s.0);
+        let cable_source = if d.cable.is_some() {
+            CableSource::Variant
+        } else {
+            CableSource::FromInertia { inertia: 0.0, omega: 0.0, zeta: 0.0 }
+        };
+        out.push(Coupling { joint: j, sources, offset: d.offset, cable: d.cable, origin: d.origin, cable_source });
+    }
+    let variant_count = out.iter().filter(|c| c.origin == CouplingOrigin::Variant).count();
+    out[variant_count..].sort_by_key(|c| c.joint);
+    out
+}
+
+/// Independent coordinates and the coupling map `q_full = S q + q_offset`.
+#[allow(clippy::type_complexity)]
+fn coupling_map(
+    n: usize,
+    couplings: &[Coupling],
+) -> (Vec<usize>, DMatrix<f64>, Vec<(usize, usize, f64)>, DVector<f64>) {
+    let dependent: Vec<bool> = (0..n).map(|i| couplings.iter().any(|c| c.joint == i)).collect();
+    let independent: Vec<usize> = (0..n).filter(|&i| !dependent[i]).collect();
+    let col_of: HashMap<usize, usize> = independent.iter().enumerate().map(|(c, &i)| (i, c)).collect();
+    let mut S = DMatrix::zeros(n, independent.len());
+    let mut q_offset = DVector::zeros(n);
+    for (c, &i) in independent.iter().enumerate() {
+        S[(i, c)] = 1.0;
+    }
+    for cp in couplings {
+        for &(s, coef) in &cp.sources {
+            if let Some(&c) = col_of.get(&s) {
+                S[(cp.joint, c)] += coef;
+            }
+        }
+        q_offset[cp.joint] = cp.offset;
+    }
+    let mut S_entries = Vec::new();
+    for i in 0..n {
+        for c in 0..independent.len() {
+            if S[(i, c)] != 0.0 {
+                S_entries.push((i, c, S[(i, c)]));
+            }
+        }
+    }
+    (independent, S, S_entries, q_offset)
+}
+
+/// Groups of independent actuated joints; no overlaps, no base coordinates.
+fn groups(
+    names: &Names<'_>,
+    variant: &VariantFile,
+    nb: usize,
+    col_of: &HashMap<usize, usize>,
+    errors: &mut Vec<ModelError>,
+) -> Vec<Group> {
+    let mut groups = Vec::new();
+    let mut owner: HashMap<usize, String> = HashMap::new();
+    for (gname, joints) in &variant.groups {
+        let mut indices = Vec::new();
+        for (k, jn) in joints.iter().enumerate() {
+            let field = format!("groups.{gname}[{k}]");
+            let i = match names.lookup(&field, jn, false) {
+                Ok(i) => i,
+                Err(e) => {
+                    errors.push(e);
+                    continue;
+                }
+            };
+            let err =
+                |message: String| ModelError::Variant { at: names.vsrc.locate(&field), field: field.clone(), message };
+            let Some(&c) = col_of.get(&i) else {
+                errors.push(err(format!("joint `{jn}` is coupled (dependent); groups list independent joints only")));
+                continue;
+            };
+            if i < nb {
+                errors.push(err(format!("joint `{jn}` is a base coordinate; groups list actuated joints only")));
+                continue;
+            }
+            if let Some(other) = owner.insert(c, gname.clone()) {
+                errors.push(err(format!("joint `{jn}` is already in group `{other}`; groups must not overlap")));
+                continue;
+            }
+            indices.push(c);
+        }
+        groups.push(Group { name: gname.clone(), indices });
+    }
+    groups
+}
+
+/// Named poses in independent coordinates.
+fn poses(
+    names: &Names<'_>,
+    variant: &VariantFile,
+    col_of: &HashMap<usize, usize>,
+    errors: &mut Vec<ModelError>,
+) -> BTreeMap<String, DVector<f64>> {
+    let mut poses = BTreeMap::new();
+    for (pname, p) in &variant.poses {
+        let mut q = DVector::zeros(col_of.len());
+        for (jn, &v) in &p.joints {
+            let field = format!("poses.{pname}.joints.{jn}");
+            let i = match names.lookup(&field, jn, true) {
+                Ok(i) => i,
+                Err(e) => {
+                    errors.push(e);
+                    continue;
+                }
+            };
+            let Some(&c) = col_of.get(&i) else {
+                errors.push(ModelError::Variant {
+                    at: names.vsrc.locate_key(&field),
+                    field,
+                    message: format!("joint `{jn}` is coupled; poses set independent joints only"),
+                });
+                continue;
+            };
+            let is_rev = names.bodies[i].joint_type == JointType::Revolute;
+            q[c] = if p.unit == AngleUnit::Deg && is_rev { v.to_radians() } else { v };
+        }
+        poses.insert(pname.clone(), q);
+    }
+    poses
+}
+
+/// Fill the cable of every coupling the variant gives none (`cable.rs`).
+fn choose_cables(model: &mut Model, decls: &[CouplingDecl]) -> Result<(), ModelErrors> {
+    let todo: Vec<usize> = (0..model.couplings.len()).filter(|&k| model.couplings[k].cable.is_none()).collect();
+    if todo.is_empty() {
+        return Ok(());
+    }
+    let m_e = crate::cable::effective_inertias(model, &todo).map_err(|message| {
+        let c = &model.couplings[todo[0]];
+        let d = decls.iter().find(|d| d.joint == model.bodies[c.joint].joint);
+        ModelError::Variant {
+            at: d.map(|d| d.at.clone()).unwrap_or_else(|| Location::file(&model.urdf_path)),
+            field: d.map(|d| d.field.clone()).unwrap_or_default(),
+            message: format!("cannot choose a cable: {message}"),
+        }
+    })?;
+    for (&k, &m) in todo.iter().zip(&m_e) {
+        let c = &mut model.couplings[k];
+        c.cable = Some(crate::cable::cable_for(m));
+        c.cable_source =
+            CableSource::FromInertia { inertia: m, omega: crate::cable::CABLE_OMEGA, zeta: crate::cable::CABLE_ZETA };
+    }
+    Ok(())
 }
 
 /// Rotation matrix from URDF roll-pitch-yaw (`Rz(y)·Ry(p)·Rx(r)`).
 pub fn rpy_to_matrix(rpy: [f64; 3]) -> Matrix3<f64> {
     *Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).matrix()
-}
-
-/// Check an inertia tensor (about the CoM) for positive definiteness and the
-/// triangle inequality; returns its principal moments.
-pub fn check_inertia(file: &Path, link: &str, I: &Matrix3<f64>) -> Result<[f64; 3], ModelError> {
-    let eig = SymmetricEigen::new(*I).eigenvalues;
-    let ev = [eig[0], eig[1], eig[2]];
-    let scale = ev.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-300);
-    if ev.iter().any(|&e| !(e.is_finite() && e > 0.0)) {
-        return Err(ModelError::InertiaNotPositive {
-            file: file.to_path_buf(),
-            link: link.to_string(),
-            eigenvalues: ev,
-        });
-    }
-    let tol = 1e-9 * scale;
-    if ev[0] + ev[1] < ev[2] - tol || ev[1] + ev[2] < ev[0] - tol || ev[0] + ev[2] < ev[1] - tol {
-        return Err(ModelError::InertiaTriangle { file: file.to_path_buf(), link: link.to_string(), moments: ev });
-    }
-    Ok(ev)
 }
 
 /// A unit axis, or None for a zero vector.

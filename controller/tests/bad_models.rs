@@ -1,42 +1,57 @@
-//! Bad input: each malformed URDF or variant gives a typed error naming the
-//! file and the element at fault, never a panic.
+//! Bad input: each malformed URDF or variant gives typed errors naming the
+//! file, the element or field and the line, all of them at once, never a
+//! panic. The corpus below snapshots every message (`cargo insta review`
+//! after a deliberate change); the named tests pin the rules.
+//!
+//! A case that loads is a failure of the corpus, and every message line must
+//! carry `file:line` (overrides come from a scenario, not a file, and say
+//! `overrides:` instead).
 
 use std::path::Path;
 
 use rns_controller::variant::VariantFile;
-use rns_controller::{Model, ModelError, ModelOverrides};
+use rns_controller::{Model, ModelErrors, ModelOverrides};
 
-const LINK: &str = r#"<inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="1"/>
-  <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>"#;
+const INERTIAL: &str = r#"<inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="1"/>
+    <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>"#;
 
 fn link(name: &str) -> String {
-    format!(r#"<link name="{name}">{LINK}</link>"#)
+    format!("  <link name=\"{name}\">\n    {INERTIAL}\n  </link>\n")
 }
 
-fn joint(name: &str, parent: &str, child: &str) -> String {
+fn link_with(name: &str, mass: &str, i: [&str; 3]) -> String {
     format!(
-        r#"<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>
-  <origin xyz="0 0 0.1" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint>"#
+        "  <link name=\"{name}\">\n    <inertial><mass value=\"{mass}\"/>\n    <inertia ixx=\"{}\" ixy=\"0\" ixz=\"0\" iyy=\"{}\" iyz=\"0\" izz=\"{}\"/></inertial>\n  </link>\n",
+        i[0], i[1], i[2]
     )
+}
+
+fn joint(name: &str, kind: &str, parent: &str, child: &str) -> String {
+    format!(
+        "  <joint name=\"{name}\" type=\"{kind}\"><parent link=\"{parent}\"/><child link=\"{child}\"/>\n    <origin xyz=\"0 0 0.1\" rpy=\"0 0 0\"/><axis xyz=\"0 1 0\"/><limit lower=\"-1\" upper=\"1\" effort=\"10\" velocity=\"1\"/></joint>\n"
+    )
+}
+
+fn robot(body: &str) -> String {
+    format!("<robot name=\"t\">\n  <link name=\"world\"/>\n{body}</robot>\n")
 }
 
 /// world → base(a) → j1(b) → j2(c) → j3(d)
 fn chain() -> String {
-    format!(
-        r#"<robot name="t"><link name="world"/>{}{}{}{}{}{}{}{}</robot>"#,
+    robot(&format!(
+        "{}{}{}{}{}{}{}{}",
         link("a"),
         link("b"),
         link("c"),
         link("d"),
-        joint("base", "world", "a"),
-        joint("j1", "a", "b"),
-        joint("j2", "b", "c"),
-        joint("j3", "c", "d"),
-    )
+        joint("base", "revolute", "world", "a"),
+        joint("j1", "revolute", "a", "b"),
+        joint("j2", "revolute", "b", "c"),
+        joint("j3", "revolute", "c", "d"),
+    ))
 }
 
-const VARIANT: &str = r#"
-name = "t"
+const VARIANT: &str = r#"name = "t"
 urdf = "t.urdf"
 [[base]]
 joint = "base"
@@ -47,9 +62,41 @@ arm = ["j1", "j2"]
 other = ["j3"]
 "#;
 
-fn load(urdf: &str, variant: &str) -> Result<Model, ModelError> {
-    let v: VariantFile = toml::from_str(variant).expect("test variant parses");
-    Model::from_strings(urdf, Path::new("t.urdf"), &v, Path::new("t.toml"), &ModelOverrides::default())
+/// A URDF without base joints: root `a` → j1(b) → j2(c) → j3(d).
+fn floating_chain() -> String {
+    format!(
+        "<robot name=\"t\">\n{}{}{}{}{}{}{}</robot>\n",
+        link("a"),
+        link("b"),
+        link("c"),
+        link("d"),
+        joint("j1", "revolute", "a", "b"),
+        joint("j2", "revolute", "b", "c"),
+        joint("j3", "revolute", "c", "d"),
+    )
+}
+
+const DECLARED: &str = r#"name = "t"
+urdf = "t.urdf"
+[[base]]
+joint = "roll"
+type = "revolute"
+axis = [1.0, 0.0, 0.0]
+pivot = [0.0, 0.0, -0.5]
+stiffness = 100.0
+damping = 1.0
+[[base]]
+joint = "pitch"
+type = "revolute"
+axis = [0.0, 1.0, 0.0]
+stiffness = 100.0
+damping = 1.0
+[groups]
+arm = ["j1", "j2", "j3"]
+"#;
+
+fn load(urdf: &str, variant: &str) -> Result<Model, ModelErrors> {
+    Model::from_texts(urdf, Path::new("t.urdf"), variant, Path::new("t.toml"), &ModelOverrides::default())
 }
 
 fn err(urdf: &str, variant: &str) -> String {
@@ -59,51 +106,269 @@ fn err(urdf: &str, variant: &str) -> String {
     }
 }
 
+/// (name, URDF, variant, overrides) of every bad-input case.
+fn corpus() -> Vec<(&'static str, String, String, ModelOverrides)> {
+    let none = ModelOverrides::default;
+    let mimic_hand = robot(&format!(
+        "{}{}{}{}{}{}\
+  <joint name=\"f2\" type=\"revolute\"><parent link=\"f1\"/><child link=\"f2\"/><axis xyz=\"0 1 0\"/>\n\
+    <limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/><mimic joint=\"f1j\" multiplier=\"0.5\"/></joint>\n",
+        link("a"),
+        link("f1"),
+        link("f2"),
+        joint("base", "revolute", "world", "a"),
+        joint("f1j", "revolute", "a", "f1"),
+        "",
+    ));
+    let mimic_variant = "name = \"t\"\nurdf = \"t.urdf\"\n[[base]]\njoint = \"base\"\nstiffness = 1.0\ndamping = 0.0\n";
+    vec![
+        ("xml_syntax", "<robot name='t'>\n<link name='a'>\n</robot>\n".into(), VARIANT.into(), none()),
+        (
+            "attributes_all_at_once",
+            chain()
+                .replacen(r#"<link name="b">"#, "<link>", 1)
+                .replacen(r#"type="revolute""#, "", 1)
+                .replacen(r#"izz="0.1""#, "", 1)
+                .replacen(r#"<mass value="1"/>"#, r#"<mass value="one"/>"#, 1)
+                .replacen(r#"xyz="0 0 0.1""#, r#"xyz="0 0.1""#, 2),
+            VARIANT.into(),
+            none(),
+        ),
+        (
+            "structure_all_at_once",
+            chain().replace("</robot>", &format!("{}{}</robot>", link("a"), joint("j1", "revolute", "d", "nowhere"))),
+            VARIANT.into(),
+            none(),
+        ),
+        ("kinematic_loop", chain().replace("</robot>", &format!("{}</robot>", joint("j4", "revolute", "d", "b"))), VARIANT.into(), none()),
+        ("second_root", chain().replace("</robot>", &format!("{}</robot>", link("stray"))), VARIANT.into(), none()),
+        (
+            "inertias_all_at_once",
+            robot(&format!(
+                "{}{}{}{}{}{}{}{}",
+                link_with("a", "1", ["-0.1", "0.1", "0.1"]),
+                link_with("b", "1", ["0.1", "0.1", "0.5"]),
+                link_with("c", "0", ["0.1", "0.1", "0.1"]),
+                link_with("d", "-2", ["0.1", "0.1", "0.1"]),
+                joint("base", "revolute", "world", "a"),
+                joint("j1", "revolute", "a", "b"),
+                joint("j2", "revolute", "b", "c"),
+                joint("j3", "revolute", "c", "d"),
+            )),
+            VARIANT.into(),
+            none(),
+        ),
+        (
+            "point_mass_alone_on_a_moving_joint",
+            chain().replacen(r#"<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>"#, r#"<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>"#, 4),
+            VARIANT.into(),
+            none(),
+        ),
+        (
+            "roundoff_beyond_tolerance",
+            robot(&format!(
+                "{}{}{}{}{}{}{}{}",
+                link("a"),
+                link("b"),
+                link("c"),
+                link_with("d", "1", ["0.1", "0.1", "-0.001"]),
+                joint("base", "revolute", "world", "a"),
+                joint("j1", "revolute", "a", "b"),
+                joint("j2", "revolute", "b", "c"),
+                joint("j3", "revolute", "c", "d"),
+            )),
+            VARIANT.into(),
+            none(),
+        ),
+        (
+            "variant_semantics_all_at_once",
+            chain(),
+            VARIANT.replace("stiffness = 100.0", "stiffness = -1.0").replace(r#"other = ["j3"]"#, "other = [\"j3\", \"j2\", \"j33\"]")
+                + "[poses.p]\nunit = \"deg\"\njoints = { j9 = 1.0 }\n",
+            none(),
+        ),
+        ("base_not_root_most", chain(), VARIANT.replace("joint = \"base\"", "joint = \"j1\""), none()),
+        ("variant_parse_error", chain(), VARIANT.replace("damping = 1.0", "damping = 1.0\nspring = 3.0"), none()),
+        (
+            "declared_base_errors",
+            floating_chain(),
+            DECLARED
+                .replacen("joint = \"roll\"\ntype = \"revolute\"\naxis = [1.0, 0.0, 0.0]", "joint = \"j11\"", 1)
+                .replace("axis = [0.0, 1.0, 0.0]", "axis = [0.0, 0.0, 0.0]")
+                + "[[base]]\njoint = \"yaw\"\ntype = \"revolute\"\nstiffness = 1.0\ndamping = 0.0\n",
+            none(),
+        ),
+        (
+            "declared_base_after_a_urdf_one",
+            chain(),
+            VARIANT.replace("[groups]", "[[base]]\njoint = \"z\"\ntype = \"prismatic\"\naxis = [0.0, 0.0, 1.0]\nstiffness = 0.0\ndamping = 0.0\n[groups]"),
+            none(),
+        ),
+        (
+            "lock_errors",
+            chain(),
+            VARIANT.replace(r#"other = ["j3"]"#, "").replace("[[base]]", "lock = [\"*wheel*\", \"j33\", \"bas?\"]\n[[base]]"),
+            none(),
+        ),
+        (
+            "lock_values_out_of_limits_and_conflicting",
+            chain(),
+            VARIANT.replace(r#"other = ["j3"]"#, "").replace("[[base]]", "lock = { j3 = 2.0, \"j*\" = 0.5, \"*2\" = 0.1 }\n[[base]]"),
+            none(),
+        ),
+        ("lock_a_mimic_source_alone", mimic_hand.clone(), mimic_variant.replace("[[base]]", "lock = [\"f1j\"]\n[[base]]"), none()),
+        ("lock_a_mimic_alone", mimic_hand.clone(), mimic_variant.replace("[[base]]", "lock = [\"f2\"]\n[[base]]"), none()),
+        ("mimic_of_an_unknown_joint", mimic_hand.replace("mimic joint=\"f1j\"", "mimic joint=\"f1\""), mimic_variant.into(), none()),
+        (
+            "coupling_contradicting_a_mimic",
+            mimic_hand.clone(),
+            format!("{mimic_variant}[[coupling]]\njoint = \"f2\"\nsources = {{ f1j = -1.0 }}\n"),
+            none(),
+        ),
+        (
+            "coupling_errors",
+            chain(),
+            VARIANT.replace(r#"other = ["j3"]"#, "")
+                + "[[coupling]]\njoint = \"j3\"\ncable = { stiffness = 0.0, damping = -1.0 }\n\
+                   [[coupling]]\njoint = \"j2\"\nsources = { j9 = -1.0, j2 = 1.0 }\n",
+            none(),
+        ),
+        ("unsupported_joint_type", chain().replacen(r#"name="j3" type="revolute""#, r#"name="j3" type="planar""#, 1), VARIANT.replace(r#"other = ["j3"]"#, ""), none()),
+        (
+            "overrides",
+            chain(),
+            VARIANT.into(),
+            ModelOverrides {
+                unmodelled: vec!["hnad".into()],
+                payloads: vec![rns_controller::model::Payload { link: "d".into(), mass: -1.0, com: [0.0; 3], inertia: [0.0; 3] }],
+                ..Default::default()
+            },
+        ),
+    ]
+}
+
+#[test]
+fn corpus_every_case_fails_with_located_messages() {
+    for (name, urdf, variant, ov) in corpus() {
+        let r = Model::from_texts(&urdf, Path::new("t.urdf"), &variant, Path::new("t.toml"), &ov);
+        let e = match r {
+            Ok(_) => panic!("case `{name}` loaded; a bad-model case that loads is a failure"),
+            Err(e) => e,
+        };
+        let text = e.to_string();
+        for line in text.lines() {
+            let located = line.starts_with("overrides: ")
+                || ["t.urdf:", "t.toml:"].iter().any(|f| {
+                    line.strip_prefix(f).is_some_and(|rest| rest.chars().next().is_some_and(|c| c.is_ascii_digit()))
+                });
+            assert!(located, "case `{name}`: message without file:line: {line}");
+        }
+        insta::assert_snapshot!(name, text);
+    }
+}
+
 #[test]
 fn the_good_chain_loads() {
     let m = load(&chain(), VARIANT).unwrap();
     assert_eq!(m.joint_names(), ["base", "j1", "j2", "j3"]);
     assert_eq!(m.group("arm").unwrap().indices, vec![1, 2]);
+    assert!(m.warnings.is_empty() && m.locked.is_empty());
 }
 
 #[test]
-fn urdf_that_does_not_parse() {
-    let e = err("<robot name='t'><link name='a'></robot>", VARIANT);
-    assert!(e.starts_with("t.urdf: not a valid URDF"), "{e}");
+fn all_bad_inertias_are_reported_in_one_run() {
+    let e = load(&corpus()[5].1, VARIANT).unwrap_err();
+    assert_eq!(e.len(), 4, "{e}");
+    let text = e.to_string();
+    for l in ["link `a`", "link `b`", "link `c`", "link `d`"] {
+        assert!(text.contains(l), "{text}");
+    }
+}
+
+#[test]
+fn visuals_textures_and_missing_meshes_never_fail_a_load() {
+    let urdf = chain()
+        .replace(
+            "<link name=\"world\"/>",
+            "<material name=\"skin\"><texture/></material>\n  <link name=\"world\"><visual><geometry><mesh filename=\"package://gone/x.stl\"/></geometry><material name=\"m\"><texture/></material></visual></link>",
+        )
+        .replace("</robot>", "<gazebo reference=\"a\"><material>Gazebo/Red</material></gazebo>\n<transmission name=\"t\"><joint name=\"j1\"/></transmission>\n</robot>");
+    assert!(urdf_rs::read_from_string(&urdf).is_err(), "urdf-rs alone fails on these");
+    let m = load(&urdf, VARIANT).unwrap();
+    assert_eq!(m.nq(), 4);
+}
+
+#[test]
+fn point_masses_merged_into_a_moving_body_are_accepted() {
+    // A 0.1 kg sensor with zero inertia fixed to link d (Pinocchio and MuJoCo accept it).
+    let urdf = chain().replace(
+        "</robot>",
+        &format!(
+            "{}  <joint name=\"sensor_joint\" type=\"fixed\"><parent link=\"d\"/><child link=\"sensor\"/><origin xyz=\"0.1 0 0\"/></joint>\n</robot>",
+            link_with("sensor", "0.1", ["0", "0", "0"])
+        ),
+    );
+    let m = load(&urdf, VARIANT).unwrap();
+    assert!((m.bodies[3].inertia.m - 1.1).abs() < 1e-15);
+    assert!(m.warnings.is_empty());
+}
+
+#[test]
+fn roundoff_inertias_are_repaired_with_a_warning() {
+    // An antenna fixed to link d, principal moments (-3.5e-8, 9e-8, 9e-8):
+    // 40 % of its own largest, but 3.5e-7 of the body it belongs to (d, 0.1).
+    // And d itself: (0.1, 0.1, 0.2000001), a triangle deficit of 5e-7 of its largest.
+    let urdf = chain()
+        .replace(
+            "</robot>",
+            &format!(
+                "{}  <joint name=\"antenna_joint\" type=\"fixed\"><parent link=\"d\"/><child link=\"antenna\"/></joint>\n</robot>",
+                link_with("antenna", "0.01", ["9e-8", "9e-8", "-3.5e-8"])
+            ),
+        );
+    let d = r#"<link name="d">
+    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="1"/>
+    <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>"#;
+    let urdf = urdf.replacen(d, &d.replace(r#"izz="0.1""#, r#"izz="0.2000001""#), 1);
+    let m = load(&urdf, VARIANT).unwrap();
+    assert_eq!(m.warnings.len(), 2, "{:?}", m.warnings);
+    assert!(m.warnings.iter().any(|w| w.contains("link `antenna`") && w.contains("negative")), "{:?}", m.warnings);
+    assert!(m.warnings.iter().any(|w| w.contains("link `d`") && w.contains("triangle")), "{:?}", m.warnings);
+    assert!(m.warnings.iter().all(|w| w.starts_with("t.urdf:")), "{:?}", m.warnings);
+}
+
+#[test]
+fn a_variant_coupling_may_set_a_mimic_s_cable() {
+    let urdf = corpus().into_iter().find(|c| c.0 == "lock_a_mimic_alone").unwrap().1;
+    let v = "name = \"t\"\nurdf = \"t.urdf\"\n[[base]]\njoint = \"base\"\nstiffness = 1.0\ndamping = 0.0\n";
+    let m = load(&urdf, v).unwrap();
+    assert_eq!(m.couplings.len(), 1);
+    assert!(matches!(m.couplings[0].cable_source, rns_controller::model::CableSource::FromInertia { .. }));
+    let v2 = format!("{v}[[coupling]]\njoint = \"f2\"\ncable = {{ stiffness = 50.0, damping = 0.5 }}\n");
+    let m = load(&urdf, &v2).unwrap();
+    assert_eq!(m.couplings[0].cable.unwrap().stiffness, 50.0);
+    assert_eq!(m.couplings[0].cable_source, rns_controller::model::CableSource::Variant);
+    assert_eq!(m.couplings[0].origin, rns_controller::model::CouplingOrigin::Mimic);
+    // Locking the mimic with its source drops the coupling.
+    let m = load(&urdf, &v.replace("[[base]]", "lock = [\"f*\"]\n[[base]]")).unwrap();
+    assert!(m.couplings.is_empty() && m.locked.len() == 2, "{:?}", m.locked);
+}
+
+#[test]
+fn a_urdf_floating_joint_can_be_locked_and_replaced_by_declared_base_coordinates() {
+    let urdf = floating_chain().replace("<robot name=\"t\">\n", "<robot name=\"t\">\n  <link name=\"world\"/>\n  <joint name=\"free\" type=\"floating\"><parent link=\"world\"/><child link=\"a\"/></joint>\n");
+    let e = err(&urdf, DECLARED);
+    assert!(e.contains("joint `free`") && e.contains("not supported") && e.contains("lock it"), "{e}");
+    let m =
+        load(&urdf, &DECLARED.replace("[[base]]\njoint = \"roll\"", "lock = [\"free\"]\n[[base]]\njoint = \"roll\""))
+            .unwrap();
+    assert_eq!(m.joint_names(), ["roll", "pitch", "j1", "j2", "j3"]);
 }
 
 #[test]
 fn variant_names_a_joint_the_urdf_lacks() {
     let e = err(&chain(), &VARIANT.replace(r#"arm = ["j1", "j2"]"#, r#"arm = ["j1", "j22"]"#));
-    assert!(e.contains("t.toml") && e.contains("unknown joint `j22`") && e.contains("did you mean `j2`"), "{e}");
-}
-
-#[test]
-fn kinematic_loop() {
-    let urdf = chain().replace("</robot>", &format!("{}</robot>", joint("j4", "d", "b")));
-    let e = err(&urdf, VARIANT);
-    assert!(e.contains("t.urdf") && e.contains("loop") && e.contains("`b`"), "{e}");
-}
-
-#[test]
-fn second_root() {
-    let urdf = chain().replace("</robot>", &format!("{}</robot>", link("stray")));
-    let e = err(&urdf, VARIANT);
-    assert!(e.contains("t.urdf") && e.contains("2 roots") && e.contains("stray"), "{e}");
-}
-
-#[test]
-fn inertia_not_positive_definite() {
-    let urdf = chain().replacen(r#"ixx="0.1""#, r#"ixx="-0.1""#, 1);
-    let e = err(&urdf, VARIANT);
-    assert!(e.contains("t.urdf") && e.contains("link `a`") && e.contains("not positive definite"), "{e}");
-}
-
-#[test]
-fn inertia_violating_the_triangle_inequality() {
-    let urdf = chain().replacen(r#"izz="0.1""#, r#"izz="0.5""#, 1);
-    let e = err(&urdf, VARIANT);
-    assert!(e.contains("link `a`") && e.contains("triangle"), "{e}");
+    assert!(e.contains("t.toml:8:") && e.contains("unknown joint `j22`") && e.contains("did you mean `j2`"), "{e}");
 }
 
 #[test]
@@ -123,13 +388,13 @@ fn groups_that_overlap() {
 fn group_containing_a_coupled_joint() {
     let v = format!("{}\n[[coupling]]\njoint = \"j3\"\nsources = {{ j2 = -1.0 }}\n", VARIANT);
     let e = err(&chain(), &v);
-    assert!(e.contains("t.toml") && e.contains("j3"), "{e}");
+    assert!(e.contains("t.toml:9:") && e.contains("j3") && e.contains("coupled"), "{e}");
 }
 
 #[test]
 fn base_coordinate_that_is_not_root_most() {
     let e = err(&chain(), &VARIANT.replace("joint = \"base\"", "joint = \"j1\""));
-    assert!(e.contains("base[0].joint") && e.contains("first 1 joints"), "{e}");
+    assert!(e.contains("base[0].joint") && e.contains("first 1 joints") && e.contains("declare"), "{e}");
 }
 
 #[test]

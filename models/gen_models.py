@@ -1,15 +1,20 @@
 #!/usr/bin/env python3
-"""Generate the URDF files in this folder: justin.urdf, planar2.urdf, ets7.urdf.
+"""Generate the URDF files in this folder: justin.urdf, planar2.urdf, ets7.urdf,
+testbot.urdf and its two explicit twins (testbot_spring_explicit.urdf,
+testbot_floating_explicit.urdf).
 
-    python3 models/gen_models.py      # rewrites the three .urdf files
+    python3 models/gen_models.py      # rewrites the .urdf files
     python3 models/check_urdf.py      # then verify them
 
 Plain Python 3 (no numpy). Every number below carries its source; see
 models/README.md for the full parameter tables. The .toml variant files are
-hand-written, not generated.
+hand-written, not generated; the testbot twins are derived from the testbot
+variants (tomllib), so the two stay one source.
 """
 import math
 import os
+import re
+import tomllib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 PI = math.pi
@@ -472,8 +477,327 @@ def ets7():
     u.write(os.path.join(HERE, "ets7.urdf"))
 
 
+# ----------------------------------------------------------------------------
+# testbot: a humanoid-like test model written by us (no real robot's data)
+# ----------------------------------------------------------------------------
+# What it exercises (models/README.md, "testbot"): base coordinates declared
+# only in the variant (the URDF's root is the pelvis), 102 moving joints of
+# which most are locked by glob patterns, <mimic> fingers, point-mass leaf
+# links (zero inertia), a round-off inertia (an antenna whose smallest
+# principal moment is slightly negative), a <texture/> without filename in a
+# material, continuous and prismatic joints, and meshes that do not exist.
+# All numbers are chosen (round, plausible for a 60 kg humanoid), none
+# measured. The explicit twins write the variant's virtual base joints and
+# locked joints out as URDF joints, for the equivalence test.
+
+TB_MIMIC = 0.7          # distal phalanx follows the middle one: q_distal = 0.7 q_middle
+TB_FINGERS = (("thumb", 0.03, -0.02), ("index", 0.03, -0.09), ("middle", 0.01, -0.095),
+              ("ring", -0.01, -0.09), ("little", -0.03, -0.08))   # (name, y, z) on the palm (right)
+TB_SIDES = (("left", 1.0), ("right", -1.0))
+
+
+def tb_box(m, sx, sy, sz):
+    ixx, iyy, izz = box_inertia(m, sx, sy, sz)
+    return (ixx, iyy, izz, 0.0, 0.0, 0.0)
+
+
+def tb_cyl_z(m, r, L):
+    a, t = cyl_inertia(m, r, L)
+    return (t, t, a, 0.0, 0.0, 0.0)
+
+
+def tb_cyl_y(m, r, L):
+    a, t = cyl_inertia(m, r, L)
+    return (t, a, t, 0.0, 0.0, 0.0)
+
+
+def testbot_tree():
+    """(links, joints) of testbot in file order. A link: dict(name, mass, com,
+    inertia (ixx, iyy, izz, ixy, ixz, iyz) or None, mesh); a joint: dict(name,
+    type, parent, child, xyz, rpy, axis, limit (lower, upper, effort,
+    velocity) or None, mimic (joint, multiplier) or None)."""
+    links, joints = [], []
+
+    def L(name, mass=None, com=(0, 0, 0), inertia=None, mesh=None):
+        links.append(dict(name=name, mass=mass, com=com, inertia=inertia, mesh=mesh))
+
+    def J(name, jtype, parent, child, xyz, axis=None, limit=None, rpy=(0, 0, 0), mimic=None):
+        joints.append(dict(name=name, type=jtype, parent=parent, child=child, xyz=xyz, rpy=rpy,
+                           axis=axis, limit=limit, mimic=mimic))
+
+    X, Y, Z = (1, 0, 0), (0, 1, 0), (0, 0, 1)
+    # trunk: pelvis (root) -> torso_lift (prismatic) -> waist yaw, pitch -> chest -> neck -> head
+    L("pelvis", 8.0, (0, 0, 0.02), tb_box(8.0, 0.2, 0.3, 0.15), "pelvis.dae")
+    L("pelvis_imu", 0.05, (0, 0, 0), (0, 0, 0, 0, 0, 0))     # point mass (zero inertia), fixed leaf
+    J("pelvis_imu_joint", "fixed", "pelvis", "pelvis_imu", (0.02, 0, 0.05))
+    L("lift_link", 2.0, (0, 0, 0.05), tb_cyl_z(2.0, 0.08, 0.1))
+    J("torso_lift", "prismatic", "pelvis", "lift_link", (0, 0, 0.1), Z, (0.0, 0.1, 500.0, 0.2))
+    L("waist_link", 2.0, (0, 0, 0.03), tb_cyl_z(2.0, 0.08, 0.08))
+    J("waist_yaw", "revolute", "lift_link", "waist_link", (0, 0, 0.1), Z, (-1.5, 1.5, 150.0, 2.0))
+    L("chest", 12.0, (0, 0, 0.22), tb_box(12.0, 0.2, 0.35, 0.4), "chest.dae")
+    J("waist_pitch", "revolute", "waist_link", "chest", (0, 0, 0.08), Y, (-0.5, 1.2, 150.0, 2.0))
+    L("backpack", 3.0, (-0.05, 0, 0.0), tb_box(3.0, 0.1, 0.25, 0.3))
+    J("backpack_slide", "prismatic", "chest", "backpack", (-0.15, 0, 0.25), X, (0.01, 0.08, 50.0, 0.1))
+    L("neck_link", 0.5, (0, 0, 0.03), tb_cyl_z(0.5, 0.04, 0.06))
+    J("neck_yaw", "revolute", "chest", "neck_link", (0, 0, 0.45), Z, (-1.2, 1.2, 20.0, 3.0))
+    L("head", 3.0, (0.02, 0, 0.1), (0.012, 0.012, 0.012, 0, 0, 0), "head.dae")
+    J("neck_pitch", "revolute", "neck_link", "head", (0, 0, 0.06), Y, (-0.6, 0.6, 20.0, 3.0))
+    L("head_camera", 0.1, (0, 0, 0), (0, 0, 0, 0, 0, 0))     # point mass sensor
+    J("head_camera_joint", "fixed", "head", "head_camera", (0.1, 0, 0.12))
+    # antenna: CAD-style round-off, principal moments (-3.5e-8, 9e-8, 9e-8)
+    L("head_antenna", 0.01, (0, 0, 0.02), (9e-8, 9e-8, -3.5e-8, 0, 0, 0))
+    J("head_antenna_joint", "fixed", "head", "head_antenna", (-0.05, 0, 0.2))
+    for side, s in TB_SIDES:
+        L(side + "_eye_yaw_link", 0.02, (0, 0, 0), (1e-6, 1e-6, 1e-6, 0, 0, 0))
+        J(side + "_eye_yaw", "revolute", "head", side + "_eye_yaw_link", (0.09, 0.03 * s, 0.1), Z,
+          (-0.6, 0.6, 1.0, 5.0))
+        L(side + "_eye", 0.02, (0, 0, 0), (2e-6, 2e-6, 2e-6, 0, 0, 0), side + "_eye.dae")
+        J(side + "_eye_pitch", "revolute", side + "_eye_yaw_link", side + "_eye", (0, 0, 0), Y,
+          (-0.5, 0.5, 1.0, 5.0))
+        L(side + "_eyelid", 0.005, (0.005, 0, 0), (2e-7, 2e-7, 2e-7, 0, 0, 0))
+        # limits exclude 0: a list-form lock holds it at 0 clamped, i.e. 0.1
+        J(side + "_eyelid", "revolute", side + "_eye", side + "_eyelid", (0, 0, 0), X, (0.1, 1.0, 1.0, 5.0))
+    # arms, hanging down at q = 0
+    for side, s in TB_SIDES:
+        p = side + "_"
+        chain = [("shoulder_pitch", Y, (0, 0.2 * s, 0.38), 1.0, (-3.0, 3.0, 80.0, 2.0)),
+                 ("shoulder_roll", X, (0, 0.05 * s, 0), 1.0, (-1.5, 1.5, 80.0, 2.0)),
+                 ("shoulder_yaw", Z, (0, 0, -0.05), 2.0, (-2.5, 2.5, 50.0, 2.0)),
+                 ("elbow", Y, (0, 0, -0.28), 1.5, (-2.4, 0.0, 50.0, 2.0)),
+                 ("wrist_yaw", Z, (0, 0, -0.25), 0.3, (-2.5, 2.5, 10.0, 3.0)),
+                 ("wrist_pitch", Y, (0, 0, -0.03), 0.3, (-1.2, 1.2, 10.0, 3.0)),
+                 ("wrist_roll", X, (0, 0, -0.03), 0.4, None)]     # continuous
+        parent = "chest"
+        for k, (jn, axis, xyz, m, lim) in enumerate(chain):
+            child = p + ("hand" if jn == "wrist_roll" else jn + "_link")
+            long = 0.25 if jn in ("shoulder_yaw", "elbow") else 0.05
+            L(child, m, (0, 0, -long / 2), tb_cyl_z(m, 0.04, long),
+              (p + "hand.dae") if jn == "wrist_roll" else None)
+            J(p + jn, "continuous" if lim is None else "revolute", parent, child, xyz, axis, lim)
+            parent = child
+        # fingers: spread (z), proximal, middle, distal (y); distal mimics middle
+        for f, fy, fz in TB_FINGERS:
+            q = p + "hand_" + f + "_"
+            segs = [("spread", Z, (0, fy * -s, fz), 0.01, 0.01, (-0.3, 0.3, 1.0, 3.0)),
+                    ("proximal", Y, (0, 0, -0.01), 0.02, 0.04, (0.0, 1.5, 1.0, 3.0)),
+                    ("middle", Y, (0, 0, -0.04), 0.015, 0.03, (0.0, 1.6, 1.0, 3.0)),
+                    ("distal", Y, (0, 0, -0.03), 0.01, 0.02, (0.0, 1.2, 1.0, 3.0))]
+            parent = p + "hand"
+            for seg, axis, xyz, m, long, lim in segs:
+                child = q + seg + "_link"
+                L(child, m, (0, 0, -long / 2), tb_cyl_z(m, 0.008, long))
+                J(q + seg, "revolute", parent, child, xyz, axis, lim,
+                  mimic=(q + "middle", TB_MIMIC) if seg == "distal" else None)
+                parent = child
+            L(q + "tip", 0.005, (0, 0, 0), (0, 0, 0, 0, 0, 0))    # point-mass fingertip sensor
+            J(q + "tip_joint", "fixed", parent, q + "tip", (0, 0, -0.02))
+    # legs with toes and heel/ball wheels
+    for side, s in TB_SIDES:
+        p = side + "_"
+        chain = [("hip_yaw", Z, (0, 0.1 * s, -0.05), 1.0, 0.05, (-1.0, 1.0, 100.0, 2.0)),
+                 ("hip_roll", X, (0, 0, -0.05), 1.0, 0.05, (-0.6, 0.6, 150.0, 2.0)),
+                 ("hip_pitch", Y, (0, 0, 0), 5.0, 0.4, (-2.0, 0.8, 150.0, 2.0)),
+                 ("knee", Y, (0, 0, -0.42), 3.0, 0.38, (0.0, 2.4, 150.0, 2.0)),
+                 ("ankle_pitch", Y, (0, 0, -0.4), 0.5, 0.05, (-1.0, 1.0, 80.0, 2.0)),
+                 ("ankle_roll", X, (0, 0, -0.03), 1.0, 0.05, (-0.5, 0.5, 80.0, 2.0))]
+        parent = "pelvis"
+        for jn, axis, xyz, m, long, lim in chain:
+            child = p + ("foot" if jn == "ankle_roll" else jn + "_link")
+            if jn == "ankle_roll":
+                L(child, m, (0.04, 0, -0.03), tb_box(m, 0.22, 0.1, 0.04), p + "foot.stl")
+            else:
+                L(child, m, (0, 0, -long / 2), tb_cyl_z(m, 0.06, long))
+            J(p + jn, "revolute", parent, child, xyz, axis, lim)
+            parent = child
+        for k in range(1, 6):
+            q = "%stoe_%d_" % (p, k)
+            L(q + "pitch_link", 0.01, (0.01, 0, 0), (2e-7, 2e-7, 2e-7, 0, 0, 0))
+            J(q + "pitch", "revolute", p + "foot", q + "pitch_link", (0.15, (0.03 - 0.015 * (k - 1)) * s, -0.05), Y,
+              (-0.5, 0.8, 2.0, 3.0))
+            L(q + "curl_link", 0.01, (0.008, 0, 0), (1e-7, 1e-7, 1e-7, 0, 0, 0))
+            J(q + "curl", "revolute", q + "pitch_link", q + "curl_link", (0.02, 0, 0), Y, (0.0, 1.0, 1.0, 3.0))
+        for w, x in (("heel", -0.06), ("ball", 0.12)):
+            n = "%s%s_wheel" % (p, w)
+            L(n + "_link", 0.1, (0, 0, 0), tb_cyl_y(0.1, 0.02, 0.01))
+            J(n, "continuous", p + "foot", n + "_link", (x, 0, -0.06), Y)
+    return links, joints
+
+
+def tb_glob(pattern, name):
+    """The loader's glob (controller/src/lock.rs): `*` any run, `?` one character."""
+    rx = "".join(".*" if c == "*" else "." if c == "?" else re.escape(c) for c in pattern)
+    return re.fullmatch(rx, name) is not None
+
+
+def tb_locks(variant, joints):
+    """joint -> lock value, as the loader resolves `lock` (list: 0 clamped into
+    the limits; table: the value; a locked mimic follows its source)."""
+    spec = variant.get("lock", [])
+    entries = [(p, None) for p in spec] if isinstance(spec, list) else list(spec.items())
+    out = {}
+    for pattern, value in entries:
+        for j in joints:
+            if j["type"] == "fixed" or not tb_glob(pattern, j["name"]):
+                continue
+            if value is None:
+                lo, hi = j["limit"][:2] if j["limit"] and j["type"] != "continuous" else (-math.inf, math.inf)
+                v = lo if lo > 0 else hi if hi < 0 else 0.0
+            else:
+                v = value
+            assert out.get(j["name"], v) == v, ("conflicting lock values", j["name"])
+            out[j["name"]] = v
+    for j in joints:
+        if j["mimic"] and j["name"] in out:
+            src, mult = j["mimic"]
+            out[j["name"]] = 0.0 + mult * out[src]
+    return out
+
+
+def tb_num(x, exact):
+    """Numbers as in testbot.urdf (%.12g); recomputed ones exactly (repr)."""
+    return repr(float(x)) if exact else fmt(x)
+
+
+def write_testbot(path, name, header, links, joints, base=None, locks=None):
+    """Write testbot (or a twin: `base` = the variant's declared base entries
+    written as URDF joints above the pelvis, `locks` = joints written fixed)."""
+    locks = locks or {}
+    out = ['<?xml version="1.0"?>', "<!--"] + ["  " + l if l else "" for l in header] + \
+          ["-->", '<robot name="%s">' % name, "",
+           "  <!-- visual-only: a texture without a filename (urdf-rs alone rejects it) -->",
+           '  <material name="skin"><texture/><color rgba="0.8 0.7 0.6 1"/></material>', ""]
+
+    def link(l):
+        lines = ['  <link name="%s">' % l["name"]]
+        if l["mass"] is not None:
+            ixx, iyy, izz, ixy, ixz, iyz = l["inertia"]
+            lines += ["    <inertial>",
+                      '      <origin xyz="%s" rpy="0 0 0"/>' % vec(l["com"]),
+                      '      <mass value="%s"/>' % fmt(l["mass"]),
+                      '      <inertia ixx="%s" ixy="%s" ixz="%s" iyy="%s" iyz="%s" izz="%s"/>'
+                      % tuple(fmt(v) for v in (ixx, ixy, ixz, iyy, iyz, izz)),
+                      "    </inertial>"]
+        if l.get("mesh"):
+            lines += ["    <visual>",
+                      '      <geometry><mesh filename="package://testbot_description/meshes/%s"/></geometry>'
+                      % l["mesh"],
+                      '      <material name="skin"/>',
+                      "    </visual>",
+                      "    <collision>",
+                      '      <geometry><mesh filename="package://testbot_description/meshes/%s"/></geometry>'
+                      % l["mesh"],
+                      "    </collision>"]
+        lines.append("  </link>")
+        return "\n".join(lines) if len(lines) > 2 else '  <link name="%s"/>' % l["name"]
+
+    def joint(name, jtype, parent, child, xyz, rpy, axis=None, limit=None, mimic=None, exact=False):
+        lines = ['  <joint name="%s" type="%s">' % (name, jtype),
+                 '    <parent link="%s"/>' % parent,
+                 '    <child link="%s"/>' % child,
+                 '    <origin xyz="%s" rpy="%s"/>' % (" ".join(tb_num(x, exact) for x in xyz),
+                                                    " ".join(tb_num(x, exact) for x in rpy))]
+        if axis is not None:
+            lines.append('    <axis xyz="%s"/>' % vec(axis))
+        if limit is not None:
+            lines.append('    <limit lower="%s" upper="%s" effort="%s" velocity="%s"/>' % tuple(fmt(v) for v in limit))
+        elif jtype == "continuous":
+            lines.append('    <limit effort="1" velocity="10"/>')
+        if mimic is not None:
+            lines.append('    <mimic joint="%s" multiplier="%s" offset="0"/>' % (mimic[0], fmt(mimic[1])))
+        lines.append("  </joint>")
+        return "\n".join(lines)
+
+    items = []
+    if base:
+        items.append("  <!-- the variant's declared base coordinates, written out (virtual_base.rs) -->")
+        items.append(link(dict(name="world", mass=None)))
+        prev, prev_pivot = "world", (0.0, 0.0, 0.0)
+        for k, b in enumerate(base):
+            last = k == len(base) - 1
+            child = b["joint"] + "_link"
+            items.append(link(dict(name=child, mass=None) if last else
+                              dict(name=child, mass=1e-6, com=(0, 0, 0), inertia=(1e-9, 1e-9, 1e-9, 0, 0, 0))))
+            pivot = b.get("pivot", [0.0, 0.0, 0.0])
+            items.append(joint(b["joint"], b["type"], prev, child, [p - q for p, q in zip(pivot, prev_pivot)],
+                               (0, 0, 0), b["axis"], (-1e3, 1e3, 0.0, 1e3), exact=True))
+            prev, prev_pivot = child, pivot
+        items.append(joint(prev + "_to_pelvis", "fixed", prev, "pelvis", [-p for p in prev_pivot], (0, 0, 0),
+                           exact=True))
+        items.append("")
+    for l in links:
+        items.append(link(l))
+    items.append("")
+    for j in joints:
+        if j["name"] in locks:
+            v = locks[j["name"]]
+            xyz = [float(fmt(x)) for x in j["xyz"]]
+            rpy = [float(fmt(x)) for x in j["rpy"]]
+            R = rpy_to_mat(*rpy)
+            n = math.sqrt(sum(a * a for a in j["axis"]))
+            axis = [a / n for a in j["axis"]]
+            if j["type"] == "prismatic":
+                xyz = [xyz[i] + sum(R[i][k] * axis[k] for k in range(3)) * v for i in range(3)]
+            else:
+                rpy = mat_to_rpy(matmul(R, axis_rotation(axis, v)))
+            exact = v != 0.0
+            items.append(joint(j["name"], "fixed", j["parent"], j["child"], xyz if exact else j["xyz"],
+                               rpy if exact else j["rpy"], exact=exact))
+        else:
+            items.append(joint(j["name"], j["type"], j["parent"], j["child"], j["xyz"], j["rpy"], j["axis"],
+                               j["limit"], j["mimic"]))
+    items.append("")
+    items.append('  <gazebo reference="pelvis"><material>Gazebo/Grey</material></gazebo>')
+    with open(path, "w") as f:
+        f.write("\n".join(out + items + ["</robot>", ""]))
+
+
+def axis_rotation(a, t):
+    """Rotation by t about the unit axis a (Rodrigues)."""
+    c, s = math.cos(t), math.sin(t)
+    x, y, z = a
+    return [[c + (1 - c) * x * x, (1 - c) * x * y - s * z, (1 - c) * x * z + s * y],
+            [(1 - c) * y * x + s * z, c + (1 - c) * y * y, (1 - c) * y * z - s * x],
+            [(1 - c) * z * x - s * y, (1 - c) * z * y + s * x, c + (1 - c) * z * z]]
+
+
+TB_HEADER = [
+    "testbot: a humanoid-like TEST model, written by us (no real robot's data).",
+    "GENERATED by models/gen_models.py; see models/README.md (testbot) for what it",
+    "exercises. No base joints: the variants declare them. Meshes do not exist.",
+]
+
+
+def testbot():
+    links, joints = testbot_tree()
+    write_testbot(os.path.join(HERE, "testbot.urdf"), "testbot", TB_HEADER, links, joints)
+
+
+def testbot_twin(variant):
+    """testbot_<variant>_explicit.urdf: the variant's base and locks written out."""
+    with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "testbot_%s.toml" % variant), "rb") as f:
+        v = tomllib.load(f)
+    links, joints = testbot_tree()
+    header = ["testbot with the declared base and the locked joints of testbot_%s.toml" % variant,
+              "written out as URDF joints (GENERATED by models/gen_models.py), for",
+              "controller/tests/testbot.rs: both must give the same dynamics."]
+    write_testbot(os.path.join(HERE, "testbot_%s_explicit.urdf" % variant), "testbot", header, links, joints,
+                  base=v["base"], locks=tb_locks(v, joints))
+
+
+def testbot_spring_explicit():
+    testbot_twin("spring")
+
+
+def testbot_floating_explicit():
+    testbot_twin("floating")
+
+
 if __name__ == "__main__":
     justin()
     planar2()
     ets7()
-    print("wrote justin.urdf, planar2.urdf, ets7.urdf in", HERE)
+    testbot()
+    testbot_spring_explicit()
+    testbot_floating_explicit()
+    print("wrote justin.urdf, planar2.urdf, ets7.urdf, testbot.urdf, testbot_spring_explicit.urdf, "
+          "testbot_floating_explicit.urdf in", HERE)

@@ -143,12 +143,19 @@ fn report(args: &Args) -> Result<String, String> {
     };
 
     if args.json {
+        // `names` label the rows and columns of H, c and g (full or independent
+        // coordinates, per --coords); `q_names` label q and qd, which are always
+        // independent coordinates.
         let mut out = json!({
             "model": model.name,
             "coords": if args.coords == Coords::Full { "full" } else { "independent" },
             "names": names,
+            "q_names": model.independent_names(),
             "q": q.as_slice(),
             "qd": qd.as_slice(),
+            "locked": model.locked.iter().map(|l| json!({ "joint": l.joint, "value": l.value, "pattern": l.pattern })).collect::<Vec<_>>(),
+            "couplings": couplings_json(&model),
+            "warnings": model.warnings,
             "mass": mass,
             "com": [com.x, com.y, com.z],
             "H": rows(&H),
@@ -176,6 +183,22 @@ fn report(args: &Args) -> Result<String, String> {
     let mut s = String::new();
     use std::fmt::Write;
     let _ = writeln!(s, "model {} ({}), {} coordinates", model.name, path.display(), names.len());
+    if !model.locked.is_empty() {
+        let _ = writeln!(s, "locked {} joints (held fixed, merged into their parent bodies)", model.locked.len());
+    }
+    for c in &model.couplings {
+        let cable = c.cable.map(|k| format!("cable k {:.4e}, d {:.4e} ({})", k.stiffness, k.damping, c.cable_source));
+        let _ = writeln!(
+            s,
+            "coupling {} ({:?}): {}",
+            model.bodies[c.joint].joint,
+            c.origin,
+            cable.unwrap_or_else(|| "no cable".into())
+        );
+    }
+    for w in &model.warnings {
+        let _ = writeln!(s, "warning: {w}");
+    }
     for (i, n) in names.iter().enumerate() {
         let _ = writeln!(s, "  {i:2} {n:<22} g {:>12.5}  c {:>12.5}", g[i], c[i]);
     }
@@ -202,6 +225,24 @@ fn report(args: &Args) -> Result<String, String> {
         let _ = writeln!(s, "singular values of H_bc: {} (condition {:.3e})", fmt_row(sv.as_slice()), mx / mn);
     }
     Ok(s)
+}
+
+/// Each coupling: joint, sources, offset, origin, cable and where the cable came from.
+fn couplings_json(model: &Model) -> Vec<serde_json::Value> {
+    model
+        .couplings
+        .iter()
+        .map(|c| {
+            json!({
+                "joint": model.bodies[c.joint].joint,
+                "sources": c.sources.iter().map(|&(i, a)| json!([model.bodies[i].joint, a])).collect::<Vec<_>>(),
+                "offset": c.offset,
+                "origin": format!("{:?}", c.origin).to_lowercase(),
+                "cable": c.cable.map(|k| json!({ "stiffness": k.stiffness, "damping": k.damping })),
+                "cable_source": c.cable_source.to_string(),
+            })
+        })
+        .collect()
 }
 
 const BLOCKS: &[(&str, Set, Set)] = &[

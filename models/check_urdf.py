@@ -4,7 +4,8 @@
     python3 models/gen_models.py      # rewrites the three .urdf files
     python3 models/check_urdf.py      # then verify them (exit status 1 on any failure)
 
-Plain Python 3.11 (xml.etree, tomllib; no numpy). For justin, planar2, ets7:
+Plain Python 3.11 (xml.etree, tomllib; no numpy). For justin, planar2, ets7
+(and testbot, see testbot() below):
   - every inertia positive definite (Sylvester) with principal moments
     (closed-form eigenvalues) satisfying the triangle inequality;
   - joint counts by type, joint order (full / independent), total masses;
@@ -16,6 +17,7 @@ Plain Python 3.11 (xml.etree, tomllib; no numpy). For justin, planar2, ets7:
   - planar2: the closed-form H, g, c of models/README.md against a generic
     Jacobian-based H = sum(m Jv^T Jv + Jw^T I Jw) built from the URDF.
 """
+import fnmatch
 import importlib.util
 import math
 import os
@@ -159,7 +161,8 @@ class Robot:
                 rpy=floats(org.get("rpy")) if org is not None else [0.0] * 3,
                 axis=floats(ax.get("xyz")) if ax is not None else [1.0, 0.0, 0.0],
                 limit=None if lim is None else (float(lim.get("lower", "0")), float(lim.get("upper", "0"))),
-                mimic=j.find("mimic") is not None))
+                mimic=None if j.find("mimic") is None else j.find("mimic").get("joint"),
+                multiplier=float(j.find("mimic").get("multiplier", "1")) if j.find("mimic") is not None else None))
         children = {j["child"] for j in self.joints}
         roots = [l for l in self.link_order if l not in children]
         assert len(roots) == 1, (path, roots)
@@ -315,8 +318,8 @@ def check_generator(names):
 # ----------------------------------------------------------------------------
 # robot-variant files (the rules of controller/src/model.rs, variant.rs)
 # ----------------------------------------------------------------------------
-TOP = {"name", "urdf", "gravity", "base", "groups", "coupling", "poses"}
-BASE = {"joint", "stiffness", "damping", "rest"}
+TOP = {"name", "urdf", "gravity", "base", "lock", "groups", "coupling", "poses"}
+BASE = {"joint", "type", "axis", "pivot", "stiffness", "damping", "rest"}
 COUPLING = {"joint", "sources", "offset", "cable"}
 CABLE = {"stiffness", "damping"}
 POSE = {"unit", "joints"}
@@ -340,13 +343,23 @@ class Variant:
               "%s: urdf = %r, expected %s" % (tag, v.get("urdf"), os.path.basename(rob.path)))
         self.gravity = v.get("gravity", [0.0, 0.0, -9.81])
         check(len(self.gravity) == 3, "%s: gravity must have 3 entries" % tag)
-        order = rob.moving
+        self.base = v.get("base", [])
+        urdf_joints = {j["name"] for j in rob.joints}
+        # declared base coordinates (not URDF joints) come first, above the root
+        self.declared = [b for b in self.base if b.get("joint") not in urdf_joints]
+        check(self.base[:len(self.declared)] == self.declared,
+              "%s: declared base coordinates must precede the URDF ones" % tag)
+        for b in self.declared:
+            check(b.get("type") in ("revolute", "prismatic") and len(b.get("axis", [])) == 3
+                  and any(b["axis"]), "%s: declared base `%s` needs type and a non-zero axis" % (tag, b.get("joint")))
+        self.locked = resolve_locks(v.get("lock", []), rob, [b["joint"] for b in self.base], tag)
+        order = [b["joint"] for b in self.declared] + [n for n in rob.moving if n not in self.locked]
+        self.order = order
         pos = {n: i for i, n in enumerate(order)}
 
         def joint_ok(name, where):
             return check(name in pos, "%s: %s: unknown joint `%s`" % (tag, where, name))
 
-        self.base = v.get("base", [])
         for k, b in enumerate(self.base):
             known(b, BASE, "base[%d]" % k, ("joint", "stiffness", "damping"))
             if joint_ok(b["joint"], "base[%d].joint" % k):
@@ -373,6 +386,11 @@ class Variant:
         for c in self.coupling:
             for s in c["sources"]:
                 check(s not in coupled, "%s: `%s` depends on coupled `%s`" % (tag, c["joint"], s))
+        # URDF mimics are couplings too (locked together with their sources, or moving)
+        for j in rob.joints:
+            if j["mimic"] and j["name"] not in self.locked:
+                coupled.add(j["name"])
+                check(j["mimic"] not in self.locked, "%s: `%s` mimics locked `%s`" % (tag, j["name"], j["mimic"]))
         self.independent = [n for n in order if n not in coupled]
         owner = {}
         for g, joints in v.get("groups", {}).items():
@@ -403,6 +421,33 @@ class Variant:
         for c in self.coupling:
             q[c["joint"]] = c.get("offset", 0.0) + sum(k * q.get(s, 0.0) for s, k in c["sources"].items())
         return q
+
+
+def resolve_locks(spec, rob, base, tag):
+    """joint -> value, by the rules of controller/src/lock.rs (fnmatch for the
+    globs: the variants use only `*` and `?`): list form 0 clamped into the
+    limits, table form the value; a locked mimic follows its source."""
+    entries = [(p, None) for p in spec] if isinstance(spec, list) else list(spec.items())
+    out = {}
+    for pattern, value in entries:
+        check(not any(fnmatch.fnmatchcase(b, pattern) for b in base),
+              "%s: lock `%s` matches a base coordinate" % (tag, pattern))
+        hits = [j for j in rob.joints if j["type"] != "fixed" and fnmatch.fnmatchcase(j["name"], pattern)]
+        check(hits, "%s: lock `%s` matches no joint" % (tag, pattern))
+        for j in hits:
+            lo, hi = j["limit"] if j["limit"] and j["type"] != "continuous" else (-math.inf, math.inf)
+            v = (lo if lo > 0 else hi if hi < 0 else 0.0) if value is None else value
+            check(lo <= v <= hi, "%s: lock %s = %g outside [%g, %g]" % (tag, j["name"], v, lo, hi))
+            check(out.get(j["name"], v) == v, "%s: %s locked at two values" % (tag, j["name"]))
+            out[j["name"]] = v
+    for j in rob.joints:
+        if j["mimic"] and j["name"] in out:
+            check(j["mimic"] in out, "%s: %s locked without its source %s" % (tag, j["name"], j["mimic"]))
+            want = j["multiplier"] * out.get(j["mimic"], 0.0)
+            check(abs(out[j["name"]] - want) < 1e-12, "%s: locked mimic %s at %g, its source puts it at %g"
+                  % (tag, j["name"], out[j["name"]], want))
+            out[j["name"]] = want
+    return out
 
 
 def load(name):
@@ -644,11 +689,108 @@ def ets7():
         print("  pose %-6s end effector %s m (satellite frame = world at q = 0)" % (pose + ":", fmtv(f["end_effector"][1])))
 
 
+# ----------------------------------------------------------------------------
+# testbot: a URDF as a user brings it, on declared base coordinates
+# ----------------------------------------------------------------------------
+ROUNDOFF = 1e-4   # controller/src/inertia_check.rs
+
+
+def testbot_inertias(rob):
+    """Every link physical, except what the loader must accept: point masses
+    (zero inertia) only on fixed-joint leaves, and round-off (a slightly
+    negative principal moment) small against the body it is fixed to."""
+    fixed_child = {j["child"]: j for j in rob.joints if j["type"] == "fixed"}
+    parents = {j["parent"] for j in rob.joints}
+    points, roundoff = [], []
+    for name, l in rob.links.items():
+        if l is None:
+            continue
+        ev = sym_eigenvalues(l["I"])
+        if max(abs(x) for x in ev) == 0.0:
+            points.append(name)
+            check(l["mass"] > 0 and name in fixed_child and name not in parents,
+                  "testbot: point mass %s is not a massive fixed leaf" % name)
+        elif ev[0] < 0.0:
+            owner = rob.links[fixed_child[name]["parent"]] if name in fixed_child else l
+            rel = -ev[0] / sym_eigenvalues(owner["I"])[2]
+            roundoff.append((name, ev, rel))
+            check(name in fixed_child and rel <= ROUNDOFF,
+                  "testbot: %s eigenvalue %g is %.2e of its body, beyond round-off" % (name, ev[0], rel))
+        else:
+            check(ev[0] > 0.0 and ev[0] + ev[1] >= ev[2] * (1 - 1e-9),
+                  "testbot: link %s principal moments %s not physical" % (name, ev))
+    print("  inertias: %d links; point masses on fixed leaves: %s; round-off: %s"
+          % (sum(1 for l in rob.links.values() if l), ", ".join(points),
+             ", ".join("%s (%.3g, %.3g, %.3g) kg m^2 (%.1e of its body's largest)" % ((n,) + tuple(e) + (r,))
+                       for n, e, r in roundoff)))
+    check(len(points) >= 3 and len(roundoff) == 1, "testbot: expected point masses and one round-off link")
+
+
+def testbot_visuals(path):
+    root = ET.parse(path).getroot()
+    tex = [t for t in root.iter("texture") if t.get("filename") is None]
+    meshes = sorted({m.get("filename") for m in root.iter("mesh")})
+    missing = [m for m in meshes if not os.path.exists(os.path.join(HERE, m.replace("package://", "")))]
+    print("  visual-only: %d <texture/> without filename, %d meshes referenced, %d of them missing"
+          % (len(tex), len(meshes), len(missing)))
+    check(tex and missing == meshes and meshes, "testbot: expected a bare <texture/> and only missing meshes")
+
+
+def testbot_spring_frequency(rob, var):
+    """Inertia of everything about each declared base axis through its pivot
+    (locked joints at their values), m g h, and the frequency the variant's
+    spring gives (3 Hz, zeta 0.1 intended)."""
+    q = dict(var.locked)
+    pts = rob.mass_points(q)
+    M = sum(m for _, m, _, _ in pts)
+    for b in var.declared:
+        pivot = b.get("pivot", [0.0, 0.0, 0.0])
+        I = inertia_about_axis(pts, b["axis"], pivot)
+        zc = sum(m * (c[2] - pivot[2]) for _, m, c, _ in pts) / M
+        keff = b["stiffness"] - M * 9.81 * zc
+        wn = math.sqrt(keff / I)
+        zeta = b["damping"] / (2 * math.sqrt(keff * I))
+        print("  %-10s about the pivot %s: I %.2f kg m^2, m g h %.0f Nm/rad -> %.2f Hz, zeta %.3f"
+              % (b["joint"], pivot, I, M * 9.81 * zc, wn / (2 * math.pi), zeta))
+        check(2.5 < wn / (2 * math.pi) < 3.5 and 0.05 <= zeta <= 0.15,
+              "testbot_spring: %s frequency/damping outside 2.5-3.5 Hz / 0.05-0.15" % b["joint"])
+
+
+def testbot():
+    print("testbot")
+    rob = Robot(os.path.join(HERE, "testbot.urdf"))
+    c = joint_counts(rob)
+    print("  joints: %s; %d moving; root link %s" % (c, len(rob.moving), rob.root))
+    check(len(rob.moving) == 102 and c.get("continuous", 0) == 6 and c.get("prismatic", 0) == 2,
+          "testbot: expected 102 moving joints with 6 continuous and 2 prismatic, found %s" % c)
+    mimics = [j for j in rob.joints if j["mimic"]]
+    check(len(mimics) == 10 and all(j["multiplier"] == 0.7 and j["mimic"] == j["name"][:-6] + "middle"
+                                    for j in mimics), "testbot: distal joints must mimic the middle ones x 0.7")
+    testbot_inertias(rob)
+    testbot_visuals(os.path.join(HERE, "testbot.urdf"))
+    for name in ("spring", "floating"):
+        var = Variant(os.path.join(HERE, "testbot_%s.toml" % name), rob)
+        print("  testbot_%s: %d locked, full order %d (%d declared base + %d joints), independent %d"
+              % (name, len(var.locked), len(var.order), len(var.declared), len(var.order) - len(var.declared),
+                 len(var.independent)))
+        check(len(var.locked) == 67 and len(var.declared) == (2 if name == "spring" else 6)
+              and len(var.independent) == len(var.order) - 1, "testbot_%s: counts" % name)
+        if name == "spring":
+            testbot_spring_frequency(rob, var)
+        twin = Robot(os.path.join(HERE, "testbot_%s_explicit.urdf" % name))
+        tc = joint_counts(twin)
+        check(twin.moving == var.order and tc["fixed"] == c["fixed"] + len(var.locked) + 1,
+              "testbot_%s_explicit: its moving joints must be the variant's full order" % name)
+    print("  explicit twins: moving joints = each variant's full order; locked joints and the base-to-pelvis "
+          "joint fixed")
+
+
 def main():
-    check_generator(["justin", "planar2", "ets7"])
+    check_generator(["justin", "planar2", "ets7", "testbot", "testbot_spring_explicit", "testbot_floating_explicit"])
     justin()
     planar2()
     ets7()
+    testbot()
     if FAILURES:
         print("\n%d check(s) FAILED:" % len(FAILURES))
         for f in FAILURES:

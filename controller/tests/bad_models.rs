@@ -107,20 +107,17 @@ fn err(urdf: &str, variant: &str) -> String {
 }
 
 /// (name, URDF, variant, overrides) of every bad-input case.
-fn corpus() -> Vec<(&'static str, String, String, ModelOverrides)> {
+fn corpus() -> Vec<Case> {
+    let mut cases = urdf_cases();
+    cases.extend(variant_cases());
+    cases
+}
+
+type Case = (&'static str, String, String, ModelOverrides);
+
+/// Cases whose fault is in the URDF.
+fn urdf_cases() -> Vec<Case> {
     let none = ModelOverrides::default;
-    let mimic_hand = robot(&format!(
-        "{}{}{}{}{}{}\
-  <joint name=\"f2\" type=\"revolute\"><parent link=\"f1\"/><child link=\"f2\"/><axis xyz=\"0 1 0\"/>\n\
-    <limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/><mimic joint=\"f1j\" multiplier=\"0.5\"/></joint>\n",
-        link("a"),
-        link("f1"),
-        link("f2"),
-        joint("base", "revolute", "world", "a"),
-        joint("f1j", "revolute", "a", "f1"),
-        "",
-    ));
-    let mimic_variant = "name = \"t\"\nurdf = \"t.urdf\"\n[[base]]\njoint = \"base\"\nstiffness = 1.0\ndamping = 0.0\n";
     vec![
         ("xml_syntax", "<robot name='t'>\n<link name='a'>\n</robot>\n".into(), VARIANT.into(), none()),
         (
@@ -140,7 +137,12 @@ fn corpus() -> Vec<(&'static str, String, String, ModelOverrides)> {
             VARIANT.into(),
             none(),
         ),
-        ("kinematic_loop", chain().replace("</robot>", &format!("{}</robot>", joint("j4", "revolute", "d", "b"))), VARIANT.into(), none()),
+        (
+            "kinematic_loop",
+            chain().replace("</robot>", &format!("{}</robot>", joint("j4", "revolute", "d", "b"))),
+            VARIANT.into(),
+            none(),
+        ),
         ("second_root", chain().replace("</robot>", &format!("{}</robot>", link("stray"))), VARIANT.into(), none()),
         (
             "inertias_all_at_once",
@@ -160,7 +162,11 @@ fn corpus() -> Vec<(&'static str, String, String, ModelOverrides)> {
         ),
         (
             "point_mass_alone_on_a_moving_joint",
-            chain().replacen(r#"<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>"#, r#"<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>"#, 4),
+            chain().replacen(
+                r#"<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>"#,
+                r#"<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>"#,
+                4,
+            ),
             VARIANT.into(),
             none(),
         ),
@@ -180,6 +186,32 @@ fn corpus() -> Vec<(&'static str, String, String, ModelOverrides)> {
             VARIANT.into(),
             none(),
         ),
+    ]
+}
+
+/// A hand: `f2` mimics `f1j` × 0.5.
+fn mimic_hand() -> String {
+    robot(&format!(
+        "{}{}{}{}{}\
+  <joint name=\"f2\" type=\"revolute\"><parent link=\"f1\"/><child link=\"f2\"/><axis xyz=\"0 1 0\"/>\n\
+    <limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/><mimic joint=\"f1j\" multiplier=\"0.5\"/></joint>\n",
+        link("a"),
+        link("f1"),
+        link("f2"),
+        joint("base", "revolute", "world", "a"),
+        joint("f1j", "revolute", "a", "f1"),
+    ))
+}
+
+const MIMIC_VARIANT: &str =
+    "name = \"t\"\nurdf = \"t.urdf\"\n[[base]]\njoint = \"base\"\nstiffness = 1.0\ndamping = 0.0\n";
+
+/// Cases whose fault is in the variant (or the overrides).
+fn variant_cases() -> Vec<Case> {
+    let none = ModelOverrides::default;
+    let mimic_hand = mimic_hand();
+    let mimic_variant = MIMIC_VARIANT;
+    vec![
         (
             "variant_semantics_all_at_once",
             chain(),
@@ -277,7 +309,7 @@ fn the_good_chain_loads() {
 
 #[test]
 fn all_bad_inertias_are_reported_in_one_run() {
-    let e = load(&corpus()[5].1, VARIANT).unwrap_err();
+    let e = load(&corpus().into_iter().find(|c| c.0 == "inertias_all_at_once").unwrap().1, VARIANT).unwrap_err();
     assert_eq!(e.len(), 4, "{e}");
     let text = e.to_string();
     for l in ["link `a`", "link `b`", "link `c`", "link `d`"] {

@@ -69,6 +69,31 @@ pub fn run(args: Args) -> ExitCode {
 fn report(args: &Args) -> Result<String, String> {
     let path = crate::resolve_model(&args.model);
     let model = Model::load(&path).map_err(|e| e.to_string())?;
+    let (q, qd) = configuration(args, &model, &path)?;
+    let ev = evaluate(args, &model, &q, &qd, &path)?;
+    if args.json {
+        json_report(args, &model, &ev)
+    } else {
+        Ok(text_report(&model, &path, &ev))
+    }
+}
+
+/// The dynamics at one state, in the coordinates of --coords.
+struct Evaluated<'m> {
+    /// Labels of the rows and columns of H, c, g.
+    names: Vec<&'m str>,
+    q: DVector<f64>,
+    qd: DVector<f64>,
+    mass: f64,
+    com: nalgebra::Vector3<f64>,
+    H: DMatrix<f64>,
+    c: DVector<f64>,
+    g: DVector<f64>,
+    partition: Option<Partition>,
+}
+
+/// q and q̇ (independent coordinates) from --q / --pose and --qd.
+fn configuration(args: &Args, model: &Model, path: &std::path::Path) -> Result<(DVector<f64>, DVector<f64>), String> {
     let nq = model.nq();
     let scale = if args.unit == Unit::Deg { std::f64::consts::PI / 180.0 } else { 1.0 };
     let (q_values, pose) = match &args.q {
@@ -107,24 +132,35 @@ fn report(args: &Args) -> Result<String, String> {
     if !q.iter().chain(qd.iter()).all(|x| x.is_finite()) {
         return Err("--q/--qd: values must be finite".into());
     }
-    let mut data = Data::new(&model);
+    Ok((q, qd))
+}
+
+/// Mass, centre of mass, H, c, g and the partition at (q, q̇).
+fn evaluate<'m>(
+    args: &Args,
+    model: &'m Model,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+    path: &std::path::Path,
+) -> Result<Evaluated<'m>, String> {
+    let mut data = Data::new(model);
     let mut q_full = DVector::zeros(model.nq_full());
-    coupling::expand_position(&model, q.as_slice(), &mut q_full);
-    kinematics::forward_kinematics(&model, &mut data, q_full.as_slice());
+    coupling::expand_position(model, q.as_slice(), &mut q_full);
+    kinematics::forward_kinematics(model, &mut data, q_full.as_slice());
     let (mass, com) = (data.mass, data.com);
     let (names, H, c, g): (Vec<&str>, DMatrix<f64>, DVector<f64>, DVector<f64>) = match args.coords {
         Coords::Independent => {
-            coupling::crba_independent(&model, &mut data, q.as_slice());
-            coupling::gravity_independent(&model, &mut data, q.as_slice());
-            coupling::velocity_term_independent(&model, &mut data, q.as_slice(), qd.as_slice(), qd.as_slice());
+            coupling::crba_independent(model, &mut data, q.as_slice());
+            coupling::gravity_independent(model, &mut data, q.as_slice());
+            coupling::velocity_term_independent(model, &mut data, q.as_slice(), qd.as_slice(), qd.as_slice());
             (model.independent_names(), data.H_ind.clone(), data.c_ind.clone(), data.g_ind.clone())
         }
         Coords::Full => {
             let mut qd_full = DVector::zeros(model.nq_full());
-            coupling::expand_velocity(&model, qd.as_slice(), &mut qd_full);
-            crba::crba(&model, &mut data, q_full.as_slice());
-            gravity::gravity(&model, &mut data, q_full.as_slice());
-            velocity_term::velocity_term(&model, &mut data, q_full.as_slice(), qd_full.as_slice(), qd_full.as_slice());
+            coupling::expand_velocity(model, qd.as_slice(), &mut qd_full);
+            crba::crba(model, &mut data, q_full.as_slice());
+            gravity::gravity(model, &mut data, q_full.as_slice());
+            velocity_term::velocity_term(model, &mut data, q_full.as_slice(), qd_full.as_slice(), qd_full.as_slice());
             (model.joint_names(), data.H.clone(), data.c.clone(), data.g.clone())
         }
     };
@@ -139,47 +175,53 @@ fn report(args: &Args) -> Result<String, String> {
         }
         let d: Vec<&str> = args.driven.iter().map(String::as_str).collect();
         let cset: Vec<&str> = args.compensating.iter().map(String::as_str).collect();
-        Some(Partition::new(&model, &d, &cset).map_err(|e| format!("{}: {e}", path.display()))?)
+        Some(Partition::new(model, &d, &cset).map_err(|e| format!("{}: {e}", path.display()))?)
     };
 
-    if args.json {
-        // `names` label the rows and columns of H, c and g (full or independent
-        // coordinates, per --coords); `q_names` label q and qd, which are always
-        // independent coordinates.
-        let mut out = json!({
-            "model": model.name,
-            "coords": if args.coords == Coords::Full { "full" } else { "independent" },
-            "names": names,
-            "q_names": model.independent_names(),
-            "q": q.as_slice(),
-            "qd": qd.as_slice(),
-            "locked": model.locked.iter().map(|l| json!({ "joint": l.joint, "value": l.value, "pattern": l.pattern })).collect::<Vec<_>>(),
-            "couplings": couplings_json(&model),
-            "warnings": model.warnings,
-            "mass": mass,
-            "com": [com.x, com.y, com.z],
-            "H": rows(&H),
-            "c": c.as_slice(),
-            "g": g.as_slice(),
-        });
-        if let Some(p) = &partition {
-            let mut blocks = serde_json::Map::new();
-            for (name, r, k) in BLOCKS {
-                blocks.insert(name.to_string(), json!(rows(&p.block(&H, *r, *k))));
-            }
-            for (name, s) in [("c_b", Set::B), ("c_r", Set::R), ("c_c", Set::C)] {
-                blocks.insert(name.to_string(), json!(p.sub(&c, s).as_slice()));
-            }
-            let sv = p.block(&H, Set::B, Set::C).singular_values();
-            out["partition"] = json!({
-                "b": p.b, "r": p.r, "c": p.c, "o": p.o,
-                "blocks": blocks,
-                "H_bc_singular_values": sv.as_slice(),
-            });
-        }
-        return serde_json::to_string_pretty(&out).map_err(|e| e.to_string());
-    }
+    Ok(Evaluated { names, q: q.clone(), qd: qd.clone(), mass, com, H, c, g, partition })
+}
 
+fn json_report(args: &Args, model: &Model, ev: &Evaluated<'_>) -> Result<String, String> {
+    let Evaluated { names, q, qd, mass, com, H, c, g, partition } = ev;
+    // `names` label the rows and columns of H, c and g (full or independent
+    // coordinates, per --coords); `q_names` label q and qd, which are always
+    // independent coordinates.
+    let mut out = json!({
+        "model": model.name,
+        "coords": if args.coords == Coords::Full { "full" } else { "independent" },
+        "names": names,
+        "q_names": model.independent_names(),
+        "q": q.as_slice(),
+        "qd": qd.as_slice(),
+        "locked": model.locked.iter().map(|l| json!({ "joint": l.joint, "value": l.value, "pattern": l.pattern })).collect::<Vec<_>>(),
+        "couplings": couplings_json(model),
+        "warnings": model.warnings,
+        "mass": *mass,
+        "com": [com.x, com.y, com.z],
+        "H": rows(H),
+        "c": c.as_slice(),
+        "g": g.as_slice(),
+    });
+    if let Some(p) = partition {
+        let mut blocks = serde_json::Map::new();
+        for (name, r, k) in BLOCKS {
+            blocks.insert(name.to_string(), json!(rows(&p.block(H, *r, *k))));
+        }
+        for (name, s) in [("c_b", Set::B), ("c_r", Set::R), ("c_c", Set::C)] {
+            blocks.insert(name.to_string(), json!(p.sub(c, s).as_slice()));
+        }
+        let sv = p.block(H, Set::B, Set::C).singular_values();
+        out["partition"] = json!({
+            "b": p.b, "r": p.r, "c": p.c, "o": p.o,
+            "blocks": blocks,
+            "H_bc_singular_values": sv.as_slice(),
+        });
+    }
+    serde_json::to_string_pretty(&out).map_err(|e| e.to_string())
+}
+
+fn text_report(model: &Model, path: &std::path::Path, ev: &Evaluated<'_>) -> String {
+    let Evaluated { names, mass, com, H, c, g, partition, .. } = ev;
     let mut s = String::new();
     use std::fmt::Write;
     let _ = writeln!(s, "model {} ({}), {} coordinates", model.name, path.display(), names.len());
@@ -204,8 +246,8 @@ fn report(args: &Args) -> Result<String, String> {
     }
     let _ = writeln!(s, "mass {mass:.4} kg, centre of mass ({:.5}, {:.5}, {:.5}) m (world)", com.x, com.y, com.z);
     let _ = writeln!(s, "H ({}x{}):", H.nrows(), H.ncols());
-    let _ = write!(s, "{}", fmt_matrix(&H));
-    if let Some(p) = &partition {
+    let _ = write!(s, "{}", fmt_matrix(H));
+    if let Some(p) = partition {
         let label = |set: &[usize]| set.iter().map(|&i| names[i]).collect::<Vec<_>>().join(", ");
         let _ = writeln!(
             s,
@@ -217,14 +259,14 @@ fn report(args: &Args) -> Result<String, String> {
         );
         for (name, r, k) in BLOCKS {
             let _ = writeln!(s, "{name}:");
-            let _ = write!(s, "{}", fmt_matrix(&p.block(&H, *r, *k)));
+            let _ = write!(s, "{}", fmt_matrix(&p.block(H, *r, *k)));
         }
-        let _ = writeln!(s, "c_b = {}", fmt_row(p.sub(&c, Set::B).as_slice()));
-        let sv = p.block(&H, Set::B, Set::C).singular_values();
+        let _ = writeln!(s, "c_b = {}", fmt_row(p.sub(c, Set::B).as_slice()));
+        let sv = p.block(H, Set::B, Set::C).singular_values();
         let (mx, mn) = (sv.max(), sv.min());
         let _ = writeln!(s, "singular values of H_bc: {} (condition {:.3e})", fmt_row(sv.as_slice()), mx / mn);
     }
-    Ok(s)
+    s
 }
 
 /// Each coupling: joint, sources, offset, origin, cable and where the cable came from.

@@ -146,8 +146,25 @@ pub(crate) fn declared_couplings(inp: &CouplingInput<'_>, errors: &mut Vec<Model
             }
         };
         let mut ok = true;
-        for s in sources.keys() {
+        if !c.offset.unwrap_or(0.0).is_finite() {
+            let f = format!("{field}.offset");
+            errors.push(ModelError::Variant {
+                at: vsrc.locate(&f),
+                field: f,
+                message: format!("offset {} is not finite", c.offset.unwrap_or(0.0)),
+            });
+            ok = false;
+        }
+        for (s, a) in sources {
             let sf = format!("{field}.sources.{s}");
+            if !a.is_finite() {
+                errors.push(ModelError::Variant {
+                    at: vsrc.locate(&sf),
+                    field: sf.clone(),
+                    message: format!("coefficient {a} is not finite"),
+                });
+                ok = false;
+            }
             if !moving.contains(&s.as_str()) {
                 errors.push(ModelError::UnknownJoint {
                     at: vsrc.locate_key(&sf),

@@ -418,6 +418,13 @@ fn finish(
     let col_of: HashMap<usize, usize> = independent.iter().enumerate().map(|(c, &i)| (i, c)).collect();
     let groups = groups(&names, variant, base.len(), &col_of, &mut errors);
     let poses = poses(&names, variant, &col_of, &mut errors);
+    if !variant.gravity.iter().all(|x| x.is_finite()) {
+        errors.push(ModelError::Variant {
+            at: vsrc.locate("gravity"),
+            field: "gravity".into(),
+            message: format!("gravity {:?} is not finite", variant.gravity),
+        });
+    }
     if !errors.is_empty() {
         return Err(ModelErrors(errors));
     }
@@ -642,6 +649,14 @@ fn poses(
                 });
                 continue;
             };
+            if !v.is_finite() {
+                errors.push(ModelError::Variant {
+                    at: names.vsrc.locate(&field),
+                    field,
+                    message: format!("value {v} is not finite"),
+                });
+                continue;
+            }
             let is_rev = names.bodies[i].joint_type == JointType::Revolute;
             q[c] = if p.unit == AngleUnit::Deg && is_rev { v.to_radians() } else { v };
         }

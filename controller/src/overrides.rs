@@ -67,20 +67,14 @@ impl ModelOverrides {
         let unknown = |field: String, link: &str| -> Option<FieldError> {
             (!links.contains(&link)).then(|| {
                 FieldError::new(field, format!("unknown link `{link}`"))
-                    .expected("a link of the model's URDF (or a virtual base link)")
+                    .expected("a link of the robot (its URDF's links and virtual base links)")
                     .hint(did_you_mean(link, links.iter().copied()))
             })
         };
         let scale = |field: &str, v: Option<f64>, zero_ok: bool| -> Option<FieldError> {
             let v = v?;
             let ok = v.is_finite() && if zero_ok { v >= 0.0 } else { v > 0.0 };
-            (!ok).then(|| {
-                FieldError::new(field, format!("scale {v}")).expected(if zero_ok {
-                    "finite, >= 0"
-                } else {
-                    "finite, > 0"
-                })
-            })
+            (!ok).then(|| FieldError::new(field, format!("scale {v}")).expected(if zero_ok { "≥ 0" } else { "> 0" }))
         };
         out.extend(scale("mass_scale", self.mass_scale, false));
         for (link, &s) in &self.link_mass_scale {
@@ -112,26 +106,26 @@ impl Payload {
         if !links.contains(&self.link.as_str()) {
             out.push(
                 FieldError::new("link", format!("unknown link `{}`", self.link))
-                    .expected("a link of the model's URDF (or a virtual base link)")
+                    .expected("a link of the robot (its URDF's links and virtual base links)")
                     .hint(did_you_mean(&self.link, links.iter().copied())),
             );
         }
         if !(self.mass.is_finite() && self.mass >= 0.0) {
-            out.push(FieldError::new("mass", format!("mass {}", self.mass)).expected("finite, >= 0 kg"));
+            out.push(FieldError::new("mass", format!("mass {}", self.mass)).expected("≥ 0 kg"));
         }
         if !self.com.iter().all(|x| x.is_finite()) {
             out.push(FieldError::new("com", format!("com {:?}", self.com)).expected("three finite values, m"));
         }
         let [a, b, c] = self.inertia;
         if !self.inertia.iter().all(|x| x.is_finite() && *x >= 0.0) {
-            out.push(FieldError::new("inertia", format!("inertia {:?}", self.inertia)).expected("finite, >= 0 kg·m²"));
+            out.push(FieldError::new("inertia", format!("inertia {:?}", self.inertia)).expected("≥ 0 kg·m²"));
         } else if a + b < c || b + c < a || a + c < b {
             out.push(
                 FieldError::new(
                     "inertia",
                     format!("principal moments {:?} violate the triangle inequality", self.inertia),
                 )
-                .expected("I_a + I_b >= I_c for every order"),
+                .expected("I_a + I_b ≥ I_c for every order"),
             );
         } else if self.mass == 0.0 && self.inertia != [0.0; 3] {
             out.push(
@@ -164,15 +158,15 @@ mod tests {
         };
         let e: Vec<String> = ov.validate(&["hand", "head"]).iter().map(|e| e.to_string()).collect();
         let want = [
-            "mass_scale: scale 0 (expected finite, > 0)",
-            "link_mass_scale.hnad: unknown link `hnad` (expected a link of the model's URDF (or a virtual base link)) (did you mean `head`?)",
-            "link_mass_scale.hnad: scale -1 (expected finite, >= 0)",
-            "unmodelled[1]: unknown link `haed` (expected a link of the model's URDF (or a virtual base link)) (did you mean `hand`?)",
+            "mass_scale: scale 0 (expected > 0)",
+            "link_mass_scale.hnad: unknown link `hnad` (expected a link of the robot (its URDF's links and virtual base links)) (did you mean `head`?)",
+            "link_mass_scale.hnad: scale -1 (expected ≥ 0)",
+            "unmodelled[1]: unknown link `haed` (expected a link of the robot (its URDF's links and virtual base links)) (did you mean `hand`?)",
             "payloads[1].inertia: a zero mass with a non-zero inertia (expected a mass > 0, or a zero inertia)",
-            "payloads[2].mass: mass -1 (expected finite, >= 0 kg)",
+            "payloads[2].mass: mass -1 (expected ≥ 0 kg)",
             "payloads[2].com: com [NaN, 0.0, 0.0] (expected three finite values, m)",
-            "payloads[2].inertia: principal moments [0.1, 0.1, 0.5] violate the triangle inequality (expected I_a + I_b >= I_c for every order)",
-            "base_stiffness_scale: scale inf (expected finite, > 0)",
+            "payloads[2].inertia: principal moments [0.1, 0.1, 0.5] violate the triangle inequality (expected I_a + I_b ≥ I_c for every order)",
+            "base_stiffness_scale: scale inf (expected > 0)",
             "gravity: gravity [0.0, 0.0, NaN] (expected three finite values, m/s²)",
         ];
         assert_eq!(e, want);

@@ -255,15 +255,19 @@ impl<'input> Scan<'_, 'input> {
         node.children().find(|c| c.is_element() && c.tag_name().name() == tag)
     }
 
-    /// A numeric attribute: `required` says whether a missing one is an error.
+    /// A numeric attribute: `required` says whether a missing one is an
+    /// error; limits may be infinite (URDF 1.2 defaults), other numbers not.
     fn number(&mut self, owner: Owner<'_>, node: roxmltree::Node<'_, 'input>, attr: &str, required: bool) {
         let tag = node.tag_name().name().to_string();
+        let infinite_ok = tag == "limit";
         match node.attribute(attr) {
             None if required => self.error(owner, node, format!("<{tag}> needs the attribute `{attr}`")),
-            Some(v) if v.trim().parse::<f64>().map_or(true, |x| x.is_nan()) => {
-                self.error(owner, node, format!("<{tag}> {attr}=\"{v}\" is not a number"))
-            }
-            _ => {}
+            Some(v) => match v.trim().parse::<f64>() {
+                Ok(x) if x.is_finite() || (infinite_ok && !x.is_nan()) => {}
+                Ok(_) => self.error(owner, node, format!("<{tag}> {attr}=\"{v}\" is not a finite number")),
+                Err(_) => self.error(owner, node, format!("<{tag}> {attr}=\"{v}\" is not a number")),
+            },
+            None => {}
         }
     }
 

@@ -300,6 +300,34 @@ fn corpus_every_case_fails_with_located_messages() {
 }
 
 #[test]
+fn truncated_and_garbled_files_never_panic() {
+    // Every prefix of a URDF and of a variant (every 5th byte), and every
+    // single-byte corruption of the variant's numbers: errors, never a panic.
+    let urdf = mimic_hand();
+    let variant =
+        format!("{MIMIC_VARIANT}[[coupling]]\njoint = \"f2\"\ncable = {{ stiffness = 1.0, damping = 0.1 }}\n");
+    let mut loaded = 0;
+    for cut in (0..urdf.len()).step_by(5) {
+        loaded += usize::from(load(&urdf[..cut], &variant).is_ok());
+    }
+    for cut in (0..variant.len()).step_by(5) {
+        loaded += usize::from(load(&urdf, &variant[..cut]).is_ok());
+    }
+    for bad in ["nan", "inf", "-inf", "1e400", "-1"] {
+        for (i, _) in variant.match_indices("1.0") {
+            let v = format!("{}{bad}{}", &variant[..i], &variant[i + 3..]);
+            let _ = load(&urdf, &v);
+        }
+        for (i, _) in urdf.match_indices("0.1") {
+            let u = format!("{}{bad}{}", &urdf[..i], &urdf[i + 3..]);
+            let _ = load(&u, &variant);
+        }
+    }
+    assert!(load(&urdf, &variant).is_ok(), "the uncut files load");
+    assert!(loaded < 3, "hardly any prefix is a valid model ({loaded})");
+}
+
+#[test]
 fn the_good_chain_loads() {
     let m = load(&chain(), VARIANT).unwrap();
     assert_eq!(m.joint_names(), ["base", "j1", "j2", "j3"]);

@@ -299,20 +299,24 @@ def joint_counts(rob):
 
 
 def check_generator(names):
-    """Run gen_models.py into a temporary folder and compare byte for byte."""
+    """Run gen_models.py into a temporary folder and compare byte for byte.
+    `names`: generator functions, or (function, URDF path relative to models/)."""
     spec = importlib.util.spec_from_file_location("gen_models", os.path.join(HERE, "gen_models.py"))
     gen = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(gen)
+    files = []
     with tempfile.TemporaryDirectory() as tmp:
         gen.HERE = tmp
         for n in names:
-            getattr(gen, n)()
-            with open(os.path.join(tmp, n + ".urdf")) as f:
+            fn, rel = n if isinstance(n, tuple) else (n, n + ".urdf")
+            getattr(gen, fn)()
+            with open(os.path.join(tmp, rel)) as f:
                 new = f.read()
-            with open(os.path.join(HERE, n + ".urdf")) as f:
+            with open(os.path.join(HERE, rel)) as f:
                 old = f.read()
-            check(new == old, "%s.urdf differs from what gen_models.py writes; regenerate" % n)
-    print("generator: gen_models.py reproduces %s byte for byte" % ", ".join(n + ".urdf" for n in names))
+            check(new == old, "%s differs from what gen_models.py writes; regenerate" % rel)
+            files.append(rel)
+    print("generator: gen_models.py reproduces %s byte for byte" % ", ".join(files))
 
 
 # ----------------------------------------------------------------------------
@@ -758,7 +762,8 @@ def testbot_spring_frequency(rob, var):
 
 def testbot():
     print("testbot")
-    rob = Robot(os.path.join(HERE, "testbot.urdf"))
+    tb = os.path.join(HERE, "testbot")
+    rob = Robot(os.path.join(tb, "testbot.urdf"))
     c = joint_counts(rob)
     print("  joints: %s; %d moving; root link %s" % (c, len(rob.moving), rob.root))
     check(len(rob.moving) == 102 and c.get("continuous", 0) == 6 and c.get("prismatic", 0) == 2,
@@ -767,9 +772,9 @@ def testbot():
     check(len(mimics) == 10 and all(j["multiplier"] == 0.7 and j["mimic"] == j["name"][:-6] + "middle"
                                     for j in mimics), "testbot: distal joints must mimic the middle ones x 0.7")
     testbot_inertias(rob)
-    testbot_visuals(os.path.join(HERE, "testbot.urdf"))
+    testbot_visuals(os.path.join(tb, "testbot.urdf"))
     for name in ("spring", "floating"):
-        var = Variant(os.path.join(HERE, "testbot_%s.toml" % name), rob)
+        var = Variant(os.path.join(tb, "testbot_%s.toml" % name), rob)
         print("  testbot_%s: %d locked, full order %d (%d declared base + %d joints), independent %d"
               % (name, len(var.locked), len(var.order), len(var.declared), len(var.order) - len(var.declared),
                  len(var.independent)))
@@ -777,7 +782,7 @@ def testbot():
               and len(var.independent) == len(var.order) - 1, "testbot_%s: counts" % name)
         if name == "spring":
             testbot_spring_frequency(rob, var)
-        twin = Robot(os.path.join(HERE, "testbot_%s_explicit.urdf" % name))
+        twin = Robot(os.path.join(tb, "testbot_%s_explicit.urdf" % name))
         tc = joint_counts(twin)
         check(twin.moving == var.order and tc["fixed"] == c["fixed"] + len(var.locked) + 1,
               "testbot_%s_explicit: its moving joints must be the variant's full order" % name)
@@ -786,7 +791,9 @@ def testbot():
 
 
 def main():
-    check_generator(["justin", "planar2", "ets7", "testbot", "testbot_spring_explicit", "testbot_floating_explicit"])
+    check_generator(["justin", "planar2", "ets7", ("testbot", "testbot/testbot.urdf"),
+                     ("testbot_spring_explicit", "testbot/testbot_spring_explicit.urdf"),
+                     ("testbot_floating_explicit", "testbot/testbot_floating_explicit.urdf")])
     justin()
     planar2()
     ets7()

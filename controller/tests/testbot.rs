@@ -14,8 +14,9 @@ use rns_controller::model::{CableSource, CouplingOrigin};
 use rns_controller::variant::{LockSpec, VariantFile};
 use rns_controller::{coupling, Data, Model, ModelOverrides};
 
+/// testbot's files live in models/testbot/.
 fn models_dir() -> String {
-    format!("{}/../models", env!("CARGO_MANIFEST_DIR"))
+    format!("{}/../models/testbot", env!("CARGO_MANIFEST_DIR"))
 }
 
 /// The twin: `testbot_<v>_explicit.urdf` with the variant's base entries as
@@ -39,7 +40,7 @@ fn twin(variant: &str) -> Model {
 
 #[test]
 fn testbot_loads_unedited_on_a_declared_spring_base() {
-    let m = model("testbot_spring");
+    let m = model("testbot/testbot_spring");
     let urdf =
         urdf_rs::read_from_string(&strip(&std::fs::read_to_string(format!("{}/testbot.urdf", models_dir())).unwrap()))
             .unwrap();
@@ -84,7 +85,7 @@ fn strip(text: &str) -> String {
 #[test]
 fn spring_base_is_a_few_hertz() {
     // k_eff = k + dg/dq (gravity destabilises), wn = sqrt(k_eff / H_ii) at q = 0.
-    let m = model("testbot_spring");
+    let m = model("testbot/testbot_spring");
     let mut d = Data::new(&m);
     let q0 = DVector::zeros(m.nq());
     coupling::crba_independent(&m, &mut d, q0.as_slice());
@@ -113,7 +114,7 @@ fn spring_base_is_a_few_hertz() {
 
 #[test]
 fn testbot_floats_free_with_six_declared_coordinates() {
-    let m = model("testbot_floating");
+    let m = model("testbot/testbot_floating");
     let names = m.joint_names();
     assert_eq!(&names[..6], ["float_x", "float_y", "float_z", "float_roll", "float_pitch", "float_yaw"]);
     assert!(m.base.iter().all(|b| b.stiffness == 0.0 && b.damping == 0.0 && b.declared));
@@ -130,7 +131,7 @@ fn testbot_floats_free_with_six_declared_coordinates() {
 
 /// H, c, g in independent coordinates at random states, declared vs explicit.
 fn agree(variant: &str) {
-    let a = model(&format!("testbot_{variant}"));
+    let a = model(&format!("testbot/testbot_{variant}"));
     let b = twin(variant);
     assert_eq!(a.joint_names(), b.joint_names());
     assert_eq!(a.independent, b.independent);

@@ -10,6 +10,15 @@
 //! mass), [`crba`] (H), [`rnea`] (inverse dynamics), [`gravity`] (g),
 //! [`velocity_term`] (c = C(q, q̇) q̇_ref with Ḣ − 2C skew),
 //! [`forward_dynamics`], and [`coupling`] for independent coordinates.
+//!
+//! Model loading ([`Model::load`], `models/README.md`), one step per file:
+//! [`urdf_source`] (the XML pass: positions, located attribute errors,
+//! visuals dropped), [`variant`] and [`variant_source`] (the variant file and
+//! its positions), [`virtual_base`] (base coordinates declared in the
+//! variant), [`lock`] (locked joints), [`inertia_check`] (which inertias are
+//! accepted, repaired or rejected), [`urdf`] (the tree), [`cable`] (cables
+//! chosen for couplings), [`overrides`] (parameter overrides and their
+//! validator). Every independent error comes back at once in [`ModelErrors`].
 
 // Index loops read like the equations in numeric code.
 #![allow(clippy::needless_range_loop)]

@@ -10,29 +10,46 @@
 //! mass), [`crba`] (H), [`rnea`] (inverse dynamics), [`gravity`] (g),
 //! [`velocity_term`] (c = C(q, q̇) q̇_ref with Ḣ − 2C skew),
 //! [`forward_dynamics`], and [`coupling`] for independent coordinates.
+//!
+//! Model loading ([`Model::load`], `models/README.md`), one step per file:
+//! [`urdf_source`] (the XML pass: positions, located attribute errors,
+//! visuals dropped), [`variant`] and [`variant_source`] (the variant file and
+//! its positions), [`virtual_base`] (base coordinates declared in the
+//! variant), [`lock`] (locked joints), [`inertia_check`] (which inertias are
+//! accepted, repaired or rejected), [`urdf`] (the tree), [`cable`] (cables
+//! chosen for couplings), [`overrides`] (parameter overrides and their
+//! validator). Every independent error comes back at once in [`ModelErrors`].
 
 // Index loops read like the equations in numeric code.
 #![allow(clippy::needless_range_loop)]
 
+pub mod cable;
 pub mod cholesky;
 pub mod control;
 pub mod coupling;
+pub(crate) mod coupling_spec;
 pub mod crba;
 pub mod data;
 pub mod equilibrium;
 pub mod error;
 pub mod forward_dynamics;
 pub mod gravity;
+pub mod inertia_check;
 pub mod kinematics;
+pub mod lock;
 pub mod model;
+pub mod overrides;
 pub mod partition;
 pub mod rnea;
 pub mod spatial;
 pub mod urdf;
+pub mod urdf_source;
 pub mod variant;
+pub mod variant_source;
 pub mod velocity_term;
+pub mod virtual_base;
 
 pub use data::Data;
-pub use error::ModelError;
+pub use error::{ModelError, ModelErrors};
 pub use model::{Model, ModelOverrides};
 pub use partition::{Partition, Set};

@@ -251,7 +251,7 @@ impl Quantity {
             Quantity::Spread(v) => {
                 let vals = v.iter().map(|q| q.eval_in(src, case)).collect::<Result<Vec<f64>, Missing>>()?;
                 let (lo, hi) = vals.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(*x), h.max(*x)));
-                if !(lo > 0.0) {
+                if lo.is_nan() || lo <= 0.0 {
                     return Err(Missing::Error(format!("a spread needs positive quantities, the smallest is {lo}")));
                 }
                 Ok(hi / lo)

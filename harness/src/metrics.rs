@@ -210,36 +210,44 @@ pub fn statistic(s: Statistic, w: &[f64]) -> Option<f64> {
         Statistic::Mean => w.iter().sum::<f64>() / n,
         Statistic::Final => *w.last()?,
         Statistic::PeakToPeak => max() - min(),
-        Statistic::ZeroCrossings => half_cycles(w).len().saturating_sub(1) as f64,
-        Statistic::DampingRatio => damping_ratio(&half_cycles(w)),
+        Statistic::ZeroCrossings => half_cycles(w).0.saturating_sub(1) as f64,
+        Statistic::DampingRatio => damping_ratio(&half_cycles(w).1),
         Statistic::SettlingTime => return None,
     })
 }
 
 /// The extrema |d| of the half-cycles of d = x − x_ref outside the deadband
-/// (module doc), in time order.
-fn half_cycles(w: &[f64]) -> Vec<f64> {
+/// (module doc), in time order, and how many half-cycles there are. A
+/// half-cycle whose extremum lies on the window's first or last sample is cut
+/// by the window (its true extremum is outside it): it counts as a crossing
+/// but not as an amplitude.
+fn half_cycles(w: &[f64]) -> (usize, Vec<f64>) {
     let tail = (w.len() / 10).max(1);
     let x_ref = w[w.len() - tail..].iter().sum::<f64>() / tail as f64;
     let band = 0.02 * w.iter().fold(0.0f64, |m, x| m.max((x - x_ref).abs()));
     if band == 0.0 {
-        return Vec::new();
+        return (0, Vec::new());
     }
-    let mut extrema: Vec<f64> = Vec::new();
+    // (|d| at the extremum, its sample index) per half-cycle
+    let mut cycles: Vec<(f64, usize)> = Vec::new();
     let mut sign = 0.0;
-    for x in w {
+    for (k, x) in w.iter().enumerate() {
         let d = x - x_ref;
         if d.abs() <= band {
             continue;
         }
         if d.signum() != sign {
             sign = d.signum();
-            extrema.push(d.abs());
-        } else if let Some(last) = extrema.last_mut() {
-            *last = last.max(d.abs());
+            cycles.push((d.abs(), k));
+        } else if let Some(last) = cycles.last_mut() {
+            if d.abs() > last.0 {
+                *last = (d.abs(), k);
+            }
         }
     }
-    extrema
+    let n = cycles.len();
+    let inner = cycles.into_iter().filter(|&(_, k)| k != 0 && k != w.len() - 1).map(|(a, _)| a).collect();
+    (n, inner)
 }
 
 /// ζ from the logarithmic decrement of successive half-cycle extrema.
@@ -316,7 +324,7 @@ mod tests {
     /// log-decrement estimate recovers ζ, and the crossings count its half-cycles.
     #[test]
     fn damping_statistics_recover_a_known_damping_ratio() {
-        for zeta in [0.05, 0.2, 0.5] {
+        for zeta in [0.05f64, 0.2, 0.5] {
             let w = 2.0 * std::f64::consts::PI;
             let wd = w * (1.0 - zeta * zeta).sqrt();
             let x: Vec<f64> = (0..20000).map(|k| k as f64 * 1e-3).map(|t| (-zeta * w * t).exp() * (wd * t).cos()).collect();

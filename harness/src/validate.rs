@@ -887,48 +887,9 @@ fn check_bound(errs: &mut Errors, path: &str, cr: &crate::spec::Criterion) -> Op
     }
 }
 
+/// The overrides' own validator (the controller crate's), located under `section`.
 fn check_overrides(errs: &mut Errors, section: &str, o: &ModelOverrides, links: &[&str]) {
-    let src = errs.src;
-    let unknown_link = |path: &str, l: &str, key: bool| {
-        let e = if key {
-            src.key_error(path, format!("unknown link `{l}`"))
-        } else {
-            src.error(path, format!("unknown link `{l}`"))
-        };
-        e.expected("a URDF link of the robot").hint(did_you_mean(l, links.iter().copied()))
-    };
-    for (l, s) in &o.link_mass_scale {
-        let path = format!("{section}.link_mass_scale.{l}");
-        if !links.contains(&l.as_str()) {
-            errs.push(unknown_link(&path, l, true));
-        } else if !(s.is_finite() && *s >= 0.0) {
-            errs.push(src.error(&path, format!("scale {s}")).expected("≥ 0"));
-        }
-    }
-    for (i, l) in o.unmodelled.iter().enumerate() {
-        if !links.contains(&l.as_str()) {
-            errs.push(unknown_link(&format!("{section}.unmodelled[{i}]"), l, false));
-        }
-    }
-    for (i, p) in o.payloads.iter().enumerate() {
-        if !links.contains(&p.link.as_str()) {
-            errs.push(unknown_link(&format!("{section}.payloads[{i}].link"), &p.link, false));
-        }
-        if !(p.mass.is_finite() && p.mass >= 0.0) {
-            errs.push(
-                src.error(&format!("{section}.payloads[{i}].mass"), format!("mass {}", p.mass)).expected("≥ 0 kg"),
-            );
-        }
-    }
-    for (field, v) in [
-        ("mass_scale", o.mass_scale),
-        ("base_stiffness_scale", o.base_stiffness_scale),
-        ("base_damping_scale", o.base_damping_scale),
-    ] {
-        if let Some(v) = v {
-            if !(v.is_finite() && v > 0.0) {
-                errs.push(src.error(&format!("{section}.{field}"), format!("scale {v}")).expected("> 0"));
-            }
-        }
+    for e in o.validate(links) {
+        errs.field(section, e);
     }
 }

@@ -65,15 +65,19 @@ fn x_to(axis: &Vector3<f64>) -> Matrix3<f64> {
     }
 }
 
+/// One model body as rapier sees it; everything the plant step needs, looked
+/// up once at build.
 #[derive(Clone, Debug)]
 struct Link {
     handle: RigidBodyHandle,
-    parent: Option<RigidBodyHandle>,
-    parent_link: Option<usize>,
+    /// The parent body's index (model order = `RapierEngine::links` order).
+    parent: Option<usize>,
     link_id: usize,
     assembly: usize,
+    /// The joint coordinate's index in rapier's `coords()`.
     coord: usize,
     prismatic: bool,
+    /// The joint axis in the body frame.
     axis: RVec,
 }
 
@@ -83,9 +87,15 @@ pub struct RapierEngine {
     multibody: MultibodyIndex,
     links: Vec<Link>,
     substeps: usize,
+    /// rapier's state after the last step, model full order: the next step's
+    /// forces are evaluated on it and `read_state` returns it.
     q: DVector<f64>,
     qd: DVector<f64>,
+    /// Workspace: generalised forces, and per body the user force and torque
+    /// that realise them.
     tau: DVector<f64>,
+    body_force: Vec<RVec>,
+    body_torque: Vec<RVec>,
 }
 
 /// The rapier plant.
@@ -179,17 +189,13 @@ pub fn build(model: &Model, options: &PlantOptions, q0: &[f64]) -> Result<Rapier
         let prismatic = body.joint_type == JointType::Prismatic;
         links.push(Link {
             handle: handles[i],
-            parent: body.parent.map(|p| handles[p]),
-            parent_link: None,
+            parent: body.parent,
             link_id: id.id,
             assembly: link.assembly_id(),
             coord: if prismatic { 0 } else { 3 },
             prismatic,
             axis: rv(&body.axis),
         });
-    }
-    for i in 0..n {
-        links[i].parent_link = model.bodies[i].parent.map(|p| links[p].link_id);
     }
     {
         let mb = world.multibody_joints.get_multibody_mut(mb_index).expect("multibody exists");
@@ -208,7 +214,7 @@ pub fn build(model: &Model, options: &PlantOptions, q0: &[f64]) -> Result<Rapier
         mb.forward_kinematics(&world.bodies, false);
         mb.update_rigid_bodies(&mut world.bodies, true);
     }
-    let engine = RapierEngine {
+    let mut engine = RapierEngine {
         world,
         multibody: mb_index,
         links,
@@ -216,17 +222,75 @@ pub fn build(model: &Model, options: &PlantOptions, q0: &[f64]) -> Result<Rapier
         q: DVector::zeros(n),
         qd: DVector::zeros(n),
         tau: DVector::zeros(n),
+        body_force: vec![RVec::ZERO; n],
+        body_torque: vec![RVec::ZERO; n],
     };
+    engine.update_state();
     Simulated::new(model, options, engine)
 }
 
+/// What `RigidBody::add_force` / `add_torque` do to the body's accumulator
+/// (a zero vector is skipped), so that summing here first and handing rapier
+/// the sum gives bitwise the same user forces as adding each term to the body.
+#[inline]
+fn accumulate(sum: &mut RVec, v: RVec) {
+    if v != RVec::ZERO {
+        *sum += v;
+    }
+}
+
 impl RapierEngine {
-    fn state_into(&self, q: &mut DVector<f64>, qd: &mut DVector<f64>) {
+    /// Read rapier's state (joint coordinates and generalised velocities) into `q`, `qd`.
+    fn update_state(&mut self) {
         let mb = &self.world.multibody_joints[self.multibody];
         let v = mb.generalized_velocity();
         for (i, l) in self.links.iter().enumerate() {
-            q[i] = mb.link(l.link_id).expect("link").joint().coords()[l.coord];
-            qd[i] = v[l.assembly];
+            self.q[i] = mb.link(l.link_id).expect("link").joint().coords()[l.coord];
+            self.qd[i] = v[l.assembly];
+        }
+    }
+
+    /// The body forces and torques that realise the generalised forces `tau`:
+    /// ±τ_i·a_W about joint i's world axis on child and parent (revolute), ±τ_i·a_W
+    /// along it at the child's origin (prismatic; a force at each CoM plus its
+    /// moment). Summed in the joints' order, as rapier would sum them.
+    fn joint_forces_to_bodies(&mut self) {
+        let mb = &self.world.multibody_joints[self.multibody];
+        self.body_force.fill(RVec::ZERO);
+        self.body_torque.fill(RVec::ZERO);
+        for (i, l) in self.links.iter().enumerate() {
+            let X = *mb.link(l.link_id).expect("link").local_to_world();
+            let a_W = X.rotation * l.axis;
+            let t = self.tau[i];
+            if l.prismatic {
+                let F = a_W * t;
+                let p = X.translation;
+                for (b, s) in [(Some(i), 1.0), (l.parent, -1.0)] {
+                    let Some(b) = b else { continue };
+                    let body = &self.links[b];
+                    let X_b = mb.link(body.link_id).expect("link").local_to_world();
+                    let c =
+                        X_b.transform_point(self.world.bodies[body.handle].mass_properties().local_mprops.local_com);
+                    accumulate(&mut self.body_force[b], F * s);
+                    accumulate(&mut self.body_torque[b], (p - c).cross(F * s));
+                }
+            } else {
+                accumulate(&mut self.body_torque[i], a_W * t);
+                if let Some(p) = l.parent {
+                    accumulate(&mut self.body_torque[p], -a_W * t);
+                }
+            }
+        }
+    }
+
+    /// Replace every body's user force and torque (one mutable access per body).
+    fn apply_body_forces(&mut self) {
+        for (i, l) in self.links.iter().enumerate() {
+            let rb = &mut self.world.bodies[l.handle];
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+            rb.add_force(self.body_force[i], false);
+            rb.add_torque(self.body_torque[i], false);
         }
     }
 
@@ -277,50 +341,20 @@ impl RapierEngine {
 
 impl Engine for RapierEngine {
     fn advance(&mut self, dt: f64, forces: &Forces) -> Result<(), String> {
-        let mut q = std::mem::take(&mut self.q);
-        let mut qd = std::mem::take(&mut self.qd);
-        self.state_into(&mut q, &mut qd);
-        forces.eval(q.as_slice(), qd.as_slice(), self.tau.as_mut_slice());
-        self.q = q;
-        self.qd = qd;
-        let mb = &self.world.multibody_joints[self.multibody];
-        for l in &self.links {
-            let rb = &mut self.world.bodies[l.handle];
-            rb.reset_forces(false);
-            rb.reset_torques(false);
-        }
-        for (i, l) in self.links.iter().enumerate() {
-            let X = *mb.link(l.link_id).expect("link").local_to_world();
-            let a_W = X.rotation * l.axis;
-            let t = self.tau[i];
-            if l.prismatic {
-                // ±F at the child's origin: as a force at each CoM plus its moment.
-                let F = a_W * t;
-                let p = X.translation;
-                for (h, lid, s) in [(Some(l.handle), Some(l.link_id), 1.0), (l.parent, l.parent_link, -1.0)] {
-                    let (Some(h), Some(lid)) = (h, lid) else { continue };
-                    let rb = &mut self.world.bodies[h];
-                    let X_b = mb.link(lid).expect("link").local_to_world();
-                    let c = X_b.transform_point(rb.mass_properties().local_mprops.local_com);
-                    rb.add_force(F * s, false);
-                    rb.add_torque((p - c).cross(F * s), false);
-                }
-            } else {
-                self.world.bodies[l.handle].add_torque(a_W * t, false);
-                if let Some(p) = l.parent {
-                    self.world.bodies[p].add_torque(-a_W * t, false);
-                }
-            }
-        }
+        forces.eval(self.q.as_slice(), self.qd.as_slice(), self.tau.as_mut_slice());
+        self.joint_forces_to_bodies();
+        self.apply_body_forces();
         let params = &mut self.world.integration_parameters;
         params.dt = dt;
         params.num_solver_iterations = self.substeps;
         self.world.step();
+        self.update_state();
         Ok(())
     }
 
     fn read_state(&self, q: &mut DVector<f64>, qd: &mut DVector<f64>) {
-        self.state_into(q, qd);
+        q.copy_from(&self.q);
+        qd.copy_from(&self.qd);
     }
 
     fn mechanical_energy(&mut self) -> f64 {

@@ -28,7 +28,8 @@ fn convergence_table() {
     println!("reference dt 2.5e-4 vs 1.25e-4: max diff {:.3e} Nm", reference_coarse.max_diff_roll(&truth));
     println!("| dt | substeps | peak Nm | peak rel. diff | max abs diff Nm | max diff / peak |");
     for substeps in [1, 4] {
-        for dt in [1e-3, 5e-4, 2.5e-4, 1.25e-4] {
+        // 1e-3 / 3: three plant steps per 1 kHz control period.
+        for dt in [1e-3, 5e-4, 1e-3 / 3.0, 2.5e-4, 1.25e-4] {
             if substeps == 4 && dt < 5e-4 {
                 continue;
             }

@@ -1,25 +1,27 @@
 //! The simulated robot: the "real robot" of every scenario.
 //!
-//! INTERFACE CONTRACT (written before the implementation; the plant work
-//! fills it in and may extend it, but keeps these names and meanings so the
-//! runner can be written against them).
-//!
-//! Coordinates: the plant is built from a *truth* [`Model`] (the nominal
-//! model with the plant's own overrides). "Actuated joints" are the model's
-//! independent coordinates without the base coordinates, in the model's
-//! independent order (`model.independent_names()[model.nb()..]`): for
-//! Justin 17 joints (torso 1-3, right arm 1-7, left arm 1-7). The coupled
-//! torso joint 4 is not actuated; the plant realises its coupling with the
-//! variant's cable.
+//! A plant is built by [`build`] from a *truth* [`Model`] (the nominal model
+//! with the plant's own overrides) at rest at an independent configuration,
+//! and advanced by [`Plant::step`] over one control period with the actuated
+//! torques held. The actuated joints are the model's independent coordinates
+//! without the base coordinates, in the model's independent order
+//! (`model.independent_names()[model.nb()..]`): for Justin 17 joints (torso
+//! 1-3, right arm 1-7, left arm 1-7). The coupled torso joint 4 is not
+//! actuated; the plant realises its coupling with the variant's cable.
+//! [`Sensors`] is what the controller may read (sign conventions in
+//! `sensors.rs`); [`Plant::state_full`], [`Plant::energy`] and
+//! [`Plant::momentum`] are truth, for logs and tests.
 //!
 //! Two plants share all but the integrator (`simulated.rs`): input checks,
 //! torque saturation (counted), friction (`actuation.rs`), base spring-dampers
-//! and coupling cables (`passive.rs`), the sensor model with its sign
-//! conventions (`sensors.rs`) and divergence detection. [`rapier`] is the
-//! default "real robot"; [`reference`](mod@reference) (our dynamics, RK4) is its yardstick.
-//! Bad input (NaN torque, wrong lengths, a period that is not a whole number
-//! of plant steps, bad options) is a [`PlantError`] with the simulation time,
-//! never a panic; so is a non-finite state or a joint speed above 1000 rad/s.
+//! and coupling cables (`passive.rs`), the sensor model (`sensors.rs`) and
+//! divergence detection. [`rapier`] is the default "real robot";
+//! [`reference`](mod@reference) (our dynamics, RK4) is its yardstick, and stays
+//! one: the scenario results are worth something because the plant's dynamics
+//! are not the controller's code. Bad input (NaN torque, wrong lengths, a
+//! period that is not a whole number of plant steps, bad options) is a
+//! [`PlantError`] with the simulation time, never a panic; so is a non-finite
+//! state or a joint speed above 1000 rad/s.
 //!
 //! ## Convergence (measured; `tests/plant_agreement.rs`, `convergence_table`)
 //!
@@ -27,11 +29,13 @@
 //! moves 30° in 0.55 s (cubic) under a joint PD + gravity compensation at
 //! 1 kHz; base roll torque τ_b compared with the reference plant at RK4
 //! dt = 1.25e-4 (itself within 2.4e-7 Nm of RK4 at 2.5e-4). Peak 201.58 Nm.
+//! The figures are machine-independent (deterministic floating point).
 //!
 //! | rapier dt | substeps | peak τ_roll rel. diff | max abs diff (Nm) | max diff / peak |
 //! |---|---|---|---|---|
 //! | 1e-3    | 1 | 4.76e-3 | 1.195 | 5.93e-3 |
 //! | 5e-4    | 1 | 2.39e-3 | 0.599 | 2.97e-3 |
+//! | 3.33e-4 | 1 | 1.59e-3 | 0.399 | 1.98e-3 |
 //! | 2.5e-4  | 1 | 1.20e-3 | 0.300 | 1.49e-3 |
 //! | 1.25e-4 | 1 | 5.99e-4 | 0.150 | 7.43e-4 |
 //! | 1e-3    | 4 | 1.04e-4 | 1.227 | 6.09e-3 |
@@ -43,9 +47,42 @@
 //! [`DEFAULT_DT`] = 5e-4 s with [`DEFAULT_SUBSTEPS`] = 1: peak within 0.24 %
 //! (bound 1 %), two plant steps per 1 kHz control period.
 //!
+//! On the paper-set scenarios themselves (every mode of `specs/paper-set*.toml`;
+//! `cargo xtask run <spec> --set plant.kind=… --set plant.dt=…`), the peaks of
+//! τ_b and of its change (roll and pitch, every phase) against the reference
+//! plant at dt = 1.25e-4:
+//!
+//! | rapier dt | steps per 1 ms | worst Δ peak | ÷ the `off` mode's peak τ_roll (140 Nm) | `off` modes, ÷ own peak | ÷ own peak, any mode |
+//! |---|---|---|---|---|---|
+//! | 5e-4    | 2 | 0.176 Nm | 0.126 % | 0.047 % | 1.01 % |
+//! | 3.33e-4 | 3 | 0.117 Nm | 0.084 % | 0.031 % | 0.67 % |
+//! | 2.5e-4  | 4 | 0.088 Nm | 0.063 % | 0.024 % | 0.50 % |
+//! | 1.25e-4 | 8 | 0.044 Nm | 0.031 % | 0.012 % | 0.25 % |
+//!
+//! The absolute error is about the same in every mode, so relative to a
+//! compensated mode's own peak, which can be small (down to 3.7 Nm: set 1
+//! track, rns, acceleration phase), it is up to 40× larger than relative to
+//! the motion's uncompensated peak.
+//!
 //! Justin's stiffest mode is the torso cable at ~450 rad/s (not the 16 Hz
 //! the variant's comment estimates: the cable's effective inertia is ~0.5
 //! kg·m²); keep `dt · 450 ≪ 1`.
+//!
+//! ## Cost (measured; `benches/plant.rs`, callgrind instruction counts)
+//!
+//! A rapier step on Justin (20 DOF) is ~0.97 M instructions, a reference RK4
+//! step ~0.29 M. Of the rapier step, ~94 % is rapier's multibody dynamics:
+//! `Multibody::update_mass_matrix` alone is 80 % (per link, two 20×20
+//! quadratic forms of the 6×20 body Jacobian, the mass matrix with and
+//! without the gyroscopic term, plus the implicit Coriolis product, then two
+//! LU factorisations), forward kinematics (twice per step) 11 %,
+//! accelerations and velocities 3 %. The rest of rapier's pipeline (user
+//! changes, islands, an empty broad and narrow phase, the solver's stages) is
+//! ~4 % and this crate's own part of a step (forces, state, checks) ~1 %.
+//! rapier 0.36 keeps the multibody's dynamics entry points crate-private, so
+//! `PhysicsWorld::step` is the only way to have it integrate; the mass-matrix
+//! work is O(links · DOF²) per step (`plant_scaling` in the bench), and at a
+//! given dt it sets the plant's speed.
 #![allow(non_snake_case)]
 // Index loops over several parallel arrays read like the math here.
 #![allow(clippy::needless_range_loop)]

@@ -14,13 +14,18 @@
 //!   20, 30, 40 and 60 DOF, each with one spring base coordinate, and the
 //!   exponent p of `time ∝ DOF^p` fitted by least squares on log-log medians.
 //!   Runs when no filter is given or the filter matches `plant_scaling`.
+//!
+//! Times are this thread's on-CPU time (`CLOCK_THREAD_CPUTIME_ID`; wall time
+//! where that is unavailable): on a machine shared with other jobs it is what
+//! the same run takes on an idle core, where wall time would count the waits.
 #![allow(non_snake_case)]
 // Index loops over several parallel arrays read like the math here.
 #![allow(clippy::needless_range_loop)]
 
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, BatchSize, Criterion};
 use rns_controller::coupling::{crba_independent, gravity_independent};
 use rns_controller::variant::{BaseSpec, VariantFile};
@@ -30,6 +35,59 @@ use rns_harness::plant::{build, Plant, PlantKind, PlantOptions};
 /// The paper-set specs' plant step and control period.
 const DT: f64 = 2.5e-4;
 const PERIOD: f64 = 1e-3;
+
+/// This thread's on-CPU time, s.
+#[cfg(all(target_os = "linux", target_pointer_width = "64"))]
+fn cpu_seconds() -> f64 {
+    #[repr(C)]
+    struct Timespec {
+        tv_sec: i64,
+        tv_nsec: i64,
+    }
+    extern "C" {
+        fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
+    }
+    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+    let mut ts = Timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid, writable timespec (64-bit Linux layout).
+    let rc = unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// Wall time since the first call, s (no per-thread CPU clock here).
+#[cfg(not(all(target_os = "linux", target_pointer_width = "64")))]
+fn cpu_seconds() -> f64 {
+    static START: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    START.get_or_init(std::time::Instant::now).elapsed().as_secs_f64()
+}
+
+/// Criterion's measurement on [`cpu_seconds`], printed like wall time.
+struct CpuTime;
+
+impl Measurement for CpuTime {
+    type Intermediate = f64;
+    type Value = Duration;
+    fn start(&self) -> f64 {
+        cpu_seconds()
+    }
+    fn end(&self, start: f64) -> Duration {
+        Duration::from_secs_f64((cpu_seconds() - start).max(0.0))
+    }
+    fn add(&self, a: &Duration, b: &Duration) -> Duration {
+        *a + *b
+    }
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+    fn to_f64(&self, v: &Duration) -> f64 {
+        v.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        // Nanoseconds, as WallTime's.
+        WallTime.formatter()
+    }
+}
 
 fn justin() -> Model {
     Model::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/justin.toml")).expect("justin loads")
@@ -70,7 +128,7 @@ impl Hold {
     }
 }
 
-fn plant_step(c: &mut Criterion) {
+fn plant_step(c: &mut Criterion<CpuTime>) {
     let model = justin();
     let q0 = model.pose("arms_extended").expect("pose").as_slice().to_vec();
     let hold = Hold::new(&model, &q0, 500.0);
@@ -120,7 +178,7 @@ fn paper_mode(model: &Model, data: &mut Data, hold: &Hold, plant: &mut dyn Plant
     peak
 }
 
-fn paper_modes(c: &mut Criterion) {
+fn paper_modes(c: &mut Criterion<CpuTime>) {
     let model = justin();
     let q0 = model.pose("arms_extended").expect("pose").as_slice().to_vec();
     let hold = Hold::new(&model, &q0, 700.0);
@@ -198,8 +256,8 @@ fn generated_model(topology: Topology, n: usize) -> Model {
     .expect("generated model builds")
 }
 
-/// Median wall time of one plant step, µs: 21 samples of a batch of steps
-/// lasting about 5 ms each, after 0.2 s of warm-up. The joints swing from a
+/// Median time of one plant step, µs: 21 samples of a batch of steps lasting
+/// about 5 ms each, after 0.2 s of warm-up. The joints swing from a
 /// perturbed start under viscous friction, with zero torque.
 fn median_step_us(model: &Model, kind: PlantKind, quick: bool) -> f64 {
     let q0: Vec<f64> = (0..model.nq()).map(|i| if i == 0 { 0.0 } else { 0.1 * (i as f64).sin() }).collect();
@@ -208,24 +266,24 @@ fn median_step_us(model: &Model, kind: PlantKind, quick: bool) -> f64 {
     let tau = vec![0.0; model.nq() - model.nb()];
     let mut step = || plant.step(&tau, DT).expect("step");
     if quick {
-        let t = Instant::now();
+        let t = cpu_seconds();
         step();
-        return t.elapsed().as_secs_f64() * 1e6;
+        return (cpu_seconds() - t) * 1e6;
     }
-    let warm = Instant::now();
+    let warm = cpu_seconds();
     let mut steps = 0usize;
-    while warm.elapsed() < Duration::from_millis(200) {
+    while cpu_seconds() - warm < 0.2 {
         step();
         steps += 1;
     }
-    let batch = ((steps as f64 * 5e-3 / warm.elapsed().as_secs_f64()) as usize).max(1);
+    let batch = ((steps as f64 * 5e-3 / (cpu_seconds() - warm)) as usize).max(1);
     let mut samples: Vec<f64> = (0..21)
         .map(|_| {
-            let t = Instant::now();
+            let t = cpu_seconds();
             for _ in 0..batch {
                 step();
             }
-            t.elapsed().as_secs_f64() * 1e6 / batch as f64
+            (cpu_seconds() - t) * 1e6 / batch as f64
         })
         .collect();
     samples.sort_by(f64::total_cmp);
@@ -295,10 +353,14 @@ fn plant_scaling() {
     println!("| exponent p (t ∝ DOF^p) | {} |\n", p.join(" | "));
 }
 
-criterion_group!(benches, plant_step, paper_modes);
+criterion_group! {
+    name = benches;
+    config = Criterion::default().with_measurement(CpuTime);
+    targets = plant_step, paper_modes
+}
 
 fn main() {
     benches();
     plant_scaling();
-    Criterion::default().configure_from_args().final_summary();
+    Criterion::default().with_measurement(CpuTime).configure_from_args().final_summary();
 }

@@ -256,20 +256,20 @@ fn generated_model(topology: Topology, n: usize) -> Model {
     .expect("generated model builds")
 }
 
-/// Median time of one plant step, µs: 21 samples of a batch of steps lasting
-/// about 5 ms each, after 0.2 s of warm-up. The joints swing from a
-/// perturbed start under viscous friction, with zero torque.
-fn median_step_us(model: &Model, kind: PlantKind, quick: bool) -> f64 {
+/// A plant on a generated model whose joints swing from a perturbed start
+/// under viscous friction, with zero torque.
+fn scaling_plant(model: &Model, kind: PlantKind) -> Box<dyn Plant> {
     let q0: Vec<f64> = (0..model.nq()).map(|i| if i == 0 { 0.0 } else { 0.1 * (i as f64).sin() }).collect();
     let options = PlantOptions { viscous_friction: vec![1.0], ..options(kind, DT, 1) };
-    let mut plant = build(model, &options, &q0).expect("plant builds");
+    build(model, &options, &q0).expect("plant builds")
+}
+
+/// Median time of one plant step, µs: 21 samples of a batch of steps lasting
+/// about 5 ms each, after 0.2 s of warm-up.
+fn median_step_us(model: &Model, kind: PlantKind) -> f64 {
+    let mut plant = scaling_plant(model, kind);
     let tau = vec![0.0; model.nq() - model.nb()];
     let mut step = || plant.step(&tau, DT).expect("step");
-    if quick {
-        let t = cpu_seconds();
-        step();
-        return (cpu_seconds() - t) * 1e6;
-    }
     let warm = cpu_seconds();
     let mut steps = 0usize;
     while cpu_seconds() - warm < 0.2 {
@@ -327,8 +327,6 @@ fn plant_scaling() {
     if !filters.is_empty() && !filters.iter().any(|f| "plant_scaling".contains(f.as_str())) {
         return;
     }
-    // `cargo test --benches` runs bench binaries without `--bench`: one step each.
-    let quick = !args.iter().any(|a| a == "--bench");
     let dofs = [10, 20, 30, 40, 60];
     let columns = [
         ("chain rapier", Topology::Chain, PlantKind::Rapier),
@@ -336,13 +334,24 @@ fn plant_scaling() {
         ("tree rapier", Topology::Tree, PlantKind::Rapier),
         ("tree reference", Topology::Tree, PlantKind::Reference),
     ];
+    // `cargo test --benches` runs bench binaries without `--bench`: check
+    // that every model builds and steps, measure nothing.
+    if !args.iter().any(|a| a == "--bench") {
+        for &(_, topology, kind) in &columns {
+            for &n in &dofs {
+                let model = generated_model(topology, n);
+                let tau = vec![0.0; model.nq() - model.nb()];
+                scaling_plant(&model, kind).step(&tau, DT).expect("step");
+            }
+        }
+        println!("Testing plant_scaling\nSuccess");
+        return;
+    }
     let table: Vec<Vec<f64>> = columns
         .iter()
-        .map(|&(_, topology, kind)| {
-            dofs.iter().map(|&n| median_step_us(&generated_model(topology, n), kind, quick)).collect()
-        })
+        .map(|&(_, topology, kind)| dofs.iter().map(|&n| median_step_us(&generated_model(topology, n), kind)).collect())
         .collect();
-    println!("\nplant_scaling: median µs per plant step (dt {DT:e} s, one spring base coordinate)");
+    println!("\nplant_scaling: median on-CPU µs per plant step (dt {DT:e} s, one spring base coordinate)");
     println!("| DOF | {} |", columns.map(|c| c.0).join(" | "));
     println!("|---|{}", "---|".repeat(columns.len()));
     for (r, n) in dofs.iter().enumerate() {

@@ -43,7 +43,12 @@
 //!
 //! First order: the error halves with dt. Substeps do not reduce the
 //! trajectory error (the explicit spring, cable and friction forces are
-//! sampled once per dt), they only move the peak. The scenario suite uses
+//! sampled once per dt), they only move the peak. Nor does evaluating those
+//! forces and the sensors at the velocity extrapolated to the step's time
+//! (rapier's velocity is half a step late, as in any symplectic Euler step):
+//! tried, it cut the error by only ~30 % (peak 1.65e-3 at dt 5e-4) and made
+//! dt = 1e-3 diverge, so most of the first-order error is inside rapier's
+//! step. The scenario suite uses
 //! [`DEFAULT_DT`] = 5e-4 s with [`DEFAULT_SUBSTEPS`] = 1: peak within 0.24 %
 //! (bound 1 %), two plant steps per 1 kHz control period.
 //!
@@ -82,7 +87,16 @@
 //! rapier 0.36 keeps the multibody's dynamics entry points crate-private, so
 //! `PhysicsWorld::step` is the only way to have it integrate; the mass-matrix
 //! work is O(links · DOF²) per step (`plant_scaling` in the bench), and at a
-//! given dt it sets the plant's speed.
+//! given dt it sets the plant's speed. Compiling for the host CPU with fat
+//! LTO and one codegen unit gives bitwise the same trajectories (all 24
+//! scenarios) and no measurable speed-up: the dynamic-size nalgebra loops do
+//! not vectorise.
+//!
+//! A 1.5 s paper-set mode (`paper-set2-left-arm`, dt 2.5e-4: 6000 rapier
+//! steps, 1500 control ticks) is 6.56 G instructions, 0.43-0.46 s on one core:
+//! 89 % plant (rapier's mass matrix alone 71 %), 11 % controller. At that dt
+//! a mode cannot get below ~0.35 s without changing rapier itself; at dt 5e-4
+//! it is ~3.6 G instructions, ~0.25 s.
 #![allow(non_snake_case)]
 // Index loops over several parallel arrays read like the math here.
 #![allow(clippy::needless_range_loop)]

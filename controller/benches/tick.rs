@@ -6,7 +6,7 @@
 //! case resets it every tick.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use rns_controller::control::{KdFrom, Controller, ControllerConfig, KdPolicy, Measured, Reference};
+use rns_controller::control::{Controller, ControllerConfig, KdFrom, KdPolicy, Measured, Reference};
 use rns_controller::Model;
 use std::hint::black_box;
 
@@ -48,8 +48,18 @@ fn bench(c: &mut Criterion) {
     let cases = [
         ("justin_rns_constant_kd", "rns", KdPolicy::Constant { kd: vec![20.0; 17] }, false),
         ("justin_rns_double_diag", "rns", KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled }, false),
-        ("justin_rns_double_diag_cold", "rns", KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled }, true),
-        ("justin_rns_feedback_double_diag", "rns_feedback", KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled }, false),
+        (
+            "justin_rns_double_diag_cold",
+            "rns",
+            KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled },
+            true,
+        ),
+        (
+            "justin_rns_feedback_double_diag",
+            "rns_feedback",
+            KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled },
+            false,
+        ),
     ];
     for (name, mode, kd, cold) in cases {
         let (mut ctl, s) = setup(mode, kd);

@@ -5,8 +5,8 @@
 mod common;
 
 use common::*;
-use rns_controller::control::{KdFrom, 
-    BaseState, CompensatingReference, Controller, KdPolicy, Measured, Reference, VelocityTerm,
+use rns_controller::control::{
+    BaseState, CompensatingReference, Controller, KdFrom, KdPolicy, Measured, Reference, VelocityTerm,
 };
 
 mod counting_alloc;

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use rns_controller::control::{KdFrom, ControlError, Controller, ControllerConfig, KdPolicy, Measured, Reference};
+use rns_controller::control::{ControlError, Controller, ControllerConfig, KdFrom, KdPolicy, Measured, Reference};
 
 type Mutation = Box<dyn Fn(&mut ControllerConfig)>;
 
@@ -37,7 +37,11 @@ fn config_errors_name_the_field() {
             "finite",
         ),
         ("kd.zeta", Box::new(|c| c.kd = KdPolicy::DoubleDiagonalization { zeta: 0.0, from: KdFrom::Scaled }), "> 0"),
-        ("kd.zeta", Box::new(|c| c.kd = KdPolicy::DoubleDiagonalization { zeta: f64::NAN, from: KdFrom::Scaled }), "> 0"),
+        (
+            "kd.zeta",
+            Box::new(|c| c.kd = KdPolicy::DoubleDiagonalization { zeta: f64::NAN, from: KdFrom::Scaled }),
+            "> 0",
+        ),
         ("driven[0]", Box::new(|c| c.driven = vec!["rigth_arm".into()]), "did you mean `right_arm`"),
         ("compensating[1]", Box::new(|c| c.compensating.push("lef_arm".into())), "did you mean `left_arm`"),
         ("compensating[0]", Box::new(|c| c.compensating = vec!["right_arm".into()]), "both driven and compensating"),

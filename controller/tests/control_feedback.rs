@@ -9,7 +9,7 @@ mod common;
 
 use common::*;
 use nalgebra::DVector;
-use rns_controller::control::{KdFrom, Controller, ControllerConfig, KdPolicy, Measured, Reference, VelocityTerm};
+use rns_controller::control::{Controller, ControllerConfig, KdFrom, KdPolicy, Measured, Reference, VelocityTerm};
 use rns_controller::coupling::{forward_dynamics_independent, gravity_independent};
 use rns_controller::partition::{Partition, Set};
 use rns_controller::{Data, Model};

@@ -240,10 +240,19 @@ fn generated_model(topology: Topology, n: usize) -> Model {
         name: format!("generated-{n}"),
         urdf: "generated.urdf".into(),
         gravity: [0.0, 0.0, -9.81],
-        base: vec![BaseSpec { joint: "base".into(), stiffness: 2e4, damping: 200.0, rest: 0.0 }],
+        base: vec![BaseSpec {
+            joint: "base".into(),
+            joint_type: None,
+            axis: None,
+            pivot: None,
+            stiffness: 2e4,
+            damping: 200.0,
+            rest: 0.0,
+        }],
         groups: Default::default(),
         coupling: Vec::new(),
         poses: Default::default(),
+        lock: Default::default(),
     };
     let urdf = generated_urdf(topology, n);
     Model::from_strings(

@@ -199,12 +199,16 @@ impl Quantity {
     pub fn describe(&self) -> String {
         match self {
             Quantity::Value { scenario, mode, metric } => format!("{mode} {metric} @ {scenario}"),
-            Quantity::Reduction { scenario, metric, of, against } => format!("1 − {of}/{against} of {metric} @ {scenario}"),
+            Quantity::Reduction { scenario, metric, of, against } => {
+                format!("1 − {of}/{against} of {metric} @ {scenario}")
+            }
             Quantity::Ratio(a, b) => format!("({}) / ({})", a.describe(), b.describe()),
             Quantity::Difference(a, b) => format!("({}) − ({})", a.describe(), b.describe()),
             Quantity::Change(a, b) => format!("({}) / ({}) − 1", a.describe(), b.describe()),
             Quantity::Abs(a) => format!("|{}|", a.describe()),
-            Quantity::Spread(v) => format!("max/min of [{}]", v.iter().map(Quantity::describe).collect::<Vec<_>>().join("; ")),
+            Quantity::Spread(v) => {
+                format!("max/min of [{}]", v.iter().map(Quantity::describe).collect::<Vec<_>>().join("; "))
+            }
             Quantity::Trend { sweep, over, direction, of } => {
                 format!("smallest {} step over {sweep} by {over} of {}", dir(*direction), of.describe())
             }
@@ -345,8 +349,12 @@ impl Catalogue<'_> {
                     errs.push(format!("{at}: name: also used in {}", prev.display()));
                 }
                 match (claim.kind, claim.expect) {
-                    (ClaimKind::Claim, None) => errs.push(format!("{at}: expect: a claim states the verdict it expects")),
-                    (ClaimKind::Requirement, Some(_)) => errs.push(format!("{at}: expect: a requirement has no verdict")),
+                    (ClaimKind::Claim, None) => {
+                        errs.push(format!("{at}: expect: a claim states the verdict it expects"))
+                    }
+                    (ClaimKind::Requirement, Some(_)) => {
+                        errs.push(format!("{at}: expect: a requirement has no verdict"))
+                    }
                     _ => {}
                 }
                 if claim.tests.is_empty() {
@@ -378,7 +386,10 @@ impl Catalogue<'_> {
             if matching.is_empty() {
                 let known: Vec<&str> = self.scenarios.iter().map(|s| s.name.as_str()).collect();
                 let hint = crate::diagnostic::did_you_mean(scenario.trim_end_matches('@'), known.iter().copied());
-                errs.push(format!("unknown scenario `{scenario}`{}", hint.map(|h| format!(" ({h})")).unwrap_or_default()));
+                errs.push(format!(
+                    "unknown scenario `{scenario}`{}",
+                    hint.map(|h| format!(" ({h})")).unwrap_or_default()
+                ));
                 continue;
             }
             let m = match Metric::parse(&metric) {
@@ -467,7 +478,8 @@ impl ClaimReport {
     /// `OK claim: reproduces (expected reproduces, margin +0.12)`.
     pub fn line(&self) -> String {
         let v = self.verdict.map(Verdict::as_str).unwrap_or("—");
-        let m = self.margin.map(|m| format!(", margin {}{}", if m >= 0.0 { "+" } else { "" }, sig4(m))).unwrap_or_default();
+        let m =
+            self.margin.map(|m| format!(", margin {}{}", if m >= 0.0 { "+" } else { "" }, sig4(m))).unwrap_or_default();
         let exp = match (self.kind, self.expected) {
             (ClaimKind::Claim, Some(e)) => format!("expected {}", e.as_str()),
             _ => "requirement".into(),
@@ -631,21 +643,29 @@ mod tests {
             expect: Some(expect),
             tests: tests
                 .into_iter()
-                .map(|(q, b)| TestSpec { label: "t".into(), quantity: q, at_least: Some(b), at_most: None, between: None })
+                .map(|(q, b)| TestSpec {
+                    label: "t".into(),
+                    quantity: q,
+                    at_least: Some(b),
+                    at_most: None,
+                    between: None,
+                })
                 .collect(),
         }
     }
 
     #[test]
     fn quantities_and_verdicts() {
-        let red = Quantity::Reduction { scenario: "a".into(), metric: "x".into(), of: "rns".into(), against: "off".into() };
+        let red =
+            Quantity::Reduction { scenario: "a".into(), metric: "x".into(), of: "rns".into(), against: "off".into() };
         assert_eq!(red.eval(&Fake), Ok(0.6));
         assert_eq!(Quantity::Ratio(Box::new(value("b", "rns")), Box::new(value("a", "rns"))).eval(&Fake), Ok(2.0));
         assert_eq!(Quantity::Spread(vec![value("a", "rns"), value("b", "rns")]).eval(&Fake), Ok(2.0));
         let change = Quantity::Change(Box::new(value("a", "rns")), Box::new(value("b", "rns")));
         assert_eq!(change.eval(&Fake), Ok(-0.5));
         assert_eq!(Quantity::Abs(Box::new(change)).eval(&Fake), Ok(0.5));
-        let trend = |d| Quantity::Trend { sweep: "s".into(), over: "k".into(), direction: d, of: Box::new(value("s", "rns")) };
+        let trend =
+            |d| Quantity::Trend { sweep: "s".into(), over: "k".into(), direction: d, of: Box::new(value("s", "rns")) };
         // 3 → 2 → 2.5: not monotonic either way; the smallest step says by how much.
         assert_eq!(trend(Direction::Decreasing).eval(&Fake), Ok(-0.5));
         assert_eq!(trend(Direction::Increasing).eval(&Fake), Ok(-1.0));

@@ -291,7 +291,11 @@ mod tests {
             tr.push(t, &[if k <= 5 { k as f64 } else { -(k as f64) }]);
         }
         let ph = Phases {
-            windows: vec![Window::new("all", 0.0, 1.0, 1.0), Window::new("first", 0.0, 0.3, 1.0), Window::new("last", 0.3, 1.0, 1.0)],
+            windows: vec![
+                Window::new("all", 0.0, 1.0, 1.0),
+                Window::new("first", 0.0, 0.3, 1.0),
+                Window::new("last", 0.3, 1.0, 1.0),
+            ],
             motion_end: 0.5,
         };
         (tr, ph)
@@ -327,7 +331,8 @@ mod tests {
         for zeta in [0.05f64, 0.2, 0.5] {
             let w = 2.0 * std::f64::consts::PI;
             let wd = w * (1.0 - zeta * zeta).sqrt();
-            let x: Vec<f64> = (0..20000).map(|k| k as f64 * 1e-3).map(|t| (-zeta * w * t).exp() * (wd * t).cos()).collect();
+            let x: Vec<f64> =
+                (0..20000).map(|k| k as f64 * 1e-3).map(|t| (-zeta * w * t).exp() * (wd * t).cos()).collect();
             let est = statistic(Statistic::DampingRatio, &x).unwrap();
             // measured |est − ζ| < 2e-3 for these three (the deadband trims the last tiny cycles)
             assert!((est - zeta).abs() < 0.01, "ζ {zeta}: estimated {est}");

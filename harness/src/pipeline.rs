@@ -55,7 +55,7 @@ pub fn load_all(files: &[PathBuf], sets: &[Set], registry: &Registry) -> Result<
 /// scenario is told which extra metrics the claims read from it.
 pub fn load_claims(claims_dir: &Path, scenarios: &mut [Scenario]) -> Result<Vec<crate::claims::Claims>, Vec<String>> {
     let claims = crate::claims::load_dir(claims_dir).map_err(|e| vec![e])?;
-    let errs = crate::claims::Catalogue { scenarios } .check(&claims);
+    let errs = crate::claims::Catalogue { scenarios }.check(&claims);
     if !errs.is_empty() {
         return Err(errs);
     }

@@ -237,7 +237,10 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
         return ExitCode::SUCCESS;
     }
     println!("outputs in {}", out.display());
-    println!("{passed} passed, {failed} failed; claims: {claims_failed} changed or failing of {}", results.claims.len());
+    println!(
+        "{passed} passed, {failed} failed; claims: {claims_failed} changed or failing of {}",
+        results.claims.len()
+    );
     if bad_input {
         ExitCode::from(2)
     } else if failed > 0 || !orphans.is_empty() || claims_failed > 0 {

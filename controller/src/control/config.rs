@@ -185,8 +185,11 @@ fn check_weights(errs: &mut Vec<FieldError>, config: &ControllerConfig, part: &P
             for &i in &part.c {
                 if config.kp.get(i - nb).is_some_and(|k| !(k.is_finite() && *k > 0.0)) {
                     errs.push(
-                        FieldError::new("pinv_weights", format!("Kp of compensating joint {} is {}", i - nb, config.kp[i - nb]))
-                            .expected("Kp > 0 on every compensating joint (the weights are Kp)"),
+                        FieldError::new(
+                            "pinv_weights",
+                            format!("Kp of compensating joint {} is {}", i - nb, config.kp[i - nb]),
+                        )
+                        .expected("Kp > 0 on every compensating joint (the weights are Kp)"),
                     );
                 }
             }

@@ -50,7 +50,7 @@ fn moving_joints(robot: &urdf_rs::Robot) -> Vec<&str> {
 
 fn check_cable(c: &CableSpec, field: &str, vsrc: &VariantSource, errors: &mut Vec<ModelError>) {
     for (what, v, zero_ok) in [("stiffness", c.stiffness, false), ("damping", c.damping, true)] {
-        if !(v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0))) {
+        if !(crate::error::in_range(v) && (v > 0.0 || (zero_ok && v == 0.0))) {
             let f = format!("{field}.cable.{what}");
             errors.push(ModelError::Variant {
                 at: vsrc.locate(&f),
@@ -146,7 +146,7 @@ pub(crate) fn declared_couplings(inp: &CouplingInput<'_>, errors: &mut Vec<Model
             }
         };
         let mut ok = true;
-        if !c.offset.unwrap_or(0.0).is_finite() {
+        if !crate::error::in_range(c.offset.unwrap_or(0.0)) {
             let f = format!("{field}.offset");
             errors.push(ModelError::Variant {
                 at: vsrc.locate(&f),
@@ -157,7 +157,7 @@ pub(crate) fn declared_couplings(inp: &CouplingInput<'_>, errors: &mut Vec<Model
         }
         for (s, a) in sources {
             let sf = format!("{field}.sources.{s}");
-            if !a.is_finite() {
+            if !crate::error::in_range(*a) {
                 errors.push(ModelError::Variant {
                     at: vsrc.locate(&sf),
                     field: sf.clone(),

@@ -187,6 +187,18 @@ impl std::fmt::Display for FieldError {
     }
 }
 
+/// The largest magnitude of a number of a model (URDF lengths, masses,
+/// inertias; variant gravity, springs, poses; overrides), in SI units. No
+/// robot comes near it (1e9 kg, 1e9 m); well below it the dynamics cannot
+/// overflow (products of three such numbers summed over a tree stay near
+/// 1e30), and a number beyond it is a unit slip or a corrupted file.
+pub const MAX_MAGNITUDE: f64 = 1e9;
+
+/// `x` is finite and `|x| ≤ MAX_MAGNITUDE`.
+pub fn in_range(x: f64) -> bool {
+    x.is_finite() && x.abs() <= MAX_MAGNITUDE
+}
+
 /// "did you mean `x`?" for the closest candidate within a third of the name's
 /// length (at least 2 edits), or None. The one did-you-mean of the project.
 pub fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {

@@ -142,7 +142,7 @@ pub(crate) fn resolve(
                     }
                 }
                 Some(v) => {
-                    if !(v.is_finite() && lo <= v && v <= hi) {
+                    if !(crate::error::in_range(v) && lo <= v && v <= hi) {
                         errors.push(err(format!(
                             "lock value {v} for `{}` is outside its limits [{lo}, {hi}]{}",
                             j.name,

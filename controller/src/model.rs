@@ -321,8 +321,7 @@ fn pipeline(
     overrides: &ModelOverrides,
 ) -> Result<Model, ModelErrors> {
     let src = UrdfSource::scan(urdf_path, urdf_text)?;
-    let robot = urdf_rs::read_from_string(src.stripped())
-        .map_err(|e| ModelError::UrdfParse { at: src.whole(), message: e.to_string() })?;
+    let robot = urdf_rs::read_from_string(src.stripped()).map_err(|e| src.urdf_rs_error(&e.to_string()))?;
     let mut errors = Vec::new();
     let urdf_joints: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
     let mut links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
@@ -424,6 +423,16 @@ fn finish(
             field: "gravity".into(),
             message: format!("gravity {:?} is not finite", variant.gravity),
         });
+    } else if !variant.gravity.iter().all(|x| crate::error::in_range(*x)) {
+        errors.push(ModelError::Variant {
+            at: vsrc.locate("gravity"),
+            field: "gravity".into(),
+            message: format!(
+                "gravity {:?} has a component beyond ±{:e} m/s²",
+                variant.gravity,
+                crate::error::MAX_MAGNITUDE
+            ),
+        });
     }
     if !errors.is_empty() {
         return Err(ModelErrors(errors));
@@ -489,14 +498,29 @@ fn base_coordinates(
             });
         }
         for (what, v) in [("stiffness", b.stiffness), ("damping", b.damping)] {
-            if !(v.is_finite() && v >= 0.0) {
+            if !(crate::error::in_range(v) && v >= 0.0) {
                 let f = format!("base[{k}].{what}");
                 errors.push(ModelError::Variant {
                     at: names.vsrc.locate(&f),
                     field: f,
-                    message: format!("expected a finite value >= 0, found {v}"),
+                    message: format!(
+                        "expected a finite value >= 0 and <= {:e}, found {v}",
+                        crate::error::MAX_MAGNITUDE
+                    ),
                 });
             }
+        }
+        if !crate::error::in_range(b.rest) {
+            let f = format!("base[{k}].rest");
+            errors.push(ModelError::Variant {
+                at: names.vsrc.locate(&f),
+                field: f,
+                message: format!(
+                    "rest position {} is not finite (or beyond ±{:e})",
+                    b.rest,
+                    crate::error::MAX_MAGNITUDE
+                ),
+            });
         }
         base.push(BaseCoordinate {
             index: i,
@@ -649,11 +673,11 @@ fn poses(
                 });
                 continue;
             };
-            if !v.is_finite() {
+            if !crate::error::in_range(v) {
                 errors.push(ModelError::Variant {
                     at: names.vsrc.locate(&field),
                     field,
-                    message: format!("value {v} is not finite"),
+                    message: format!("value {v} is not finite (or beyond ±{:e})", crate::error::MAX_MAGNITUDE),
                 });
                 continue;
             }
@@ -697,5 +721,5 @@ pub fn rpy_to_matrix(rpy: [f64; 3]) -> Matrix3<f64> {
 /// A unit axis, or None for a zero vector.
 pub(crate) fn unit_axis(a: [f64; 3]) -> Option<Unit<Vector3<f64>>> {
     let v = Vector3::new(a[0], a[1], a[2]);
-    (v.norm() > 1e-12 && v.iter().all(|x| x.is_finite())).then(|| Unit::new_normalize(v))
+    (v.iter().all(|x| crate::error::in_range(*x)) && v.norm() > 1e-12).then(|| Unit::new_normalize(v))
 }

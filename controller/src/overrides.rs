@@ -73,7 +73,7 @@ impl ModelOverrides {
         };
         let scale = |field: &str, v: Option<f64>, zero_ok: bool| -> Option<FieldError> {
             let v = v?;
-            let ok = v.is_finite() && if zero_ok { v >= 0.0 } else { v > 0.0 };
+            let ok = crate::error::in_range(v) && if zero_ok { v >= 0.0 } else { v > 0.0 };
             (!ok).then(|| FieldError::new(field, format!("scale {v}")).expected(if zero_ok { "≥ 0" } else { "> 0" }))
         };
         out.extend(scale("mass_scale", self.mass_scale, false));
@@ -91,7 +91,7 @@ impl ModelOverrides {
         out.extend(scale("base_stiffness_scale", self.base_stiffness_scale, false));
         out.extend(scale("base_damping_scale", self.base_damping_scale, false));
         if let Some(g) = self.gravity {
-            if !g.iter().all(|x| x.is_finite()) {
+            if !g.iter().all(|x| crate::error::in_range(*x)) {
                 out.push(FieldError::new("gravity", format!("gravity {g:?}")).expected("three finite values, m/s²"));
             }
         }
@@ -110,14 +110,14 @@ impl Payload {
                     .hint(did_you_mean(&self.link, links.iter().copied())),
             );
         }
-        if !(self.mass.is_finite() && self.mass >= 0.0) {
+        if !(crate::error::in_range(self.mass) && self.mass >= 0.0) {
             out.push(FieldError::new("mass", format!("mass {}", self.mass)).expected("≥ 0 kg"));
         }
-        if !self.com.iter().all(|x| x.is_finite()) {
+        if !self.com.iter().all(|x| crate::error::in_range(*x)) {
             out.push(FieldError::new("com", format!("com {:?}", self.com)).expected("three finite values, m"));
         }
         let [a, b, c] = self.inertia;
-        if !self.inertia.iter().all(|x| x.is_finite() && *x >= 0.0) {
+        if !self.inertia.iter().all(|x| crate::error::in_range(*x) && *x >= 0.0) {
             out.push(FieldError::new("inertia", format!("inertia {:?}", self.inertia)).expected("≥ 0 kg·m²"));
         } else if a + b < c || b + c < a || a + c < b {
             out.push(

@@ -93,7 +93,7 @@ fn check_structure(robot: &urdf_rs::Robot, src: &UrdfSource) -> Result<String, V
     }
     let roots: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).filter(|l| !parent_of.contains_key(l)).collect();
     if roots.len() != 1 && errors.is_empty() {
-        let at = roots.get(1).map(|r| src.link(r)).unwrap_or_else(|| src.whole());
+        let at = roots.get(1).map(|r| src.link(r)).unwrap_or_else(|| src.robot());
         errors.push(ModelError::Roots { at, count: roots.len(), roots: roots.join(", ") });
     }
     if errors.is_empty() {
@@ -358,7 +358,7 @@ pub(crate) fn build_tree(input: &TreeInput<'_>) -> Result<Tree, Vec<ModelError>>
     let visited = b.walk(&root);
     if visited != robot.links.len() {
         b.errors.push(ModelError::Roots {
-            at: input.src.whole(),
+            at: input.src.robot(),
             count: 1,
             roots: format!("{root} (some links are unreachable from it)"),
         });

@@ -10,7 +10,9 @@
 //! 2. records where every top-level `<link>` and `<joint>` is, and where
 //!    their child elements are, so later errors name the line;
 //! 3. checks every attribute urdf-rs would read (required ones present,
-//!    numbers that parse, three components for vectors) and returns *all*
+//!    numbers that parse, three components for vectors) and that each
+//!    element it reads once appears once (a second `<origin>` of a joint is
+//!    urdf-rs's unlocated "duplicate field `origin`"), and returns *all*
 //!    such errors at once, each located;
 //! 4. blanks out what the model never reads: `<visual>` and `<collision>` of
 //!    links (so meshes that do not exist, materials and textures never fail a
@@ -49,6 +51,8 @@ struct Element {
 #[derive(Clone, Debug)]
 pub struct UrdfSource {
     file: PathBuf,
+    /// Where `<robot>` starts: the place of errors about the whole tree.
+    robot: Pos,
     stripped: String,
     links: HashMap<String, Vec<Element>>,
     joints: HashMap<String, Vec<Element>>,
@@ -103,7 +107,7 @@ impl UrdfSource {
             return Err(scan.errors);
         }
         let stripped = blank_out(text, &scan.blank);
-        Ok(UrdfSource { file: file.to_path_buf(), stripped, links, joints })
+        Ok(UrdfSource { file: file.to_path_buf(), robot: scan.pos(root), stripped, links, joints })
     }
 
     /// The URDF with unused elements blanked (same lines and columns as the file).
@@ -120,8 +124,28 @@ impl UrdfSource {
         Location::file(&self.file)
     }
 
+    /// The `<robot>` element: errors about the whole tree.
+    pub fn robot(&self) -> Location {
+        Location::at(&self.file, self.robot.line, self.robot.column)
+    }
+
+    /// An error of urdf-rs, after this pass found none: located at the
+    /// position its message gives (`... at 27:112`), else at `<robot>`, on one line.
+    pub fn urdf_rs_error(&self, message: &str) -> ModelError {
+        let one_line = message.split_whitespace().collect::<Vec<_>>().join(" ");
+        let at = one_line
+            .rsplit_once(" at ")
+            .and_then(|(_, pos)| pos.split_once(':'))
+            .and_then(|(l, c)| {
+                Some((l.trim().parse().ok()?, c.trim().trim_end_matches(|x: char| !x.is_ascii_digit()).parse().ok()?))
+            })
+            .map(|(l, c)| Location::at(&self.file, l, c))
+            .unwrap_or_else(|| self.robot());
+        ModelError::UrdfParse { at, message: one_line }
+    }
+
     fn locate(&self, e: Option<&Element>, tag: Option<&str>) -> Location {
-        let Some(e) = e else { return self.whole() };
+        let Some(e) = e else { return self.robot() };
         let pos = tag.and_then(|t| e.children.iter().find(|(c, _)| c == t).map(|(_, p)| *p)).unwrap_or(e.pos);
         Location::at(&self.file, pos.line, pos.column)
     }
@@ -263,7 +287,12 @@ impl<'input> Scan<'_, 'input> {
         match node.attribute(attr) {
             None if required => self.error(owner, node, format!("<{tag}> needs the attribute `{attr}`")),
             Some(v) => match v.trim().parse::<f64>() {
-                Ok(x) if x.is_finite() || (infinite_ok && !x.is_nan()) => {}
+                Ok(x) if crate::error::in_range(x) || (infinite_ok && !x.is_nan()) => {}
+                Ok(x) if x.is_finite() => self.error(
+                    owner,
+                    node,
+                    format!("<{tag}> {attr}=\"{v}\" is beyond ±{:e} (SI units)", crate::error::MAX_MAGNITUDE),
+                ),
                 Ok(_) => self.error(owner, node, format!("<{tag}> {attr}=\"{v}\" is not a finite number")),
                 Err(_) => self.error(owner, node, format!("<{tag}> {attr}=\"{v}\" is not a number")),
             },
@@ -282,6 +311,9 @@ impl<'input> Scan<'_, 'input> {
                     v.split_whitespace().map(|p| p.parse::<f64>().ok().filter(|x| x.is_finite())).collect();
                 if parts.len() != 3 || parts.iter().any(Option::is_none) {
                     self.error(owner, node, format!("<{tag}> {attr}=\"{v}\" is not three finite numbers"));
+                } else if !parts.iter().flatten().all(|x| crate::error::in_range(*x)) {
+                    let m = crate::error::MAX_MAGNITUDE;
+                    self.error(owner, node, format!("<{tag}> {attr}=\"{v}\" has a component beyond ±{m:e} (SI units)"));
                 }
             }
         }
@@ -294,6 +326,24 @@ impl<'input> Scan<'_, 'input> {
         }
     }
 
+    /// Each of `tags` at most once among `node`'s children (urdf-rs reads one of each).
+    fn once(&mut self, owner: Owner<'_>, node: roxmltree::Node<'_, 'input>, tags: &[&str]) {
+        for tag in tags {
+            let second = node.children().filter(|c| c.is_element() && c.tag_name().name() == *tag).nth(1);
+            if let Some(c) = second {
+                self.error(owner, c, format!("more than one <{tag}>"));
+            }
+        }
+        for c in node.children().filter(|c| c.is_element() && ["link", "joint", "robot"].contains(&c.tag_name().name()))
+        {
+            let what = match owner {
+                Owner::Link(_) => "link",
+                Owner::Joint(_) => "joint",
+            };
+            self.error(owner, c, format!("<{}> inside a <{what}>", c.tag_name().name()));
+        }
+    }
+
     fn check_link(&mut self, node: roxmltree::Node<'_, 'input>, name: &str) {
         let owner = Owner::Link(name);
         let inertials: Vec<_> =
@@ -302,6 +352,7 @@ impl<'input> Scan<'_, 'input> {
             self.error(owner, inertials[1], "more than one <inertial>".into());
         }
         let Some(ine) = inertials.first().copied() else { return };
+        self.once(owner, ine, &["origin", "mass", "inertia"]);
         self.origin(owner, ine);
         match Self::child(ine, "mass") {
             Some(m) => self.number(owner, m, "value", true),
@@ -319,6 +370,7 @@ impl<'input> Scan<'_, 'input> {
 
     fn check_joint(&mut self, node: roxmltree::Node<'_, 'input>, name: &str, version_1_2: bool) {
         let owner = Owner::Joint(name);
+        self.once(owner, node, JOINT_KEEP);
         match node.attribute("type") {
             None => self.error(owner, node, "<joint> needs the attribute `type`".into()),
             Some(t) if !JOINT_TYPES.contains(&t) => self.error(

@@ -128,8 +128,12 @@ pub(crate) fn declared(
             }
         };
         let pivot = Vector3::from(b.pivot.unwrap_or([0.0; 3]));
-        if !pivot.iter().all(|x| x.is_finite()) {
-            errors.push(err("pivot", format!("pivot {:?} is not finite", b.pivot.unwrap_or([0.0; 3]))));
+        if !pivot.iter().all(|x| crate::error::in_range(*x)) {
+            let m = crate::error::MAX_MAGNITUDE;
+            errors.push(err(
+                "pivot",
+                format!("pivot {:?} is not finite (or beyond ±{m:e} m)", b.pivot.unwrap_or([0.0; 3])),
+            ));
         }
         let link = format!("{}_link", b.joint);
         if urdf_links.contains(&link.as_str()) {

@@ -321,3 +321,35 @@ fn fmt_matrix(M: &DMatrix<f64>) -> String {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_variant_with_non_finite_gravity_is_bad_input() {
+        // `run` exits 2 on any error of `report`.
+        let root = crate::workspace_root();
+        let dir = root.join("target/dynamics-test");
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::copy(root.join("models/planar2.urdf"), dir.join("planar2.urdf")).unwrap();
+        let v = std::fs::read_to_string(root.join("models/planar2.toml"))
+            .unwrap()
+            .replace("gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, 0.0, nan]");
+        assert!(v.contains("nan"), "the variant has the gravity line");
+        std::fs::write(dir.join("p.toml"), v).unwrap();
+        let args = Args {
+            model: dir.join("p.toml").display().to_string(),
+            pose: None,
+            q: None,
+            qd: None,
+            unit: Unit::Rad,
+            coords: Coords::Independent,
+            driven: Vec::new(),
+            compensating: Vec::new(),
+            json: false,
+        };
+        let e = report(&args).unwrap_err();
+        assert!(e.contains("p.toml:5:") && e.contains("gravity") && e.contains("not finite"), "{e}");
+    }
+}

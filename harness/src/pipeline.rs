@@ -23,11 +23,11 @@ pub fn discover(specs_dir: &Path) -> Result<Vec<PathBuf>, String> {
 }
 
 /// Load every spec; all errors of all files are collected. Case names must be unique.
-pub fn load_all(files: &[PathBuf], sets: &[Set], registry: &Registry) -> Result<Vec<Scenario>, SpecErrors> {
+pub fn load_all(files: &[PathBuf], sets: &[Set], opts: &validate::LoadOptions) -> Result<Vec<Scenario>, SpecErrors> {
     let mut out: Vec<Scenario> = Vec::new();
     let mut errors = Vec::new();
     for f in files {
-        match validate::load_with(f, sets, registry) {
+        match validate::load_with_options(f, sets, opts) {
             Ok(v) => {
                 for s in v {
                     if let Some(prev) = out.iter().find(|x| x.name == s.name) {
@@ -51,6 +51,54 @@ pub fn load_all(files: &[PathBuf], sets: &[Set], registry: &Registry) -> Result<
     }
 }
 
+/// Every spec as written and the selected cases with the overrides.
+pub struct Loaded {
+    /// Every case of every file, without `--set` (the catalogue: names, claims, orphans).
+    pub all: Vec<Scenario>,
+    /// The cases `filter` and `shard` select, loaded with `--set`, sorted by name.
+    pub selected: Vec<Scenario>,
+}
+
+/// Load every spec as written, select by name (`filter`, `shard`, see
+/// [`select`]), then load the selected cases' files again with `sets`: a
+/// `--set` applies to the selected specs only, so an override meant for one
+/// family of specs does not fail on the others. A selected case is found
+/// again by its place in its file (a `--set` may rename it), or by name when
+/// the override changed the file's number of cases.
+pub fn load_selected(
+    files: &[PathBuf],
+    sets: &[Set],
+    opts: &validate::LoadOptions,
+    filter: Option<&str>,
+    shard: Option<(usize, usize)>,
+) -> Result<Loaded, SpecErrors> {
+    let all = load_all(files, &[], opts)?;
+    let chosen: Vec<String> = select(all.clone(), filter, shard).into_iter().map(|s| s.name).collect();
+    if sets.is_empty() {
+        let selected = select(all.clone(), filter, shard);
+        return Ok(Loaded { all, selected });
+    }
+    let mut selected = Vec::new();
+    let mut errors = Vec::new();
+    for f in files {
+        let written: Vec<&Scenario> = all.iter().filter(|s| s.file == *f).collect();
+        if !written.iter().any(|s| chosen.contains(&s.name)) {
+            continue;
+        }
+        match validate::load_with_options(f, sets, opts) {
+            Ok(cases) if cases.len() == written.len() => selected
+                .extend(cases.into_iter().zip(&written).filter(|(_, w)| chosen.contains(&w.name)).map(|(c, _)| c)),
+            Ok(cases) => selected.extend(cases.into_iter().filter(|c| chosen.contains(&c.name))),
+            Err(e) => errors.extend(e.0),
+        }
+    }
+    if !errors.is_empty() {
+        return Err(SpecErrors(errors));
+    }
+    selected.sort_by(|a, b| a.name.cmp(&b.name));
+    Ok(Loaded { all, selected })
+}
+
 /// The claims in `claims_dir`, checked against every loaded scenario; each
 /// scenario is told which extra metrics the claims read from it.
 pub fn load_claims(claims_dir: &Path, scenarios: &mut [Scenario]) -> Result<Vec<crate::claims::Claims>, Vec<String>> {
@@ -59,7 +107,13 @@ pub fn load_claims(claims_dir: &Path, scenarios: &mut [Scenario]) -> Result<Vec<
     if !errs.is_empty() {
         return Err(errs);
     }
-    for (target, metric) in crate::claims::Catalogue::wanted(&claims) {
+    attach_claim_metrics(&claims, scenarios);
+    Ok(claims)
+}
+
+/// Tell each scenario which extra metrics the claims read from it.
+pub fn attach_claim_metrics(claims: &[crate::claims::Claims], scenarios: &mut [Scenario]) {
+    for (target, metric) in crate::claims::Catalogue::wanted(claims) {
         for sc in scenarios.iter_mut() {
             let hit = match target.strip_suffix('@') {
                 Some(sweep) => sc.name.starts_with(&format!("{sweep}@")),
@@ -70,7 +124,6 @@ pub fn load_claims(claims_dir: &Path, scenarios: &mut [Scenario]) -> Result<Vec<
             }
         }
     }
-    Ok(claims)
 }
 
 /// Keep the cases whose name contains `filter`, then shard `k` of `n` (1-based):
@@ -164,7 +217,18 @@ pub fn run(
     golden_dir: Option<&Path>,
     on_run: &OnRun,
 ) -> Vec<Outcome> {
-    let runs = runner::run_all(&scenarios, jobs, registry, on_run);
+    run_watched(scenarios, jobs, registry, golden_dir, &runner::Watch { on_run, ..runner::Watch::quiet() })
+}
+
+/// [`run`], with progress and a wall-clock limit per run.
+pub fn run_watched(
+    scenarios: Vec<Scenario>,
+    jobs: usize,
+    registry: &Registry,
+    golden_dir: Option<&Path>,
+    watch: &runner::Watch,
+) -> Vec<Outcome> {
+    let runs = runner::run_all_watched(&scenarios, jobs, registry, watch);
     scenarios
         .into_iter()
         .zip(runs)

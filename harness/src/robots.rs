@@ -51,3 +51,28 @@ fn absolute(dir: &Path) -> PathBuf {
 pub fn spec_dir(spec_file: &Path) -> &Path {
     spec_file.parent().unwrap_or(Path::new("."))
 }
+
+/// Ok when `path` and the URDF its variant names resolve, after symlinks,
+/// inside `root`; else what is outside (untrusted specs: a spec from a
+/// stranger must not pull a file from elsewhere on the machine into the
+/// run's logs).
+pub fn confined(root: &Path, path: &Path) -> Result<(), String> {
+    let root = root.canonicalize().map_err(|e| format!("{}: {e}", root.display()))?;
+    let inside = |p: &Path| -> Result<(), String> {
+        let real = p.canonicalize().map_err(|e| format!("{}: {e}", p.display()))?;
+        if real.starts_with(&root) {
+            Ok(())
+        } else {
+            Err(format!("`{}` resolves to {}, outside the repository {}", p.display(), real.display(), root.display()))
+        }
+    };
+    inside(path)?;
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let urdf =
+        text.parse::<toml::Table>().ok().and_then(|t| t.get("urdf").and_then(|u| u.as_str()).map(str::to_string));
+    match urdf {
+        Some(u) => inside(&path.parent().unwrap_or(Path::new(".")).join(u)),
+        // The loader reports a variant without a URDF.
+        None => Ok(()),
+    }
+}

@@ -7,10 +7,19 @@
 //! plant integrates period / dt steps of its own dt, torques held). Runs are
 //! independent, so running them on any number of threads gives bitwise the
 //! same traces.
+//!
+//! Faults (`[faults]`, [`crate::faults`]) sit between the two: the
+//! controller reads the injector's readings, the plant gets the injector's
+//! torques, and a drifting base stiffness is set on the plant every tick.
+//!
+//! A run is watched ([`Watch`]): every [`PROGRESS_TICKS`] ticks it reports
+//! its simulated time to a callback (the command line draws progress from
+//! it; this library prints nothing) and checks its wall-clock limit; a run
+//! over the limit stops with an error naming the simulated time it reached.
 #![allow(non_snake_case)]
 
 use std::collections::BTreeMap;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use nalgebra::{Rotation3, UnitQuaternion};
 use rayon::prelude::*;
@@ -19,6 +28,7 @@ use rns_controller::equilibrium::base_equilibrium;
 use rns_controller::{kinematics, Data, Model};
 
 use crate::criteria::{self, Verdict};
+use crate::faults::{Injector, Readings};
 use crate::metrics::{self, Metric, Statistic};
 use crate::plant::{Plant, Sensors};
 use crate::trace::{PoseSample, Signal, TickView, Trace};
@@ -26,6 +36,41 @@ use crate::validate::Scenario;
 
 /// Link poses are logged every this many seconds.
 pub const POSE_PERIOD: f64 = 0.01;
+
+/// A run reports progress and checks its wall-clock limit every this many ticks.
+pub const PROGRESS_TICKS: usize = 256;
+
+/// Where a run is: reported to [`Watch::on_progress`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress<'a> {
+    pub scenario: &'a str,
+    pub mode: &'a str,
+    /// Simulated time reached, s.
+    pub t: f64,
+    /// The run's simulated duration, s.
+    pub duration: f64,
+    /// Wall-clock time since the run started, s.
+    pub wall_s: f64,
+}
+
+/// Called with a run's progress (from the thread running it).
+pub type OnProgress<'a> = dyn Fn(&Progress) + Sync + 'a;
+
+/// How runs are watched: a callback per finished run, progress, a wall-clock limit.
+#[derive(Clone, Copy)]
+pub struct Watch<'a> {
+    pub on_run: &'a OnRun<'a>,
+    pub on_progress: Option<&'a OnProgress<'a>>,
+    /// Each run (one mode of a case) that takes longer fails, with the simulated time it reached.
+    pub timeout: Option<Duration>,
+}
+
+impl Watch<'_> {
+    /// No progress, no limit.
+    pub fn quiet() -> Watch<'static> {
+        Watch { on_run: &|_, _| {}, on_progress: None, timeout: None }
+    }
+}
 
 /// One mode of one scenario.
 #[derive(Clone, Debug)]
@@ -37,17 +82,23 @@ pub struct Run {
 
 /// Run one mode (never panics: a panic in the plant or controller becomes an error).
 pub fn run_mode(sc: &Scenario, mode: &str, registry: &Registry) -> Run {
+    run_mode_watched(sc, mode, registry, &Watch::quiet())
+}
+
+/// [`run_mode`], watched.
+pub fn run_mode_watched(sc: &Scenario, mode: &str, registry: &Registry, watch: &Watch) -> Run {
     let start = Instant::now();
-    let trace = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| simulate(sc, mode, registry))) {
-        Ok(r) => r,
-        Err(p) => Err(format!(
-            "panicked: {}",
-            p.downcast_ref::<String>()
-                .cloned()
-                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_default()
-        )),
-    };
+    let trace =
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| simulate(sc, mode, registry, watch, start))) {
+            Ok(r) => r,
+            Err(p) => Err(format!(
+                "panicked: {}",
+                p.downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_default()
+            )),
+        };
     Run { mode: mode.to_string(), trace, wall_s: start.elapsed().as_secs_f64() }
 }
 
@@ -61,26 +112,25 @@ fn initial_state(sc: &Scenario) -> Result<Vec<f64>, String> {
 }
 
 /// The sensor readings as the controller's inputs.
-#[derive(Default)]
-struct Inputs {
-    q: Vec<f64>,
-    qd: Vec<f64>,
-    base_q: Vec<f64>,
-    base_qd: Vec<f64>,
+fn read(inputs: &mut Readings, s: &Sensors) {
+    for (dst, src) in [
+        (&mut inputs.q, &s.q),
+        (&mut inputs.qd, &s.qd),
+        (&mut inputs.base_q, &s.base_q),
+        (&mut inputs.base_qd, &s.base_qd),
+    ] {
+        dst.clear();
+        dst.extend_from_slice(src.as_slice());
+    }
 }
 
-impl Inputs {
-    fn read(&mut self, s: &Sensors) {
-        for (dst, src) in
-            [(&mut self.q, &s.q), (&mut self.qd, &s.qd), (&mut self.base_q, &s.base_q), (&mut self.base_qd, &s.base_qd)]
-        {
-            dst.clear();
-            dst.extend_from_slice(src.as_slice());
-        }
-    }
-    fn measured(&self) -> Measured<'_> {
-        Measured { q: &self.q, qd: &self.qd, base_q: &self.base_q, base_qd: &self.base_qd }
-    }
+fn measured(inputs: &Readings) -> Measured<'_> {
+    Measured { q: &inputs.q, qd: &inputs.qd, base_q: &inputs.base_q, base_qd: &inputs.base_qd }
+}
+
+/// Each actuated joint's URDF effort limit in the truth model (the faults' torque saturation).
+fn effort_limits(truth: &Model) -> Vec<f64> {
+    truth.independent[truth.nb()..].iter().map(|&i| truth.bodies[i].limit.effort).collect()
 }
 
 fn check_sensor_shape(sc: &Scenario, s: &Sensors) -> Result<(), String> {
@@ -117,7 +167,7 @@ fn link_poses(truth: &Model, data: &mut Data, plant: &dyn Plant, t: f64) -> Opti
     Some(PoseSample { t, poses })
 }
 
-fn simulate(sc: &Scenario, mode: &str, registry: &Registry) -> Result<Trace, String> {
+fn simulate(sc: &Scenario, mode: &str, registry: &Registry, watch: &Watch, start: Instant) -> Result<Trace, String> {
     let q0 = initial_state(sc)?;
     let mut plant = crate::plant::build(&sc.truth, &sc.plant, &q0).map_err(|e| e.to_string())?;
     let mut ctrl =
@@ -130,20 +180,36 @@ fn simulate(sc: &Scenario, mode: &str, registry: &Registry) -> Result<Trace, Str
     let nd = sc.layout.driven.len();
     let (mut q_r, mut qd_r, mut qdd_r) = (vec![0.0; nd], vec![0.0; nd], vec![0.0; nd]);
     let mut row = vec![0.0; signals.len()];
-    let mut inputs = Inputs::default();
+    let mut inputs = Readings::default();
+    let duration = sc.spec.scenario.duration;
+    let mut faults = Injector::new(sc.spec.faults.as_ref(), &sc.layout.actuated, &effort_limits(&sc.truth), duration);
+    let progress = |t: f64| Progress { scenario: &sc.name, mode, t, duration, wall_s: start.elapsed().as_secs_f64() };
 
     check_sensor_shape(sc, plant.sensors())?;
-    inputs.read(plant.sensors());
+    read(&mut inputs, plant.sensors());
     let base_tau0: Vec<f64> = plant.sensors().base_tau.iter().copied().collect();
     let q_a0 = inputs.q.clone();
-    ctrl.reset(&inputs.measured());
+    ctrl.reset(&measured(&inputs));
 
     for k in 0..=sc.ticks {
         let t = k as f64 * sc.period;
-        inputs.read(plant.sensors());
+        if k % PROGRESS_TICKS == 0 && k > 0 {
+            let p = progress(t);
+            if let Some(f) = watch.on_progress {
+                f(&p);
+            }
+            if let Some(limit) = watch.timeout.filter(|l| p.wall_s > l.as_secs_f64()) {
+                return Err(format!(
+                    "wall-clock limit of {} s (--case-timeout) reached at t = {t:.3} s of {duration} s simulated",
+                    limit.as_secs_f64()
+                ));
+            }
+        }
+        read(&mut inputs, plant.sensors());
+        faults.sense(&mut inputs);
         sc.trajectory.eval(t, &mut q_r, &mut qd_r, &mut qdd_r);
         let out = ctrl
-            .tick(t, &inputs.measured(), &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r })
+            .tick(t, &measured(&inputs), &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r })
             .map_err(|e| e.to_string())?;
         let view =
             TickView { layout: &sc.layout, sensors: plant.sensors(), output: out, base_tau0: &base_tau0, q0: &q_a0 };
@@ -160,8 +226,14 @@ fn simulate(sc: &Scenario, mode: &str, registry: &Registry) -> Result<Trace, Str
         if let Some(i) = out.tau.iter().position(|v| !v.is_finite()) {
             return Err(format!("controller: non-finite torque for `{}` at t = {t:.6} s", sc.layout.actuated[i]));
         }
-        let tau = out.tau.as_slice();
+        if let Some(scale) = faults.base_stiffness_scale(t) {
+            plant.set_base_stiffness_scale(scale);
+        }
+        let tau = faults.actuate(t, out.tau.as_slice());
         plant.step(tau, sc.period).map_err(|e| e.to_string())?;
+    }
+    if let Some(f) = watch.on_progress {
+        f(&progress(duration));
     }
     Ok(trace)
 }
@@ -172,13 +244,18 @@ pub type OnRun<'a> = dyn Fn(&str, &Run) + Sync + 'a;
 /// Run every mode of every scenario on `jobs` threads (0 = rayon's default).
 /// The result is in scenario order, then mode order, whatever the thread count.
 pub fn run_all(scenarios: &[Scenario], jobs: usize, registry: &Registry, on_run: &OnRun) -> Vec<Vec<Run>> {
+    run_all_watched(scenarios, jobs, registry, &Watch { on_run, ..Watch::quiet() })
+}
+
+/// [`run_all`], watched.
+pub fn run_all_watched(scenarios: &[Scenario], jobs: usize, registry: &Registry, watch: &Watch) -> Vec<Vec<Run>> {
     let work: Vec<(usize, &str)> =
         scenarios.iter().enumerate().flat_map(|(i, s)| s.modes.iter().map(move |m| (i, m.as_str()))).collect();
     let go = || -> Vec<(usize, Run)> {
         work.par_iter()
             .map(|&(i, m)| {
-                let r = run_mode(&scenarios[i], m, registry);
-                on_run(&scenarios[i].name, &r);
+                let r = run_mode_watched(&scenarios[i], m, registry, watch);
+                (watch.on_run)(&scenarios[i].name, &r);
                 (i, r)
             })
             .collect()

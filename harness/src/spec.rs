@@ -55,6 +55,10 @@ pub struct Spec {
     /// Pass criteria; a criterion that cannot be evaluated fails.
     #[serde(default)]
     pub criteria: Vec<Criterion>,
+    /// Injected faults (sensor delay and dropout, encoder bias, weak or failed actuators,
+    /// base stiffness drift), seeded and deterministic; none when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faults: Option<crate::faults::Faults>,
     /// Expand this spec into several named cases.
     #[serde(default)]
     pub sweep: Option<Sweep>,
@@ -103,9 +107,22 @@ pub struct ScenarioSection {
     /// Labels for selecting and grouping scenarios.
     #[serde(default)]
     pub tags: Vec<String>,
-    /// Simulated time, s.
+    /// Simulated time, s: at most 600 s (`MAX_DURATION`) unless `allow_long = true`.
     pub duration: f64,
+    /// Allow a `duration` above 600 s (a long run is slow and its trace large: say so on purpose).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_long: bool,
 }
+
+/// The longest simulated run without `allow_long = true`, s: 400× the paper's
+/// 1.5 s experiments, about 4 minutes of a Justin run at dt = 5e-4 per mode.
+pub const MAX_DURATION: f64 = 600.0;
+/// The most control ticks of one run, even with `allow_long` (1e9 ticks: 11.6 days at 1 kHz).
+pub const MAX_TICKS: f64 = 1e9;
+/// The fastest control rate, Hz: 30× the paper's 3 kHz loop.
+pub const MAX_RATE: f64 = 1e5;
+/// The most cases one sweep may expand to.
+pub const MAX_SWEEP_CASES: usize = 1_000;
 
 /// Kp (and constant Kd) per group: one value per joint of the group.
 pub type PerGroup = BTreeMap<String, Vec<f64>>;
@@ -328,10 +345,25 @@ pub enum Sweep {
     },
     Random {
         seed: u64,
+        /// Number of draws, 1..=1000.
         count: usize,
         /// Uniform ranges per key.
         ranges: BTreeMap<String, [f64; 2]>,
     },
+    /// Named cases, each a set of overrides: `cases = [{ name = "delay-2", set = { "faults.sensor_delay" = 2 } }]`.
+    Cases { cases: Vec<SweepCase> },
+}
+
+/// One named case of a `kind = "cases"` sweep.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SweepCase {
+    /// The case's name after `@` (`[a-z0-9_-]+`).
+    pub name: String,
+    /// `--set` paths and values of this case (empty: the spec as written).
+    #[serde(default)]
+    #[schemars(with = "BTreeMap<String, serde_json::Value>")]
+    pub set: BTreeMap<String, toml::Value>,
 }
 
 /// The JSON Schema of the spec format.

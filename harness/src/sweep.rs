@@ -33,8 +33,24 @@ fn round6(x: f64) -> f64 {
     (x * mag).round() / mag
 }
 
+/// How many cases `sweep` expands to, without expanding it (None: more than `usize`).
+pub fn count(sweep: &Sweep) -> Option<usize> {
+    match sweep {
+        Sweep::Grid { values } => values.values().try_fold(1usize, |n, v| n.checked_mul(v.len())),
+        Sweep::Random { count, .. } => Some(*count),
+        Sweep::Cases { cases } => Some(cases.len()),
+    }
+}
+
 pub fn expand(sweep: &Sweep) -> Vec<Case> {
     match sweep {
+        Sweep::Cases { cases } => cases
+            .iter()
+            .map(|c| Case {
+                suffix: c.name.clone(),
+                sets: c.set.iter().map(|(k, v)| Set { path: k.clone(), value: v.clone() }).collect(),
+            })
+            .collect(),
         Sweep::Grid { values } => {
             let keys: Vec<(&String, &Vec<Value>)> = values.iter().collect();
             let total: usize = keys.iter().map(|(_, v)| v.len()).product();

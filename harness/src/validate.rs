@@ -92,9 +92,47 @@ pub fn load(file: &Path, sets: &[Set]) -> Result<Vec<Scenario>, SpecErrors> {
 
 /// [`load`] with the laws of `registry`.
 pub fn load_with(file: &Path, sets: &[Set], registry: &Registry) -> Result<Vec<Scenario>, SpecErrors> {
+    load_with_options(file, sets, &LoadOptions::new(registry))
+}
+
+/// Where robot models come from: [`FromDisk`] loads them each time; a cache
+/// (the fuzzer's) loads each once. The error is the loader's message.
+pub trait Models: Sync {
+    fn load(&self, path: &Path, overrides: &ModelOverrides) -> Result<Arc<Model>, String>;
+}
+
+/// Every model from its files, every time.
+pub struct FromDisk;
+
+impl Models for FromDisk {
+    fn load(&self, path: &Path, overrides: &ModelOverrides) -> Result<Arc<Model>, String> {
+        Model::load_with(path, overrides).map(Arc::new).map_err(|e| e.to_string())
+    }
+}
+
+/// How specs are loaded.
+#[derive(Clone, Copy)]
+pub struct LoadOptions<'a> {
+    /// The control laws modes may name.
+    pub registry: &'a Registry,
+    /// Untrusted specs (CI): robot variant and URDF paths must resolve, after
+    /// symlinks, inside this folder (the repository).
+    pub confine_to: Option<&'a Path>,
+    pub models: &'a dyn Models,
+}
+
+impl<'a> LoadOptions<'a> {
+    /// Models from disk, paths anywhere.
+    pub fn new(registry: &'a Registry) -> LoadOptions<'a> {
+        LoadOptions { registry, confine_to: None, models: &FromDisk }
+    }
+}
+
+/// [`load`] with options.
+pub fn load_with_options(file: &Path, sets: &[Set], opts: &LoadOptions) -> Result<Vec<Scenario>, SpecErrors> {
     let text = std::fs::read_to_string(file)
         .map_err(|e| SpecErrors(vec![SpecError::plain(file, "", format!("cannot read: {e}"))]))?;
-    load_str_with(file, text, sets, registry)
+    load_str_with_options(file, text, sets, opts)
 }
 
 /// As [`load`], from text (`file` is for messages and relative paths).
@@ -109,20 +147,99 @@ pub fn load_str_with(
     sets: &[Set],
     registry: &Registry,
 ) -> Result<Vec<Scenario>, SpecErrors> {
+    load_str_with_options(file, text, sets, &LoadOptions::new(registry))
+}
+
+/// [`load_str`] with options.
+pub fn load_str_with_options(
+    file: &Path,
+    text: String,
+    sets: &[Set],
+    opts: &LoadOptions,
+) -> Result<Vec<Scenario>, SpecErrors> {
     let src = Source::new(file, text).map_err(|e| SpecErrors(vec![e]))?;
     let mut table: Table = src
         .text
         .parse()
         .map_err(|e: toml::de::Error| SpecErrors(vec![src.error_at(e.span(), e.message().trim().to_string())]))?;
+    check_numbers(&src, &table, sets)?;
     for s in sets {
         overrides::apply(&mut table, s).map_err(|e| SpecErrors(vec![SpecError::plain(file, &s.path, e)]))?;
     }
     let base = type_spec(&src, &table, !sets.is_empty())?;
     let set_strs: Vec<String> = sets.iter().map(Set::display).collect();
     match &base.sweep {
-        None => Ok(vec![check(&src, base, set_strs, registry).map_err(SpecErrors)?]),
-        Some(sweep) => expand_sweep(&src, &table, &base, sweep, &set_strs, registry),
+        None => Ok(vec![check(&src, &table, base, set_strs, opts).map_err(SpecErrors)?]),
+        Some(sweep) => expand_sweep(&src, &table, &base, sweep, &set_strs, opts),
     }
+}
+
+/// The first step, before anything is typed: every number of the file and
+/// of the `--set` values is finite ([`crate::numbers`]).
+fn check_numbers(src: &Source, table: &Table, sets: &[Set]) -> Result<(), SpecErrors> {
+    let mut errors: Vec<SpecError> = crate::numbers::out_of_range_in_table(table)
+        .into_iter()
+        .map(|(path, x)| src.error(&path, crate::numbers::message(x)).expected("a finite number within ±1e9"))
+        .collect();
+    for set in sets {
+        for (path, x) in crate::numbers::out_of_range(&set.value, &set.path) {
+            let e = SpecError::plain(
+                &src.file,
+                &path,
+                format!("--set `{}`: {}", set.display(), crate::numbers::message(x)),
+            );
+            errors.push(e.expected("a finite number within ±1e9"));
+        }
+    }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(SpecErrors(errors))
+    }
+}
+
+/// A sweep's size, ranges and case names, before it is expanded.
+fn check_sweep(src: &Source, sweep: &crate::spec::Sweep) -> Vec<SpecError> {
+    let mut errors = Vec::new();
+    match crate::sweep::count(sweep) {
+        Some(n) if n <= crate::spec::MAX_SWEEP_CASES => {}
+        n => {
+            let path = if matches!(sweep, crate::spec::Sweep::Random { .. }) { "sweep.count" } else { "sweep" };
+            let n = n.map(|n| n.to_string()).unwrap_or_else(|| "too many".into());
+            errors.push(
+                src.error(path, format!("the sweep expands to {n} cases"))
+                    .expected(format!("at most {} cases", crate::spec::MAX_SWEEP_CASES)),
+            );
+        }
+    }
+    match sweep {
+        crate::spec::Sweep::Random { ranges, .. } => {
+            for (k, [lo, hi]) in ranges {
+                if !(lo <= hi && (hi - lo).is_finite()) {
+                    errors.push(
+                        src.error(&format!("sweep.ranges.{k}"), format!("range [{lo}, {hi}]"))
+                            .expected("[low, high] with low ≤ high, finite"),
+                    );
+                }
+            }
+        }
+        crate::spec::Sweep::Cases { cases } => {
+            let mut seen = BTreeSet::new();
+            for (i, c) in cases.iter().enumerate() {
+                let path = format!("sweep.cases[{i}].name");
+                if !is_valid_name(&c.name) {
+                    errors.push(
+                        src.error(&path, format!("invalid case name `{}`", c.name))
+                            .expected("lowercase letters, digits, `-` and `_` (it names the golden file)"),
+                    );
+                } else if !seen.insert(c.name.as_str()) {
+                    errors.push(src.error(&path, format!("case `{}` is named twice", c.name)));
+                }
+            }
+        }
+        crate::spec::Sweep::Grid { .. } => {}
+    }
+    errors
 }
 
 /// One checked scenario per case of a sweep; every case's errors are collected.
@@ -132,8 +249,12 @@ fn expand_sweep(
     base: &Spec,
     sweep: &crate::spec::Sweep,
     set_strs: &[String],
-    registry: &Registry,
+    opts: &LoadOptions,
 ) -> Result<Vec<Scenario>, SpecErrors> {
+    let sweep_errors = check_sweep(src, sweep);
+    if !sweep_errors.is_empty() {
+        return Err(SpecErrors(sweep_errors));
+    }
     let cases = crate::sweep::expand(sweep);
     if cases.is_empty() {
         return Err(SpecErrors(vec![src.error("sweep", "the sweep expands to no case")]));
@@ -146,7 +267,14 @@ fn expand_sweep(
         let case_errors: Vec<SpecError> = case
             .sets
             .iter()
-            .filter_map(|s| overrides::apply(&mut t, s).err().map(|e| src.key_error(&format!("sweep.{}", s.path), e)))
+            .flat_map(|s| {
+                let not_finite = crate::numbers::out_of_range(&s.value, &s.path).into_iter().map(|(p, x)| {
+                    src.key_error("sweep", format!("case `{}`: {p}: {}", case.suffix, crate::numbers::message(x)))
+                });
+                let not_applied =
+                    overrides::apply(&mut t, s).err().map(|e| src.key_error(&format!("sweep.{}", s.path), e));
+                not_finite.chain(not_applied).collect::<Vec<_>>()
+            })
             .collect();
         if !case_errors.is_empty() {
             errors.extend(case_errors);
@@ -159,7 +287,7 @@ fn expand_sweep(
         let mut all_sets = set_strs.to_vec();
         all_sets.extend(case.sets.iter().map(Set::display));
         match type_spec(src, &t, true) {
-            Ok(spec) => match check(src, spec, all_sets, registry) {
+            Ok(spec) => match check(src, &t, spec, all_sets, opts) {
                 Ok(s) => out.push(s),
                 Err(es) => errors.extend(es.into_iter().map(|mut e| {
                     e.message = format!("sweep case `{name}`: {}", e.message);
@@ -203,10 +331,29 @@ fn type_spec(src: &Source, table: &Table, modified: bool) -> Result<Spec, SpecEr
 struct Errors<'a> {
     src: &'a Source,
     list: Vec<SpecError>,
+    /// The overrides applied (`path=value`, command line then sweep case):
+    /// an error on a field they set says so, since the line shown is the file's.
+    overridden: &'a [String],
+}
+
+/// `inner` is `outer` or a field inside it (`a.b` in `a`, `a[0]` in `a`).
+fn is_within(inner: &str, outer: &str) -> bool {
+    inner.strip_prefix(outer).is_some_and(|rest| rest.is_empty() || rest.starts_with(['.', '[']))
 }
 
 impl Errors<'_> {
-    fn push(&mut self, e: SpecError) {
+    fn push(&mut self, mut e: SpecError) {
+        if e.hint.is_none() {
+            let set = self.overridden.iter().rev().find(|s| {
+                let path = s.split_once('=').map(|(p, _)| p).unwrap_or(s);
+                is_within(&e.path, path) || is_within(path, &e.path)
+            });
+            if let Some(set) = set {
+                e.hint = Some(format!(
+                    "the value comes from the override `{set}` (--set or sweep case), not the line shown"
+                ));
+            }
+        }
         self.list.push(e);
     }
     /// A library's field error, located under `section` (e.g. `plant`).
@@ -215,7 +362,7 @@ impl Errors<'_> {
         let mut s = self.src.error(&e.field, e.message);
         s.expected = e.expected;
         s.hint = e.hint;
-        self.list.push(s);
+        self.push(s);
     }
     fn count(&self) -> usize {
         self.list.len()
@@ -261,15 +408,28 @@ impl Robot {
     }
 }
 
-/// Check a typed spec against its robot model.
-fn check(src: &Source, spec: Spec, sets: Vec<String>, registry: &Registry) -> Result<Scenario, Vec<SpecError>> {
-    let mut errs = Errors { src, list: Vec::new() };
+/// Check a typed spec (`doc` is its document) against its robot model.
+fn check(
+    src: &Source,
+    doc: &Table,
+    spec: Spec,
+    sets: Vec<String>,
+    opts: &LoadOptions,
+) -> Result<Scenario, Vec<SpecError>> {
+    let mut errs = Errors { src, list: Vec::new(), overridden: &sets };
     check_scenario_section(&mut errs, &spec);
-    let Some((robot_path, robot)) = load_robot(&mut errs, &spec) else { return Err(errs.list) };
-    let models = build_models(&mut errs, &spec, &robot_path, &robot);
-    let (config, driven, compensating) = check_controller(&mut errs, &spec, &robot, models.as_ref(), registry);
+    let Some((robot_path, robot)) = load_robot(&mut errs, &spec, opts) else { return Err(errs.list) };
+    let models = build_models(&mut errs, &spec, &robot_path, &robot, opts.models);
+    let (config, driven, compensating) = check_controller(&mut errs, &spec, &robot, models.as_ref(), opts.registry);
+    let rate_ok = rate_in_range(spec.controller.rate);
     let period = 1.0 / spec.controller.rate;
-    check_plant(&mut errs, &spec.plant, period, robot.actuated.len());
+    let dt_given = doc.get("plant").and_then(|p| p.as_table()).is_some_and(|p| p.contains_key("dt"));
+    let plant = check_plant(&mut errs, &spec.plant, rate_ok.then_some(period), robot.actuated.len(), dt_given);
+    if let Some(f) = &spec.faults {
+        for e in f.validate(&robot.actuated, spec.scenario.duration) {
+            errs.field("faults", e);
+        }
+    }
     let q0 = initial_q0(&mut errs, &spec, &robot);
     let errs_before_trajectory = errs.count();
     let trajectory = build_trajectory(&mut errs, &spec, &robot, &driven, &q0);
@@ -297,7 +457,7 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>, registry: &Registry) -> Re
         robot_path,
         truth,
         belief,
-        plant: spec.plant.clone(),
+        plant,
         period,
         ticks,
         modes: spec.controller.modes.clone(),
@@ -321,14 +481,38 @@ fn check_scenario_section(errs: &mut Errors, s: &Spec) {
             .expected("lowercase letters, digits, `-` and `_` (it names the golden file)");
         errs.push(e);
     }
-    if !(s.scenario.duration.is_finite() && s.scenario.duration > 0.0) {
-        let e = errs.src.error("scenario.duration", format!("duration {} s", s.scenario.duration)).expected("> 0 s");
+    let d = s.scenario.duration;
+    if !(d.is_finite() && d > 0.0) {
+        let e = errs.src.error("scenario.duration", format!("duration {d} s")).expected("> 0 s");
+        errs.push(e);
+    } else if d > crate::spec::MAX_DURATION && !s.scenario.allow_long {
+        let e = errs
+            .src
+            .error("scenario.duration", format!("duration {d} s is above {} s", crate::spec::MAX_DURATION))
+            .expected(format!(
+                "≤ {} s, or `allow_long = true` in [scenario] for a long run",
+                crate::spec::MAX_DURATION
+            ));
+        errs.push(e);
+    } else if rate_in_range(s.controller.rate) && d * s.controller.rate > crate::spec::MAX_TICKS {
+        let e = errs
+            .src
+            .error(
+                "scenario.duration",
+                format!("{d} s at {} Hz is {:e} control ticks", s.controller.rate, d * s.controller.rate),
+            )
+            .expected(format!("at most {:e} ticks", crate::spec::MAX_TICKS));
         errs.push(e);
     }
 }
 
+/// A control rate the loop can run: finite, > 0, ≤ [`crate::spec::MAX_RATE`].
+fn rate_in_range(rate: f64) -> bool {
+    rate.is_finite() && rate > 0.0 && rate <= crate::spec::MAX_RATE
+}
+
 /// The robot variant and its nominal model; None (with an error) when it cannot load.
-fn load_robot(errs: &mut Errors, s: &Spec) -> Option<(PathBuf, Robot)> {
+fn load_robot(errs: &mut Errors, s: &Spec, opts: &LoadOptions) -> Option<(PathBuf, Robot)> {
     let dir = crate::robots::spec_dir(&errs.src.file);
     let robot_path = crate::robots::resolve(dir, &s.robot);
     if !robot_path.exists() {
@@ -336,18 +520,32 @@ fn load_robot(errs: &mut Errors, s: &Spec) -> Option<(PathBuf, Robot)> {
         let e = errs
             .src
             .error("robot", format!("no robot variant `{}`", s.robot))
-            .expected(format!(
-                "a variant in models/: {}, or a path to a variant .toml",
-                one_of(known.iter().map(String::as_str))
-            ))
+            .expected(if known.is_empty() {
+                "a path to a robot variant .toml (no models/ folder was found at or above the spec)".to_string()
+            } else {
+                format!(
+                    "a variant in models/: {}, or a path to a variant .toml",
+                    one_of(known.iter().map(String::as_str))
+                )
+            })
             .hint(did_you_mean(&s.robot, known.iter().map(String::as_str)));
         errs.push(e);
         return None;
     }
-    match Model::load(&robot_path) {
+    if let Some(root) = opts.confine_to {
+        if let Err(why) = crate::robots::confined(root, &robot_path) {
+            let e = errs
+                .src
+                .error("robot", why)
+                .expected("with CI=true, robot variants and URDFs inside the repository (or `--allow-outside-paths`)");
+            errs.push(e);
+            return None;
+        }
+    }
+    match opts.models.load(&robot_path, &ModelOverrides::default()) {
         Ok(m) => {
             let actuated = m.independent_names()[m.nb()..].iter().map(|s| s.to_string()).collect();
-            Some((robot_path, Robot { nominal: Arc::new(m), actuated }))
+            Some((robot_path, Robot { nominal: m, actuated }))
         }
         Err(e) => {
             let e = errs.src.error("robot", format!("cannot load robot `{}`: {e}", s.robot));
@@ -358,7 +556,13 @@ fn load_robot(errs: &mut Errors, s: &Spec) -> Option<(PathBuf, Robot)> {
 }
 
 /// The truth and belief models (the nominal one where a side has no overrides).
-fn build_models(errs: &mut Errors, s: &Spec, robot_path: &Path, robot: &Robot) -> Option<(Arc<Model>, Arc<Model>)> {
+fn build_models(
+    errs: &mut Errors,
+    s: &Spec,
+    robot_path: &Path,
+    robot: &Robot,
+    models: &dyn Models,
+) -> Option<(Arc<Model>, Arc<Model>)> {
     let links: Vec<&str> = robot.nominal.frames.iter().map(|f| f.link.as_str()).collect();
     let before = errs.count();
     for (section, o) in [("truth", &s.truth), ("belief", &s.belief)] {
@@ -371,8 +575,8 @@ fn build_models(errs: &mut Errors, s: &Spec, robot_path: &Path, robot: &Robot) -
         if *o == ModelOverrides::default() {
             return Some(Arc::clone(&robot.nominal));
         }
-        match Model::load_with(robot_path, o) {
-            Ok(m) => Some(Arc::new(m)),
+        match models.load(robot_path, o) {
+            Ok(m) => Some(m),
             Err(e) => {
                 let e = errs.src.error(section, format!("the overrides do not give a valid model: {e}"));
                 errs.push(e);
@@ -479,8 +683,11 @@ fn check_controller(
         }
     };
     let gains_ok = errs.count() == before_gains;
-    if !(c.rate.is_finite() && c.rate > 0.0) {
-        let e = errs.src.error("controller.rate", format!("rate {} Hz", c.rate)).expected("> 0 Hz");
+    if !rate_in_range(c.rate) {
+        let e = errs
+            .src
+            .error("controller.rate", format!("rate {} Hz", c.rate))
+            .expected(format!("> 0 Hz and ≤ {} Hz", crate::spec::MAX_RATE));
         errs.push(e);
     }
     check_modes(errs, s, registry);
@@ -506,7 +713,7 @@ fn check_controller(
         velocity_term: c.velocity_term,
         compensating_reference: c.compensating_reference,
         sigma_threshold: c.sigma_threshold,
-        period: if c.rate.is_finite() && c.rate > 0.0 { 1.0 / c.rate } else { 1.0 },
+        period: if rate_in_range(c.rate) { 1.0 / c.rate } else { 1.0 },
         nulled_base: c.nulled_base.clone(),
     };
     if let Some((_, belief)) = models {
@@ -572,21 +779,45 @@ fn check_laws(errs: &mut Errors, s: &Spec, belief: &Model, config: &ControllerCo
     }
 }
 
-/// The plant options (the plant's own validator) and the control period in whole plant steps.
-fn check_plant(errs: &mut Errors, p: &PlantOptions, period: f64, n_actuated: usize) {
+/// The plant options (the plant's own validator) and the control period in
+/// whole plant steps ([`crate::plant::steps_per_period`], the plants' rule);
+/// returns the options with `dt` from `steps_per_tick` when that is given.
+fn check_plant(
+    errs: &mut Errors,
+    p: &PlantOptions,
+    period: Option<f64>,
+    n_actuated: usize,
+    dt_given: bool,
+) -> PlantOptions {
+    let mut out = p.clone();
+    let before = errs.count();
     for e in p.validate(n_actuated) {
         errs.field("plant", e);
     }
-    if p.dt.is_finite() && p.dt > 0.0 && period.is_finite() {
-        let steps = period / p.dt;
-        if (steps - steps.round()).abs() > 1e-6 * steps.max(1.0) || steps.round() < 1.0 {
+    let Some(period) = period else { return out };
+    match p.steps_per_tick {
+        Some(_) if dt_given => {
             let e = errs
                 .src
-                .error("plant.dt", format!("the control period {period} s is {steps} plant steps of {} s", p.dt))
-                .expected("a control period that is a whole number of plant steps (period / dt integer)");
+                .error("plant.steps_per_tick", "both `dt` and `steps_per_tick` are given")
+                .expected("one of them: `steps_per_tick` sets dt = 1 / (controller.rate · steps_per_tick)");
             errs.push(e);
         }
+        Some(n) if errs.count() == before => out.dt = period / f64::from(n),
+        Some(_) => {}
+        None if p.dt.is_finite() && p.dt > 0.0 => {
+            if let Err(why) = crate::plant::steps_per_period(period, p.dt) {
+                let path = if dt_given { "plant.dt" } else { "controller.rate" };
+                let e = errs.src.error(path, why).expected(
+                    "controller.rate and plant.dt with a control period that is a whole number of plant steps \
+                     (period / dt within a relative 1e-6 of an integer), or `plant.steps_per_tick`",
+                );
+                errs.push(e);
+            }
+        }
+        None => {}
     }
+    out
 }
 
 /// The initial configuration: the base at rest, the pose, then `joints` on top.
@@ -677,8 +908,16 @@ fn check_segment(
         errs.push(src.error(&format!("{path}.start"), format!("start {} s", seg.start)).expected("≥ 0 s"));
         return None;
     }
-    if !(seg.duration.is_finite() && seg.duration > 0.0) {
-        errs.push(src.error(&format!("{path}.duration"), format!("duration {} s", seg.duration)).expected("> 0 s"));
+    let period = 1.0 / s.controller.rate;
+    if !(seg.duration.is_finite()
+        && seg.duration > 0.0
+        && (!rate_in_range(s.controller.rate) || seg.duration >= period))
+    {
+        errs.push(
+            src.error(&format!("{path}.duration"), format!("duration {} s", seg.duration)).expected(format!(
+                "≥ one control period ({period} s): a shorter motion is never seen by the controller"
+            )),
+        );
         return None;
     }
     let end = seg.start + seg.duration;
@@ -715,6 +954,19 @@ fn check_segment(
             return None;
         }
     };
+    // Finite inputs can still overflow: a huge target or a tiny duration gives an infinite q̈.
+    let peak_qdd = (to - from) / (seg.duration * seg.duration);
+    if !(to.is_finite() && peak_qdd.is_finite()) {
+        let field = if seg.by.is_some() { "by" } else { "to" };
+        errs.push(
+            src.error(
+                &format!("{path}.{field}"),
+                format!("the segment's target {to} rad or acceleration {peak_qdd} rad/s² is not finite"),
+            )
+            .expected("a target and a duration whose motion is finite"),
+        );
+        return None;
+    }
     Some((di, Piece { t0: seg.start, t1: end, from, to, profile: seg.profile }))
 }
 

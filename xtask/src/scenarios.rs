@@ -29,6 +29,35 @@ pub struct Common {
     /// No progress lines.
     #[arg(long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub limits: Limits,
+}
+
+/// Limits on what a run may do (shared by verify, bless and run).
+#[derive(clap::Args, Default, Clone)]
+pub struct Limits {
+    /// Wall-clock limit per run (one mode of a case), s: a run still going then fails,
+    /// naming the simulated time it reached.
+    #[arg(long, value_name = "SECONDS", value_parser = parse_timeout)]
+    pub case_timeout: Option<f64>,
+    /// With CI=true, allow robot variants and URDFs outside the repository (untrusted specs
+    /// are confined to it by default; locally paths are never confined).
+    #[arg(long)]
+    pub allow_outside_paths: bool,
+}
+
+fn parse_timeout(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("`{s}`: expected a number of seconds > 0")),
+    }
+}
+
+impl Limits {
+    /// The folder specs are confined to: the repository in CI, unless allowed out.
+    pub fn confine_to(&self) -> Option<PathBuf> {
+        (is_ci() && !self.allow_outside_paths).then(crate::workspace_root)
+    }
 }
 
 pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
@@ -66,7 +95,13 @@ fn run_with_progress(
     let total = scenarios.iter().map(|s| s.modes.len()).sum();
     let progress = Progress::new(total, c.quiet);
     let on_run = |name: &str, run: &Run| progress.finish_one(name, run);
-    let outcomes = pipeline::run(scenarios, c.jobs, &registry(), golden_dir, &on_run);
+    let on_progress = |p: &rns_harness::runner::Progress| progress.running(p);
+    let watch = rns_harness::runner::Watch {
+        on_run: &on_run,
+        on_progress: Some(&on_progress),
+        timeout: c.limits.case_timeout.map(std::time::Duration::from_secs_f64),
+    };
+    let outcomes = pipeline::run_watched(scenarios, c.jobs, &registry(), golden_dir, &watch);
     progress.finish();
     outcomes
 }
@@ -156,13 +191,20 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
             return ExitCode::from(2);
         }
     };
-    let mut all = match pipeline::load_all(&files, &sets, &registry()) {
-        Ok(a) => a,
+    let reg = registry();
+    let confine = c.limits.confine_to();
+    let opts = rns_harness::validate::LoadOptions {
+        confine_to: confine.as_deref(),
+        ..rns_harness::validate::LoadOptions::new(&reg)
+    };
+    let loaded = match pipeline::load_selected(&files, &sets, &opts, c.filter.as_deref(), shard) {
+        Ok(l) => l,
         Err(e) => {
             eprintln!("{e}");
             return ExitCode::from(2);
         }
     };
+    let mut all = loaded.all;
     let claims = match pipeline::load_claims(&claims_dir(), &mut all) {
         Ok(c) => c,
         Err(errs) => {
@@ -172,6 +214,8 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
             return ExitCode::from(2);
         }
     };
+    let mut selected = loaded.selected;
+    pipeline::attach_claim_metrics(&claims, &mut selected);
     let golden_dir = root.join("golden");
     let names: Vec<String> = all.iter().map(|s| s.name.clone()).collect();
     let orphans = golden::orphans(&golden_dir, &names);
@@ -181,7 +225,6 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
             o.display()
         );
     }
-    let selected = pipeline::select(all, c.filter.as_deref(), shard);
     if selected.is_empty() {
         eprintln!("error: no scenario matches{}", c.filter.as_ref().map(|f| format!(" `{f}`")).unwrap_or_default());
         return ExitCode::from(2);
@@ -263,6 +306,8 @@ pub struct RunArgs {
     pub jobs: usize,
     #[arg(long)]
     pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub limits: Limits,
 }
 
 /// One spec, verbose: every verdict, every metric, where its MCAP and SVG are.
@@ -285,7 +330,13 @@ pub fn run(a: RunArgs) -> ExitCode {
             value: toml::Value::Array(a.modes.iter().map(|m| toml::Value::String(m.clone())).collect()),
         });
     }
-    let scenarios = match rns_harness::validate::load_with(&a.spec, &sets, &registry()) {
+    let reg = registry();
+    let confine = a.limits.confine_to();
+    let opts = rns_harness::validate::LoadOptions {
+        confine_to: confine.as_deref(),
+        ..rns_harness::validate::LoadOptions::new(&reg)
+    };
+    let scenarios = match rns_harness::validate::load_with_options(&a.spec, &sets, &opts) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("{e}");
@@ -293,7 +344,14 @@ pub fn run(a: RunArgs) -> ExitCode {
         }
     };
     let root = crate::workspace_root();
-    let common = Common { filter: None, jobs: a.jobs, out: a.out.clone(), sets: Vec::new(), quiet: false };
+    let common = Common {
+        filter: None,
+        jobs: a.jobs,
+        out: a.out.clone(),
+        sets: Vec::new(),
+        quiet: false,
+        limits: a.limits.clone(),
+    };
     let outcomes = run_with_progress(scenarios, &common, Some(&root.join("golden")));
     let out = out_dir(&a.out);
     let _ = std::fs::create_dir_all(&out);

@@ -152,9 +152,14 @@ pub struct PlantOptions {
     /// Which simulator.
     #[serde(default)]
     pub kind: PlantKind,
-    /// Integration step, s; the control period must be a whole number of steps.
+    /// Integration step, s; the control period must be a whole number of steps (within a
+    /// relative 1e-6, then the rounded count is used). Leave it out when `steps_per_tick` is given.
     #[serde(default = "default_dt")]
     pub dt: f64,
+    /// Plant steps per control period (1..=10000), instead of `dt`: the step is then
+    /// `1 / (controller.rate · steps_per_tick)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steps_per_tick: Option<u32>,
     /// rapier's internal substeps per `dt` (the plant steps per control
     /// period are period / dt).
     #[serde(default = "default_substeps")]
@@ -198,6 +203,7 @@ impl Default for PlantOptions {
         PlantOptions {
             kind: PlantKind::Rapier,
             dt: DEFAULT_DT,
+            steps_per_tick: None,
             substeps: DEFAULT_SUBSTEPS,
             viscous_friction: Vec::new(),
             coulomb_friction: Vec::new(),
@@ -214,12 +220,58 @@ pub const DEFAULT_DT: f64 = 5e-4;
 /// rapier substeps per plant step for the scenario suite.
 pub const DEFAULT_SUBSTEPS: usize = 1;
 
+/// Relative tolerance of "the control period is a whole number of plant
+/// steps", the one used by validation and by the plants: a period within
+/// `STEP_TOLERANCE · n` of `n` steps is `n` steps. 1e-6 accepts a step
+/// written with 8 significant digits (`dt = 8.3333333e-5` at 3 kHz is 4
+/// steps, 4e-9 off) and rejects any real mismatch (the nearest one, one step
+/// in 10 000, is 1e-4 off).
+pub const STEP_TOLERANCE: f64 = 1e-6;
+
+/// The most plant steps per control period (`plant.steps_per_tick`, `period / dt`).
+pub const MAX_STEPS_PER_TICK: u64 = 10_000;
+
+/// The whole number of plant steps of `dt` in `period`, or what is wrong
+/// (the rule of validation and of [`Plant::step`]).
+pub fn steps_per_period(period: f64, dt: f64) -> Result<u64, String> {
+    if !(period.is_finite() && period > 0.0) {
+        return Err(format!("the control period must be finite and > 0 s, found {period} s"));
+    }
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(format!("the plant step must be finite and > 0 s, found {dt} s"));
+    }
+    let x = period / dt;
+    let n = x.round();
+    if n < 1.0 {
+        return Err(format!("the plant step {dt} s is longer than the control period {period} s"));
+    }
+    if (x - n).abs() > STEP_TOLERANCE * n {
+        return Err(format!(
+            "the control period {period} s is {x} plant steps of {dt} s, not a whole number (within a relative {STEP_TOLERANCE:e})"
+        ));
+    }
+    if n > MAX_STEPS_PER_TICK as f64 {
+        return Err(format!(
+            "the control period {period} s is {n} plant steps of {dt} s, more than {MAX_STEPS_PER_TICK}"
+        ));
+    }
+    Ok(n as u64)
+}
+
 impl PlantOptions {
     /// Check the options against a model with `n_actuated` actuated joints;
     /// every problem names its field (relative to `[plant]`).
     pub fn validate(&self, n_actuated: usize) -> Vec<FieldError> {
         let mut errs: Vec<FieldError> = Vec::new();
         errs.extend(positive("dt", self.dt).map(|e| e.expected("a finite time step > 0 s")));
+        if let Some(n) = self.steps_per_tick {
+            if n == 0 || u64::from(n) > MAX_STEPS_PER_TICK {
+                errs.push(
+                    FieldError::new("steps_per_tick", format!("{n} steps"))
+                        .expected(format!("1..={MAX_STEPS_PER_TICK} plant steps per control period")),
+                );
+            }
+        }
         if self.substeps == 0 || self.substeps > 1000 {
             errs.push(FieldError::new("substeps", format!("{} substeps", self.substeps)).expected("1..=1000"));
         }
@@ -297,6 +349,9 @@ pub trait Plant: Send {
     /// Spatial momentum of all bodies in the world frame, `[angular about the
     /// world origin; linear]`.
     fn momentum(&mut self) -> Vector6<f64>;
+    /// Scale every base spring's stiffness to `scale` × its model value from
+    /// now on (a drifting base, `[faults] base_stiffness_drift`).
+    fn set_base_stiffness_scale(&mut self, scale: f64);
 }
 
 /// Build a plant from the truth model, starting at rest at the independent

@@ -23,6 +23,8 @@ use super::PlantError;
 pub(crate) struct BaseSpring {
     pub index: usize,
     pub stiffness: f64,
+    /// The model's stiffness (`stiffness` may drift from it).
+    pub nominal_stiffness: f64,
     pub damping: f64,
     pub rest: f64,
 }
@@ -66,7 +68,13 @@ impl Passive {
         let base = model
             .base
             .iter()
-            .map(|b| BaseSpring { index: b.index, stiffness: b.stiffness, damping: b.damping, rest: b.rest })
+            .map(|b| BaseSpring {
+                index: b.index,
+                stiffness: b.stiffness,
+                nominal_stiffness: b.stiffness,
+                damping: b.damping,
+                rest: b.rest,
+            })
             .collect();
         let mut cables = Vec::new();
         for c in &model.couplings {
@@ -86,6 +94,13 @@ impl Passive {
             });
         }
         Ok(Passive { base, cables })
+    }
+
+    /// Every base spring at `scale` × its model stiffness.
+    pub fn scale_base_stiffness(&mut self, scale: f64) {
+        for b in &mut self.base {
+            b.stiffness = scale * b.nominal_stiffness;
+        }
     }
 
     /// `out += τ_base + τ_cable` (full coordinates).

@@ -94,20 +94,9 @@ impl<E: Engine> Simulated<E> {
         );
     }
 
-    /// The number of plant steps in `period`, or an error.
+    /// The number of plant steps in `period` ([`super::steps_per_period`]), or an error.
     fn steps_in(&self, period: f64) -> Result<u64, PlantError> {
-        let t = self.time();
-        if !(period.is_finite() && period > 0.0) {
-            return Err(PlantError::BadInput { t, what: format!("period must be finite and > 0 s, found {period}") });
-        }
-        let n = (period / self.dt).round();
-        if n < 1.0 || ((n * self.dt - period).abs() > 1e-9 * period) {
-            return Err(PlantError::BadInput {
-                t,
-                what: format!("period {period} s is not a whole number of plant steps dt = {} s", self.dt),
-            });
-        }
-        Ok(n as u64)
+        super::steps_per_period(period, self.dt).map_err(|what| PlantError::BadInput { t: self.time(), what })
     }
 
     fn check_state(&self) -> Result<(), PlantError> {
@@ -184,5 +173,9 @@ impl<E: Engine> Plant for Simulated<E> {
 
     fn momentum(&mut self) -> Vector6<f64> {
         self.engine.momentum()
+    }
+
+    fn set_base_stiffness_scale(&mut self, scale: f64) {
+        self.forces.passive.scale_base_stiffness(scale);
     }
 }

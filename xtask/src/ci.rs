@@ -1,14 +1,18 @@
 //! `cargo xtask ci`: exactly what CI runs, in one place (`.ci/run` and the
 //! GitHub workflow both call it). The steps: the format check, clippy with
 //! warnings denied, the README's test command (read from the README's
-//! set-up block, so the README stays true), the model checks, and the main
-//! job `verify`. Each scenario is simulated once per CI run: the goldens are
+//! set-up block, so the README stays true), the model checks, the fuzzer
+//! (`CI_FUZZ_RUNS` inputs, under a minute) and the main job `verify`. Each
+//! scenario is simulated once per CI run: the goldens are
 //! checked by verify only (the tests do not re-run the scenarios). The step
 //! timings are printed at the end.
 
 use std::path::Path;
 use std::process::{Command, ExitCode};
 use std::time::Instant;
+
+/// Fuzz inputs per CI run (issue 14: at least 100 000, in under 60 s).
+pub const CI_FUZZ_RUNS: u64 = 100_000;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -74,6 +78,10 @@ pub fn run(args: Args) -> ExitCode {
         ("models", {
             let r = root.clone();
             Box::new(move || models(&r))
+        }),
+        ("fuzz", {
+            let r = root.clone();
+            Box::new(move || shell(&r, &format!("cargo xtask fuzz --runs {CI_FUZZ_RUNS}")))
         }),
         ("verify", Box::new(verify)),
     ];

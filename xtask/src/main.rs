@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod ci;
 mod dynamics;
+mod fuzz;
 mod git;
 mod progress;
 mod scenarios;
@@ -35,7 +36,9 @@ enum Command {
     Merge(scenarios::MergeArgs),
     /// Print H, c, g, mass, centre of mass and the partition blocks of a model at a configuration.
     Dynamics(dynamics::Args),
-    /// Everything CI runs, in order: format, clippy, the tests, model checks, verify.
+    /// Fuzz parsing and validation: mutated specs, variants, URDFs and --set strings.
+    Fuzz(fuzz::Args),
+    /// Everything CI runs, in order: format, clippy, the tests, model checks, fuzz, verify.
     Ci(ci::Args),
 }
 
@@ -49,6 +52,7 @@ fn main() -> ExitCode {
         Command::Schema(args) => scenarios::schema(args),
         Command::Merge(args) => scenarios::merge(args),
         Command::Dynamics(args) => dynamics::run(args),
+        Command::Fuzz(args) => fuzz::run(args),
         Command::Ci(args) => ci::run(args),
     }
 }

@@ -23,6 +23,8 @@
 // Index loops read like the equations in numeric code.
 #![allow(clippy::needless_range_loop)]
 
+pub mod base_pivot;
+pub mod base_tuning;
 pub mod cable;
 pub mod cholesky;
 pub mod control;

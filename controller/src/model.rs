@@ -29,9 +29,9 @@ use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Unit, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::coupling_spec::{CouplingDecl, CouplingInput};
-use crate::error::{hint_suffix, Location, ModelError, ModelErrors};
+use crate::error::{hint_suffix, FieldError, Location, ModelError, ModelErrors};
 use crate::lock::{JointInfo, LockedJoint};
-pub use crate::overrides::{ModelOverrides, Payload};
+pub use crate::overrides::{BaseModes, ModelOverrides, Payload};
 use crate::spatial::{SpatialInertia, Transform};
 use crate::urdf::TreeInput;
 use crate::urdf_source::UrdfSource;
@@ -285,10 +285,14 @@ fn build(
     vsrc: &VariantSource,
     overrides: &ModelOverrides,
 ) -> Result<Model, ModelErrors> {
-    pipeline(urdf_text, urdf_path, variant, vsrc, overrides).map_err(|mut e| {
+    let mut model = pipeline(urdf_text, urdf_path, variant, vsrc, overrides).map_err(|mut e| {
         e.0.sort_by_key(sort_key);
         e
-    })
+    })?;
+    if let Some(modes) = &overrides.base_modes {
+        crate::base_tuning::apply(&mut model, modes).map_err(|e| ModelErrors(vec![e]))?;
+    }
+    Ok(model)
 }
 
 /// (file, line, column) of an error; errors without a file (overrides) last.
@@ -321,12 +325,23 @@ fn pipeline(
     overrides: &ModelOverrides,
 ) -> Result<Model, ModelErrors> {
     let src = UrdfSource::scan(urdf_path, urdf_text)?;
-    let robot = urdf_rs::read_from_string(src.stripped())
+    let mut robot = urdf_rs::read_from_string(src.stripped())
         .map_err(|e| ModelError::UrdfParse { at: src.whole(), message: e.to_string() })?;
     let mut errors = Vec::new();
+    let in_urdf = |name: &str| robot.joints.iter().any(|j| j.name == name);
+    let urdf_base: Vec<String> = variant.base.iter().filter(|b| in_urdf(&b.joint)).map(|b| b.joint.clone()).collect();
+    let has_declared = variant.base.iter().any(|b| !in_urdf(&b.joint));
+    if let (Some(p), false) = (overrides.base_pivot, has_declared) {
+        if let Err(message) = crate::base_pivot::shift_urdf(&mut robot, &urdf_base, p) {
+            errors.push(ModelError::Overrides(FieldError::new("base_pivot", message)));
+        }
+    }
     let urdf_joints: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
     let mut links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
-    let declared = crate::virtual_base::declared(variant, &urdf_joints, &links, vsrc, &mut errors);
+    let mut declared = crate::virtual_base::declared(variant, &urdf_joints, &links, vsrc, &mut errors);
+    if let Some(p) = overrides.base_pivot {
+        crate::base_pivot::shift_declared(&mut declared, p);
+    }
     links.extend(declared.iter().map(|d| d.link.as_str()));
     let override_errors = overrides.validate(&links);
     // Invalid overrides would make the tree's inertias meaningless: build it

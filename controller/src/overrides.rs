@@ -38,6 +38,31 @@ pub struct ModelOverrides {
     /// Gravity in the world frame replacing the variant's, m/s².
     #[serde(default)]
     pub gravity: Option<[f64; 3]>,
+    /// Moves the pivot of the base coordinates by this vector, m, in the root
+    /// frame, without moving the robot: e.g. `[0, 0, 0.3]` puts a floor-level
+    /// spring base's rotation axes 0.3 m higher.
+    #[serde(default)]
+    pub base_pivot: Option<[f64; 3]>,
+    /// Sets every sprung base coordinate's stiffness and damping for a natural
+    /// frequency and damping ratio at a named pose (each coordinate alone, the
+    /// others held; gravity's destabilising stiffness included).
+    #[serde(default)]
+    pub base_modes: Option<BaseModes>,
+}
+
+/// A spring base given by its dynamics instead of its constants: for base
+/// coordinate k at `pose`, k_k = H_kk ω² − ∂g_k/∂q_k and d_k = 2ζ H_kk ω,
+/// ω = 2π·`frequency_hz`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct BaseModes {
+    /// Natural frequency, Hz (finite, > 0).
+    pub frequency_hz: f64,
+    /// Damping ratio (finite, ≥ 0).
+    pub damping_ratio: f64,
+    /// A named pose of the variant at which H and g are taken.
+    pub pose: String,
 }
 
 /// A rigid mass fixed to a link.
@@ -93,6 +118,31 @@ impl ModelOverrides {
         if let Some(g) = self.gravity {
             if !g.iter().all(|x| x.is_finite()) {
                 out.push(FieldError::new("gravity", format!("gravity {g:?}")).expected("three finite values, m/s²"));
+            }
+        }
+        if let Some(p) = self.base_pivot {
+            if !p.iter().all(|x| x.is_finite()) {
+                out.push(FieldError::new("base_pivot", format!("offset {p:?}")).expected("three finite values, m"));
+            }
+        }
+        if let Some(m) = &self.base_modes {
+            if !(m.frequency_hz.is_finite() && m.frequency_hz > 0.0) {
+                out.push(
+                    FieldError::new("base_modes.frequency_hz", format!("{} Hz", m.frequency_hz)).expected("> 0 Hz"),
+                );
+            }
+            if !(m.damping_ratio.is_finite() && m.damping_ratio >= 0.0) {
+                out.push(FieldError::new("base_modes.damping_ratio", format!("{}", m.damping_ratio)).expected("≥ 0"));
+            }
+            for (field, set) in
+                [("base_stiffness_scale", self.base_stiffness_scale), ("base_damping_scale", self.base_damping_scale)]
+            {
+                if set.is_some() {
+                    out.push(
+                        FieldError::new(field, "given together with base_modes")
+                            .expected("either base_modes or the base scales"),
+                    );
+                }
             }
         }
         out
@@ -155,6 +205,8 @@ mod tests {
             base_stiffness_scale: Some(f64::INFINITY),
             base_damping_scale: None,
             gravity: Some([0.0, 0.0, f64::NAN]),
+            base_pivot: None,
+            base_modes: None,
         };
         let e: Vec<String> = ov.validate(&["hand", "head"]).iter().map(|e| e.to_string()).collect();
         let want = [

@@ -133,6 +133,16 @@ pub enum Quantity {
     /// smallest step of `of` in `direction` (≥ 0: monotonic). In `of`, the
     /// scenario is the sweep's name and stands for each case.
     Trend { sweep: String, over: String, direction: Direction, of: Box<Quantity> },
+    /// The smallest (`take = "min"`) or largest (`"max"`) value of `of` over
+    /// every case of a sweep (in `of`, the scenario is the sweep's name): "in every case".
+    Extreme { sweep: String, take: Take, of: Box<Quantity> },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Take {
+    Min,
+    Max,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize, JsonSchema)]
@@ -155,7 +165,8 @@ pub enum Missing {
 pub trait Source {
     /// A metric of one mode of one scenario.
     fn metric(&self, scenario: &str, mode: &str, metric: &str) -> Result<f64, Missing>;
-    /// The cases of a sweep (`<sweep>@...`) with the value each sets at `over`.
+    /// The cases of a sweep (`<sweep>@...`) with the value each sets at `over`
+    /// (every case, with 0, when `over` is empty).
     fn cases(&self, sweep: &str, over: &str) -> Vec<(String, f64)>;
 }
 
@@ -172,7 +183,7 @@ impl Quantity {
             }
             Quantity::Abs(a) => a.reads(out),
             Quantity::Spread(v) => v.iter().for_each(|q| q.reads(out)),
-            Quantity::Trend { sweep, of, .. } => {
+            Quantity::Trend { sweep, of, .. } | Quantity::Extreme { sweep, of, .. } => {
                 let mut inner = Vec::new();
                 of.reads(&mut inner);
                 out.extend(inner.into_iter().map(|(_, m)| (format!("{sweep}@"), m)));
@@ -191,7 +202,7 @@ impl Quantity {
             }
             Quantity::Abs(a) => a.modes(out),
             Quantity::Spread(v) => v.iter().for_each(|q| q.modes(out)),
-            Quantity::Trend { of, .. } => of.modes(out),
+            Quantity::Trend { of, .. } | Quantity::Extreme { of, .. } => of.modes(out),
         }
     }
 
@@ -211,6 +222,10 @@ impl Quantity {
             }
             Quantity::Trend { sweep, over, direction, of } => {
                 format!("smallest {} step over {sweep} by {over} of {}", dir(*direction), of.describe())
+            }
+            Quantity::Extreme { sweep, take, of } => {
+                let t = if *take == Take::Min { "min" } else { "max" };
+                format!("{t} over every case of {sweep} of {}", of.describe())
             }
         }
     }
@@ -272,6 +287,20 @@ impl Quantity {
                     .collect::<Result<Vec<f64>, Missing>>()?;
                 let sign = if *direction == Direction::Increasing { 1.0 } else { -1.0 };
                 Ok(vals.windows(2).map(|w| sign * (w[1] - w[0])).fold(f64::INFINITY, f64::min))
+            }
+            Quantity::Extreme { sweep, take, of } => {
+                let cases = src.cases(sweep, "");
+                if cases.is_empty() {
+                    return Err(Missing::NotRun(format!("no case of sweep `{sweep}`")));
+                }
+                let vals = cases
+                    .iter()
+                    .map(|(c, _)| of.eval_in(src, Some((sweep, c))))
+                    .collect::<Result<Vec<f64>, Missing>>()?;
+                Ok(match take {
+                    Take::Min => vals.iter().copied().fold(f64::INFINITY, f64::min),
+                    Take::Max => vals.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                })
             }
         }
     }
@@ -592,6 +621,9 @@ impl Source for ResultsSource<'_> {
             .iter()
             .filter(|s| s.name.starts_with(&prefix))
             .filter_map(|s| {
+                if over.is_empty() {
+                    return Some((s.name.clone(), 0.0));
+                }
                 let v = s.overrides.iter().find_map(|o| o.strip_prefix(&format!("{over}=")))?;
                 Some((s.name.clone(), v.parse().ok()?))
             })

@@ -4,6 +4,7 @@
 //! `trajectory[0].by` (`trajectory.0.by` works too). Values are TOML
 //! (`0.5`, `"rapier"`, `[1, 2]`, `true`); a value that is not valid TOML is
 //! taken as a string, so `--set plant.kind=reference` works unquoted.
+//! `a.x|b.x=1` sets both paths.
 
 use toml::{Table, Value};
 
@@ -81,8 +82,16 @@ fn segments(path: &str) -> Result<Vec<Seg>, String> {
     Ok(out)
 }
 
-/// Apply one override; intermediate tables are created, arrays must have the index.
+/// Apply one override; intermediate tables are created, arrays must have the
+/// index. A key of several paths joined by `|` sets each of them to the value
+/// (a sweep that varies `truth.x` and `belief.x` together).
 pub fn apply(doc: &mut Table, set: &Set) -> Result<(), String> {
+    if set.path.contains('|') {
+        for path in set.path.split('|') {
+            apply(doc, &Set { path: path.trim().to_string(), value: set.value.clone() })?;
+        }
+        return Ok(());
+    }
     let segs = segments(&set.path)?;
     let Some((Seg::Key(first), rest)) = segs.split_first() else {
         return Err(format!("--set `{}`: must start with a key", set.path));
@@ -125,5 +134,7 @@ mod tests {
         assert_eq!(t["controller"]["kp_scale"]["left_arm"].as_float(), Some(0.1));
         assert!(apply(&mut t, &Set::parse("trajectory[3].by=1").unwrap()).is_err());
         assert!(Set::parse("novalue").is_err());
+        apply(&mut t, &Set::parse("truth.mass_scale|belief.mass_scale=1.1").unwrap()).unwrap();
+        assert_eq!((t["truth"]["mass_scale"].as_float(), t["belief"]["mass_scale"].as_float()), (Some(1.1), Some(1.1)));
     }
 }

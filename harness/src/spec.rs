@@ -332,6 +332,11 @@ pub enum Sweep {
         /// Uniform ranges per key.
         ranges: BTreeMap<String, [f64; 2]>,
     },
+    /// Explicit cases, each a table of key = value (e.g. one factor at a time).
+    Cases {
+        #[schemars(with = "Vec<BTreeMap<String, serde_json::Value>>")]
+        cases: Vec<BTreeMap<String, toml::Value>>,
+    },
 }
 
 /// The JSON Schema of the spec format.

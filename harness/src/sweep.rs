@@ -1,4 +1,5 @@
 //! `[sweep]`: one spec → named cases, each a list of `--set` overrides.
+//! Cases: explicit tables of key = value, in order.
 //! Grid: the cartesian product of the values, keys in sorted order, the last
 //! key varying fastest. Random: `count` draws, uniform in each range, from a
 //! ChaCha8 stream seeded by `seed` (the mapping from the stream to values is
@@ -18,8 +19,10 @@ pub struct Case {
     pub sets: Vec<Set>,
 }
 
-/// The last path component of a key, without indices (`controller.kp_scale.left_arm` → `left_arm`).
+/// The last path component of a key, without indices (`controller.kp_scale.left_arm` → `left_arm`;
+/// of several paths `a.x|b.x`, the first's).
 fn leaf(key: &str) -> &str {
+    let key = key.split('|').next().unwrap_or(key);
     let last = key.rsplit('.').next().unwrap_or(key);
     last.split('[').next().unwrap_or(last)
 }
@@ -31,6 +34,14 @@ fn round6(x: f64) -> f64 {
     }
     let mag = 10f64.powi(5 - x.abs().log10().floor() as i32);
     (x * mag).round() / mag
+}
+
+/// `key=value,...` from each set's leaf name.
+fn suffix(sets: &[Set]) -> String {
+    sets.iter()
+        .map(|s| format!("{}={}", leaf(&s.path), value_str(&s.value).replace([' ', '"'], "")))
+        .collect::<Vec<_>>()
+        .join(",")
 }
 
 pub fn expand(sweep: &Sweep) -> Vec<Case> {
@@ -53,15 +64,17 @@ pub fn expand(sweep: &Sweep) -> Vec<Case> {
                     .zip(&picks)
                     .map(|((k, vals), &i)| Set { path: (*k).clone(), value: vals[i].clone() })
                     .collect();
-                let suffix = sets
-                    .iter()
-                    .map(|s| format!("{}={}", leaf(&s.path), value_str(&s.value).replace([' ', '"'], "")))
-                    .collect::<Vec<_>>()
-                    .join(",");
-                cases.push(Case { suffix, sets });
+                cases.push(Case { suffix: suffix(&sets), sets });
             }
             cases
         }
+        Sweep::Cases { cases } => cases
+            .iter()
+            .map(|c| {
+                let sets: Vec<Set> = c.iter().map(|(k, v)| Set { path: k.clone(), value: v.clone() }).collect();
+                Case { suffix: suffix(&sets), sets }
+            })
+            .collect(),
         Sweep::Random { seed, count, ranges } => {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(*seed);
             let width = count.saturating_sub(1).to_string().len().max(2);

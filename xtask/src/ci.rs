@@ -2,7 +2,8 @@
 //! GitHub workflow both call it). The steps: the format check, clippy with
 //! warnings denied, the README's test command (read from the README's
 //! set-up block, so the README stays true), the model checks, and the main
-//! job `verify`. Each scenario is simulated once per CI run: the goldens are
+//! job `verify`, then `report --check` (the committed report is what these
+//! results give). Each scenario is simulated once per CI run: the goldens are
 //! checked by verify only (the tests do not re-run the scenarios). The step
 //! timings are printed at the end.
 
@@ -76,6 +77,7 @@ pub fn run(args: Args) -> ExitCode {
             Box::new(move || models(&r))
         }),
         ("verify", Box::new(verify)),
+        ("report", Box::new(report_check)),
     ];
     let mut timings = Vec::new();
     let mut failed = None;
@@ -125,6 +127,16 @@ fn models(root: &Path) -> Result<(), String> {
         Ok(())
     } else {
         Err(format!("models/check_urdf.py failed:\n{}", String::from_utf8_lossy(&out.stdout)))
+    }
+}
+
+/// docs/paper-reproduction.md is what this verify's results give.
+fn report_check() -> Result<(), String> {
+    let code = crate::report::run(crate::report::Args::check());
+    if code == ExitCode::SUCCESS {
+        Ok(())
+    } else {
+        Err("docs/paper-reproduction.md is stale".into())
     }
 }
 

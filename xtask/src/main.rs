@@ -9,6 +9,7 @@ mod ci;
 mod dynamics;
 mod git;
 mod progress;
+mod report;
 mod scenarios;
 mod verify;
 
@@ -37,6 +38,8 @@ enum Command {
     Dynamics(dynamics::Args),
     /// Everything CI runs, in order: format, clippy, the tests, model checks, verify.
     Ci(ci::Args),
+    /// Regenerate docs/paper-reproduction.md from the last verify's results (`--check`: only compare).
+    Report(report::Args),
 }
 
 fn main() -> ExitCode {
@@ -50,6 +53,7 @@ fn main() -> ExitCode {
         Command::Merge(args) => scenarios::merge(args),
         Command::Dynamics(args) => dynamics::run(args),
         Command::Ci(args) => ci::run(args),
+        Command::Report(args) => report::run(args),
     }
 }
 

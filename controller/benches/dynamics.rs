@@ -3,12 +3,15 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DVector;
-use rns_controller::{coupling, crba, forward_dynamics, gravity, kinematics, rnea, velocity_term, Data, Model};
+use rns_controller::{
+    coupling, crba, forward_dynamics, gravity, kinematics, rnea, velocity_term, Data, IndependentData, Model,
+};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
     let m = Model::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/justin.toml")).unwrap();
     let mut d = Data::new(&m);
+    let mut ind = IndependentData::new(&m);
     let (n, k) = (m.nq_full(), m.nq());
     let q = DVector::from_fn(n, |i, _| 0.3 * ((i as f64) * 0.7).sin());
     let qd = DVector::from_fn(n, |i, _| 0.5 * ((i as f64) * 1.1).cos());
@@ -33,7 +36,16 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.bench_function("dynamics_independent", |b| {
-        b.iter(|| coupling::dynamics_independent(&m, &mut d, black_box(qi.as_slice()), qdi.as_slice(), qdi.as_slice()))
+        b.iter(|| {
+            coupling::dynamics_independent(
+                &m,
+                &mut d,
+                &mut ind,
+                black_box(qi.as_slice()),
+                qdi.as_slice(),
+                qdi.as_slice(),
+            )
+        })
     });
     g.finish();
 }

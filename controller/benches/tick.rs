@@ -73,6 +73,7 @@ fn bench(c: &mut Criterion) {
     let (ctl, s) = setup(Mode::Rns, KdPolicy::Constant { kd: vec![20.0; 17] });
     let m = ctl.model.clone();
     let mut d = rns_controller::Data::new(&m);
+    let mut ind = rns_controller::IndependentData::new(&m);
     let mut i = 0;
     g.bench_function("justin_dynamics_independent_only", |b| {
         b.iter(|| {
@@ -81,8 +82,8 @@ fn bench(c: &mut Criterion) {
             let mut qd = [0.0; 19];
             q[2..].copy_from_slice(&s.q[i]);
             qd[2..].copy_from_slice(&s.qd[i]);
-            rns_controller::coupling::dynamics_independent(&m, &mut d, black_box(&q), &qd, &qd);
-            black_box(d.c_ind[0])
+            rns_controller::coupling::dynamics_independent(&m, &mut d, &mut ind, black_box(&q), &qd, &qd);
+            black_box(ind.c[0])
         })
     });
     g.finish();

@@ -5,18 +5,24 @@
 //! `g_ind = Sᵀ g`, `τ_ind = Sᵀ τ`. `Ḣ_ind − 2 C_ind = Sᵀ (Ḣ − 2C) S` stays
 //! skew-symmetric. Forward dynamics in these coordinates keeps the coupling
 //! exactly by construction.
+//!
+//! Every algorithm here expands its inputs into an [`IndependentData`], runs
+//! the full-coordinate algorithm in a [`Data`], and reduces the result back
+//! into the `IndependentData` (`ind.H`, `ind.c`, `ind.g`, `ind.tau`, `ind.qdd`).
+
 #![allow(non_snake_case)]
 
 use nalgebra::{DMatrix, DVector};
 
 use crate::cholesky;
-use crate::crba::{crba, crba_at_current_transforms};
-use crate::data::Data;
+use crate::crba::crba_at_current_transforms;
+use crate::data::{check_lengths, Data};
 use crate::forward_dynamics::NotPositiveDefinite;
 use crate::gravity::{gravity, gravity_from_composite};
+use crate::independent_data::IndependentData;
 use crate::kinematics::update_joint_transforms;
 use crate::model::Model;
-use crate::rnea::rnea;
+use crate::rnea::{rnea, rnea_at_current_transforms};
 use crate::velocity_term::{velocity_term, velocity_term_at_current_transforms};
 
 /// `out = S q + q_offset`.
@@ -60,116 +66,111 @@ pub fn independent_of(model: &Model, q_full: &[f64], out: &mut DVector<f64>) {
     }
 }
 
-fn checked(model: &Model, data: &Data, v: &[(&str, usize)]) {
-    assert!(data.fits(model), "Data does not fit model `{}`: build it with Data::new(&model)", model.name);
-    for &(name, len) in v {
-        assert!(len == model.nq(), "{name} has length {len}, model `{}` expects {}", model.name, model.nq());
+/// CRBA at the current transforms: H into `data.H`, `Sᵀ H S` into `ind.H`.
+fn crba_reduced(model: &Model, data: &mut Data, ind: &mut IndependentData) {
+    crba_at_current_transforms(model, data);
+    reduce_matrix(model, &data.H, &mut ind.H);
+}
+
+/// Panics clearly when a workspace or an input does not fit the model.
+fn check(model: &Model, data: &Data, ind: &IndependentData, vecs: &[(&str, usize)]) {
+    let name = &model.name;
+    assert!(data.fits(model), "Data does not fit model `{name}`: build it with Data::new(&model)");
+    assert!(ind.fits(model), "IndependentData does not fit model `{name}`: build it with IndependentData::new(&model)");
+    for &(v, len) in vecs {
+        check_lengths(model, &[(v, len, model.nq())]);
     }
 }
 
-macro_rules! with_full {
-    ($data:ident . $field:ident, |$name:ident| $body:expr) => {{
-        let $name = std::mem::take(&mut $data.$field);
-        let r = $body;
-        $data.$field = $name;
-        r
-    }};
+/// `ind.H = Sᵀ H S` at q (and H of the full system in `data.H`).
+pub fn crba_independent(model: &Model, data: &mut Data, ind: &mut IndependentData, q: &[f64]) {
+    check(model, data, ind, &[("q", q.len())]);
+    expand_position(model, q, &mut ind.q_full);
+    update_joint_transforms(model, data, ind.q_full.as_slice());
+    crba_reduced(model, data, ind);
 }
 
-/// H_ind(q) into `data.H_ind` (and H of the full system into `data.H`).
-pub fn crba_independent(model: &Model, data: &mut Data, q: &[f64]) {
-    assert_eq!(q.len(), model.nq(), "q has the wrong length for model `{}`", model.name);
-    expand_position(model, q, &mut data.q_full);
-    with_full!(data.q_full, |qf| crba(model, data, qf.as_slice()));
-    reduce_matrix(model, &data.H, &mut data.H_ind);
+/// `ind.g = Sᵀ g` at q.
+pub fn gravity_independent(model: &Model, data: &mut Data, ind: &mut IndependentData, q: &[f64]) {
+    check(model, data, ind, &[("q", q.len())]);
+    expand_position(model, q, &mut ind.q_full);
+    gravity(model, data, ind.q_full.as_slice());
+    reduce_vector(model, &data.g, &mut ind.g);
 }
 
-/// g_ind(q) into `data.g_ind`.
-pub fn gravity_independent(model: &Model, data: &mut Data, q: &[f64]) {
-    assert_eq!(q.len(), model.nq(), "q has the wrong length for model `{}`", model.name);
-    expand_position(model, q, &mut data.q_full);
-    with_full!(data.q_full, |qf| gravity(model, data, qf.as_slice()));
-    reduce_vector(model, &data.g, &mut data.g_ind);
+/// `ind.c = C_ind(q, q̇) q̇_ref`.
+pub fn velocity_term_independent(
+    model: &Model,
+    data: &mut Data,
+    ind: &mut IndependentData,
+    q: &[f64],
+    qd: &[f64],
+    qd_ref: &[f64],
+) {
+    check(model, data, ind, &[("q", q.len()), ("qd", qd.len()), ("qd_ref", qd_ref.len())]);
+    expand_position(model, q, &mut ind.q_full);
+    expand_velocity(model, qd, &mut ind.qd_full);
+    expand_velocity(model, qd_ref, &mut ind.qdr_full);
+    velocity_term(model, data, ind.q_full.as_slice(), ind.qd_full.as_slice(), ind.qdr_full.as_slice());
+    reduce_vector(model, &data.c, &mut ind.c);
 }
 
-/// c_ind = C_ind(q, q̇) q̇_ref into `data.c_ind`.
-pub fn velocity_term_independent(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], qd_ref: &[f64]) {
-    if cfg!(debug_assertions) {
-        checked(model, data, &[("q", q.len()), ("qd", qd.len()), ("qd_ref", qd_ref.len())]);
-    }
-    expand_position(model, q, &mut data.q_full);
-    expand_velocity(model, qd, &mut data.qd_full);
-    expand_velocity(model, qd_ref, &mut data.qdr_full);
-    let qf = std::mem::take(&mut data.q_full);
-    let qdf = std::mem::take(&mut data.qd_full);
-    let qrf = std::mem::take(&mut data.qdr_full);
-    velocity_term(model, data, qf.as_slice(), qdf.as_slice(), qrf.as_slice());
-    data.q_full = qf;
-    data.qd_full = qdf;
-    data.qdr_full = qrf;
-    reduce_vector(model, &data.c, &mut data.c_ind);
+/// `ind.tau = τ_ind(q, q̇, q̈) = Sᵀ τ(q_full, S q̇, S q̈)`.
+pub fn rnea_independent(model: &Model, data: &mut Data, ind: &mut IndependentData, q: &[f64], qd: &[f64], qdd: &[f64]) {
+    check(model, data, ind, &[("q", q.len()), ("qd", qd.len()), ("qdd", qdd.len())]);
+    expand_position(model, q, &mut ind.q_full);
+    expand_velocity(model, qd, &mut ind.qd_full);
+    expand_velocity(model, qdd, &mut ind.qdd_full);
+    rnea(model, data, ind.q_full.as_slice(), ind.qd_full.as_slice(), ind.qdd_full.as_slice());
+    reduce_vector(model, &data.tau, &mut ind.tau);
 }
 
-/// τ_ind(q, q̇, q̈) into `data.tau_ind`.
-pub fn rnea_independent(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f64]) {
-    assert_eq!(q.len(), model.nq(), "q has the wrong length for model `{}`", model.name);
-    expand_position(model, q, &mut data.q_full);
-    expand_velocity(model, qd, &mut data.qd_full);
-    expand_velocity(model, qdd, &mut data.qdd_full);
-    let qf = std::mem::take(&mut data.q_full);
-    let qdf = std::mem::take(&mut data.qd_full);
-    let qddf = std::mem::take(&mut data.qdd_full);
-    rnea(model, data, qf.as_slice(), qdf.as_slice(), qddf.as_slice());
-    data.q_full = qf;
-    data.qd_full = qdf;
-    data.qdd_full = qddf;
-    reduce_vector(model, &data.tau, &mut data.tau_ind);
-}
-
-/// H_ind, c_ind = C_ind(q, q̇) q̇_ref and g_ind in one call (the control
+/// `ind.H`, `ind.c = C_ind(q, q̇) q̇_ref` and `ind.g` in one call (the control
 /// tick's dynamics). The joint transforms are computed once, and g comes
 /// from CRBA's composite inertias; the results equal the separate calls.
-pub fn dynamics_independent(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], qd_ref: &[f64]) {
-    checked(model, data, &[("q", q.len()), ("qd", qd.len()), ("qd_ref", qd_ref.len())]);
-    expand_position(model, q, &mut data.q_full);
-    expand_velocity(model, qd, &mut data.qd_full);
-    expand_velocity(model, qd_ref, &mut data.qdr_full);
-    let qf = std::mem::take(&mut data.q_full);
-    update_joint_transforms(model, data, qf.as_slice());
-    data.q_full = qf;
-    crba_at_current_transforms(model, data);
+pub fn dynamics_independent(
+    model: &Model,
+    data: &mut Data,
+    ind: &mut IndependentData,
+    q: &[f64],
+    qd: &[f64],
+    qd_ref: &[f64],
+) {
+    check(model, data, ind, &[("q", q.len()), ("qd", qd.len()), ("qd_ref", qd_ref.len())]);
+    expand_position(model, q, &mut ind.q_full);
+    expand_velocity(model, qd, &mut ind.qd_full);
+    expand_velocity(model, qd_ref, &mut ind.qdr_full);
+    update_joint_transforms(model, data, ind.q_full.as_slice());
+    crba_reduced(model, data, ind);
     gravity_from_composite(model, data);
-    let qdf = std::mem::take(&mut data.qd_full);
-    let qrf = std::mem::take(&mut data.qdr_full);
-    velocity_term_at_current_transforms(model, data, qdf.as_slice(), qrf.as_slice());
-    data.qd_full = qdf;
-    data.qdr_full = qrf;
-    reduce_matrix(model, &data.H, &mut data.H_ind);
-    reduce_vector(model, &data.c, &mut data.c_ind);
-    reduce_vector(model, &data.g, &mut data.g_ind);
+    velocity_term_at_current_transforms(model, data, ind.qd_full.as_slice(), ind.qdr_full.as_slice());
+    reduce_vector(model, &data.c, &mut ind.c);
+    reduce_vector(model, &data.g, &mut ind.g);
 }
 
-/// q̈ of the coupled system, `H_ind⁻¹ (τ − Sᵀ(C q̇ + g))`, into `data.qdd_ind`
-/// (the full accelerations are `S q̈`, so the coupling holds exactly).
+/// q̈ of the coupled system, `H_ind⁻¹ (τ − Sᵀ(C q̇ + g))`, into `ind.qdd`
+/// (the full accelerations are `S q̈`, so the coupling holds exactly). Leaves
+/// the bias `Sᵀ(C q̇ + g)` in `ind.tau` and `H_ind` in `ind.H`.
 pub fn forward_dynamics_independent(
     model: &Model,
     data: &mut Data,
+    ind: &mut IndependentData,
     q: &[f64],
     qd: &[f64],
     tau: &[f64],
 ) -> Result<(), NotPositiveDefinite> {
-    assert_eq!(tau.len(), model.nq(), "tau has the wrong length for model `{}`", model.name);
-    data.tmp_ind.fill(0.0);
-    let zero = std::mem::take(&mut data.tmp_ind);
-    rnea_independent(model, data, q, qd, zero.as_slice());
-    data.tmp_ind = zero;
-    // rnea_independent left q_full expanded; H of the full system at it.
-    with_full!(data.q_full, |qf| crba(model, data, qf.as_slice()));
-    reduce_matrix(model, &data.H, &mut data.H_ind);
-    cholesky::factor(&data.H_ind, &mut data.L_ind).map_err(|pivot| NotPositiveDefinite { pivot })?;
+    check(model, data, ind, &[("q", q.len()), ("qd", qd.len()), ("tau", tau.len())]);
+    expand_position(model, q, &mut ind.q_full);
+    expand_velocity(model, qd, &mut ind.qd_full);
+    // The bias (RNEA with q̈ = 0) and H, from one transform pass.
+    update_joint_transforms(model, data, ind.q_full.as_slice());
+    rnea_at_current_transforms(model, data, ind.qd_full.as_slice(), |_| 0.0);
+    crba_reduced(model, data, ind);
+    reduce_vector(model, &data.tau, &mut ind.tau);
+    cholesky::factor(&ind.H, &mut ind.L).map_err(|pivot| NotPositiveDefinite { pivot })?;
     for i in 0..model.nq() {
-        data.qdd_ind[i] = tau[i] - data.tau_ind[i];
+        ind.qdd[i] = tau[i] - ind.tau[i];
     }
-    cholesky::solve(&data.L_ind, &mut data.qdd_ind);
+    cholesky::solve(&ind.L, &mut ind.qdd);
     Ok(())
 }

@@ -1,5 +1,9 @@
-//! `Data`: the preallocated workspace of every algorithm. Built once per
-//! model; no algorithm allocates afterwards.
+//! `Data`: the preallocated full-coordinate workspace of every algorithm.
+//! Built once per model; no algorithm allocates afterwards.
+//!
+//! Algorithms in independent (coupled) coordinates take a second workspace,
+//! [`crate::IndependentData`], for their expanded inputs and reduced results,
+//! so that an input never shares a struct with the workspace it is read into.
 #![allow(non_snake_case)]
 
 use nalgebra::{DMatrix, DVector, Vector3, Vector6};
@@ -21,8 +25,6 @@ pub struct Data {
     pub f: Vec<Vector6<f64>>,
     /// Composite inertias (CRBA).
     pub IC: Vec<SpatialInertia>,
-
-    // Full coordinates.
     /// Joint-space inertia matrix H(q).
     pub H: DMatrix<f64>,
     /// Inverse dynamics result.
@@ -38,27 +40,11 @@ pub struct Data {
     /// Total mass and centre of mass in the world (forward kinematics).
     pub mass: f64,
     pub com: Vector3<f64>,
-
-    // Independent (coupled) coordinates: q_full = S q + q_offset.
-    pub q_full: DVector<f64>,
-    pub qd_full: DVector<f64>,
-    pub qdr_full: DVector<f64>,
-    pub qdd_full: DVector<f64>,
-    pub tau_full: DVector<f64>,
-    pub H_ind: DMatrix<f64>,
-    pub c_ind: DVector<f64>,
-    pub g_ind: DVector<f64>,
-    pub tau_ind: DVector<f64>,
-    pub qdd_ind: DVector<f64>,
-    pub L_ind: DMatrix<f64>,
-    pub tmp_ind: DVector<f64>,
-    pub tmp_full: DVector<f64>,
 }
 
 impl Data {
     pub fn new(model: &Model) -> Data {
         let n = model.nq_full();
-        let m = model.nq();
         let v6 = vec![Vector6::zeros(); n];
         Data {
             X_up: vec![Transform::identity(); n],
@@ -76,25 +62,20 @@ impl Data {
             L: DMatrix::zeros(n, n),
             mass: 0.0,
             com: Vector3::zeros(),
-            q_full: DVector::zeros(n),
-            qd_full: DVector::zeros(n),
-            qdr_full: DVector::zeros(n),
-            qdd_full: DVector::zeros(n),
-            tau_full: DVector::zeros(n),
-            H_ind: DMatrix::zeros(m, m),
-            c_ind: DVector::zeros(m),
-            g_ind: DVector::zeros(m),
-            tau_ind: DVector::zeros(m),
-            qdd_ind: DVector::zeros(m),
-            L_ind: DMatrix::zeros(m, m),
-            tmp_ind: DVector::zeros(m),
-            tmp_full: DVector::zeros(n),
         }
     }
 
-    /// Whether this workspace was made for a model of this shape.
+    /// Whether this workspace was made for a model of this shape: every
+    /// buffer has the model's size (a workspace whose fields were replaced
+    /// by hand does not fit).
     pub fn fits(&self, model: &Model) -> bool {
-        self.X_up.len() == model.nq_full() && self.H_ind.nrows() == model.nq()
+        let n = model.nq_full();
+        let bodies = [self.X_up.len(), self.X_world.len(), self.v.len(), self.w.len(), self.a.len(), self.f.len()];
+        let vectors = [self.tau.len(), self.c.len(), self.g.len(), self.qdd.len()];
+        bodies.iter().chain(&vectors).all(|&len| len == n)
+            && self.IC.len() == n
+            && self.H.shape() == (n, n)
+            && self.L.shape() == (n, n)
     }
 }
 
@@ -103,7 +84,53 @@ impl Data {
 #[inline]
 pub(crate) fn check(model: &Model, data: &Data, vecs: &[(&str, usize, usize)]) {
     assert!(data.fits(model), "Data does not fit model `{}`: build it with Data::new(&model)", model.name);
+    check_lengths(model, vecs);
+}
+
+/// The length checks of [`check`], for callers that checked their workspaces.
+#[inline]
+pub(crate) fn check_lengths(model: &Model, vecs: &[(&str, usize, usize)]) {
     for &(name, len, expected) in vecs {
         assert!(len == expected, "{name} has length {len}, model `{}` expects {expected}", model.name);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A field name and how to give that buffer a wrong size.
+    type Spoiler = (&'static str, fn(&mut Data));
+
+    fn planar2() -> Model {
+        Model::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/planar2.toml")).unwrap()
+    }
+
+    #[test]
+    fn fits_checks_every_buffer() {
+        let m = planar2();
+        let d = Data::new(&m);
+        assert!(d.fits(&m));
+        // Each spoiler gives one buffer a wrong size.
+        let spoilers: [Spoiler; 13] = [
+            ("X_up", |d| d.X_up.truncate(1)),
+            ("X_world", |d| d.X_world.truncate(1)),
+            ("v", |d| d.v.truncate(1)),
+            ("w", |d| d.w.truncate(1)),
+            ("a", |d| d.a.truncate(1)),
+            ("f", |d| d.f.truncate(1)),
+            ("IC", |d| d.IC.truncate(1)),
+            ("H", |d| d.H = DMatrix::zeros(d.H.nrows(), 1)),
+            ("L", |d| d.L = DMatrix::zeros(1, d.L.ncols())),
+            ("tau", |d| d.tau = DVector::zeros(1)),
+            ("c", |d| d.c = DVector::zeros(1)),
+            ("g", |d| d.g = DVector::zeros(1)),
+            ("qdd", |d| d.qdd = DVector::zeros(1)),
+        ];
+        for (field, spoil) in &spoilers {
+            let mut bad = d.clone();
+            spoil(&mut bad);
+            assert!(!bad.fits(&m), "a wrong-sized `{field}` still fits");
+        }
     }
 }

@@ -3,10 +3,11 @@
 #![allow(non_snake_case)]
 
 use crate::cholesky;
-use crate::crba::crba;
+use crate::crba::crba_at_current_transforms;
 use crate::data::{check, Data};
+use crate::kinematics::update_joint_transforms;
 use crate::model::Model;
-use crate::rnea::rnea;
+use crate::rnea::rnea_at_current_transforms;
 
 /// The inertia matrix was not positive definite (a degenerate model or state).
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -25,11 +26,10 @@ pub fn forward_dynamics(
 ) -> Result<(), NotPositiveDefinite> {
     let n = model.nq_full();
     check(model, data, &[("q", q.len(), n), ("qd", qd.len(), n), ("tau", tau.len(), n)]);
-    data.qdd.fill(0.0);
-    let zero = std::mem::take(&mut data.qdd);
-    rnea(model, data, q, qd, zero.as_slice());
-    data.qdd = zero;
-    crba(model, data, q);
+    // The bias C q̇ + g (RNEA with q̈ = 0) and H, from one transform pass.
+    update_joint_transforms(model, data, q);
+    rnea_at_current_transforms(model, data, qd, |_| 0.0);
+    crba_at_current_transforms(model, data);
     cholesky::factor(&data.H, &mut data.L).map_err(|pivot| NotPositiveDefinite { pivot })?;
     for i in 0..n {
         data.qdd[i] = tau[i] - data.tau[i];

@@ -9,7 +9,8 @@
 //! Algorithms, one per file: [`kinematics`] (forward kinematics, centre of
 //! mass), [`crba`] (H), [`rnea`] (inverse dynamics), [`gravity`] (g),
 //! [`velocity_term`] (c = C(q, q̇) q̇_ref with Ḣ − 2C skew),
-//! [`forward_dynamics`], and [`coupling`] for independent coordinates.
+//! [`forward_dynamics`], and [`coupling`] for independent coordinates (with
+//! their own workspace, [`IndependentData`]).
 
 // Index loops read like the equations in numeric code.
 #![allow(clippy::needless_range_loop)]
@@ -22,6 +23,7 @@ pub mod data;
 pub mod error;
 pub mod forward_dynamics;
 pub mod gravity;
+pub mod independent_data;
 pub mod kinematics;
 pub mod model;
 pub mod partition;
@@ -33,5 +35,6 @@ pub mod velocity_term;
 
 pub use data::Data;
 pub use error::ModelError;
+pub use independent_data::IndependentData;
 pub use model::{Model, ModelOverrides};
 pub use partition::{Partition, Set};

@@ -14,7 +14,7 @@ use rns_controller::control::{
 };
 use rns_controller::coupling::{forward_dynamics_independent, gravity_independent};
 use rns_controller::partition::{Partition, Set};
-use rns_controller::{Data, Model};
+use rns_controller::{Data, IndependentData, Model};
 
 const DRIVEN: &[&str] = &["right_arm"];
 const COMP: &[&str] = &["left_arm"]; // torso held: exercises the o set too
@@ -100,13 +100,13 @@ fn closed_loop(cfg: ControllerConfig) -> (f64, f64, f64, f64) {
     let na = nq - nb;
     let q_a0: Vec<f64> = m.pose("arms_extended").unwrap().as_slice()[nb..].to_vec();
     let (kb, db): (Vec<f64>, Vec<f64>) = m.base.iter().map(|b| (b.stiffness, b.damping)).unzip();
-    let mut d = Data::new(&m);
+    let (mut d, mut ind) = (Data::new(&m), IndependentData::new(&m));
     // Static equilibrium of the base: K Δξ + g_b(Δξ) = 0 (fixed point, K ≫ m g h).
     let mut q = full_q(&m, &[0.0; 2], &q_a0);
     for _ in 0..20 {
-        gravity_independent(&m, &mut d, q.as_slice());
+        gravity_independent(&m, &mut d, &mut ind, q.as_slice());
         for i in 0..nb {
-            q[i] = -d.g_ind[i] / kb[i];
+            q[i] = -ind.g[i] / kb[i];
         }
     }
     let spring = |q: &DVector<f64>, qd: &DVector<f64>, i: usize| kb[i] * q[i] + db[i] * qd[i];
@@ -150,8 +150,8 @@ fn closed_loop(cfg: ControllerConfig) -> (f64, f64, f64, f64) {
             for i in 0..nb {
                 tau[i] = -spring(&q, &qd, i);
             }
-            forward_dynamics_independent(&m, &mut d, q.as_slice(), qd.as_slice(), tau.as_slice()).unwrap();
-            qd += h * &d.qdd_ind;
+            forward_dynamics_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), tau.as_slice()).unwrap();
+            qd += h * &ind.qdd;
             q += h * &qd;
         }
         let roll = (spring(&q, &qd, 0) - tau0[0]).abs();

@@ -7,7 +7,7 @@ mod control_common;
 use control_common::model;
 use nalgebra::DVector;
 use rns_controller::control::{Controller, ControllerConfig, KdPolicy, Measured, Mode, Reference};
-use rns_controller::{coupling, Data};
+use rns_controller::{coupling, Data, IndependentData};
 
 #[test]
 fn attitude_rows_nulled_give_zero_attitude_acceleration() {
@@ -39,9 +39,10 @@ fn attitude_rows_nulled_give_zero_attitude_acceleration() {
         let mut tau = DVector::zeros(nq);
         tau.rows_mut(nb, na).copy_from(&tau_a);
         // The rigid own-model plant: every base coordinate free (no springs on ets7).
-        let mut d = Data::new(&m);
-        coupling::forward_dynamics_independent(&m, &mut d, q.as_slice(), &vec![0.0; nq], tau.as_slice()).unwrap();
-        d.qdd_ind.clone()
+        let (mut d, mut ind) = (Data::new(&m), IndependentData::new(&m));
+        coupling::forward_dynamics_independent(&m, &mut d, &mut ind, q.as_slice(), &vec![0.0; nq], tau.as_slice())
+            .unwrap();
+        ind.qdd
     };
     let all = accel(vec![]);
     let attitude = accel(vec!["float_roll".into(), "float_pitch".into(), "float_yaw".into()]);

@@ -145,6 +145,7 @@ fn eqs_13_14_from_reduced_matrices_equal_eq_11_on_the_full_system() {
         let p = Partition::new(&m, DRIVEN, comp).unwrap();
         let q = full_q(&m, &base_q, &q_a);
         let mut d = rns_controller::Data::new(&m);
+        let mut ind = rns_controller::IndependentData::new(&m);
         let mut qd = DVector::zeros(m.nq());
         qd.rows_mut(0, nb).copy_from_slice(&base_qd);
         qd.rows_mut(nb, na).copy_from_slice(&qd_a);
@@ -152,8 +153,15 @@ fn eqs_13_14_from_reduced_matrices_equal_eq_11_on_the_full_system() {
         for (j, &i) in p.r.iter().enumerate() {
             qd_des[i] = qd_r[j];
         }
-        rns_controller::coupling::dynamics_independent(&m, &mut d, q.as_slice(), qd.as_slice(), qd_des.as_slice());
-        let (H, c, g) = (&d.H_ind, &d.c_ind, &d.g_ind);
+        rns_controller::coupling::dynamics_independent(
+            &m,
+            &mut d,
+            &mut ind,
+            q.as_slice(),
+            qd.as_slice(),
+            qd_des.as_slice(),
+        );
+        let (H, c, g) = (&ind.H, &ind.c, &ind.g);
         let B = p.block(H, Set::B, Set::C).pseudo_inverse(1e-12).unwrap();
         let (H_br, H_rr, H_rc, H_cc) = (p.H_br(H), p.H_rr(H), p.H_rc(H), p.H_cc(H));
         let (c_b, c_r, c_c) = (p.sub(c, Set::B), p.sub(c, Set::R), p.sub(c, Set::C));

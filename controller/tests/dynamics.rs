@@ -7,7 +7,9 @@ mod common;
 
 use common::{model, random_vec, rng};
 use nalgebra::{DMatrix, DVector, Vector3};
-use rns_controller::{coupling, crba, forward_dynamics, gravity, kinematics, rnea, velocity_term, Data, Model};
+use rns_controller::{
+    coupling, crba, forward_dynamics, gravity, kinematics, rnea, velocity_term, Data, IndependentData, Model,
+};
 
 fn H_at(m: &Model, d: &mut Data, q: &DVector<f64>) -> DMatrix<f64> {
     crba::crba(m, d, q.as_slice());
@@ -256,22 +258,22 @@ fn power_balance_along_random_states() {
 fn independent_coordinates_reduce_with_S() {
     let m = model("justin");
     assert_eq!((m.nq_full(), m.nq(), m.nb()), (20, 19, 2));
-    let mut d = Data::new(&m);
+    let (mut d, mut ind) = (Data::new(&m), IndependentData::new(&m));
     let mut r = rng(7);
     let mut worst = 0.0f64;
     for _ in 0..10 {
         let q = random_vec(&mut r, m.nq(), 1.0);
         let qd = random_vec(&mut r, m.nq(), 1.0);
-        coupling::crba_independent(&m, &mut d, q.as_slice());
-        let H_ind = d.H_ind.clone();
+        coupling::crba_independent(&m, &mut d, &mut ind, q.as_slice());
+        let H_ind = ind.H.clone();
         let mut qf = DVector::zeros(m.nq_full());
         coupling::expand_position(&m, q.as_slice(), &mut qf);
         let H = H_at(&m, &mut d, &qf);
         let reduced = m.S.transpose() * &H * &m.S;
         worst = worst.max((&H_ind - reduced).abs().max() / H.abs().max());
         // c and g reduce with Sᵀ too.
-        coupling::velocity_term_independent(&m, &mut d, q.as_slice(), qd.as_slice(), qd.as_slice());
-        let c_ind = d.c_ind.clone();
+        coupling::velocity_term_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qd.as_slice());
+        let c_ind = ind.c.clone();
         let qdf = &m.S * &qd;
         velocity_term::velocity_term(&m, &mut d, qf.as_slice(), qdf.as_slice(), qdf.as_slice());
         worst = worst.max((c_ind - m.S.transpose() * &d.c).abs().max() / d.c.abs().max());
@@ -287,7 +289,7 @@ fn independent_coordinates_reduce_with_S() {
 #[test]
 fn coupled_forward_dynamics_keeps_the_coupling() {
     let m = model("justin");
-    let mut d = Data::new(&m);
+    let (mut d, mut ind) = (Data::new(&m), IndependentData::new(&m));
     let mut r = rng(8);
     let (i2, i3, i4) = (
         m.body_index("torso_joint_2").unwrap(),
@@ -300,8 +302,9 @@ fn coupled_forward_dynamics_keeps_the_coupling() {
         let q = random_vec(&mut r, m.nq(), 1.0);
         let qd = random_vec(&mut r, m.nq(), 1.0);
         let tau = random_vec(&mut r, m.nq(), 20.0);
-        coupling::forward_dynamics_independent(&m, &mut d, q.as_slice(), qd.as_slice(), tau.as_slice()).unwrap();
-        let qdd_full = &m.S * &d.qdd_ind;
+        coupling::forward_dynamics_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), tau.as_slice())
+            .unwrap();
+        let qdd_full = &m.S * &ind.qdd;
         // The coupling holds at acceleration level: q̈4 + q̈2 + q̈3 = 0.
         worst_constraint = worst_constraint.max((qdd_full[i4] + qdd_full[i2] + qdd_full[i3]).abs());
         // The full system's residual H q̈ + b − Sτ lies in the constraint direction: Sᵀ(...) = 0.
@@ -390,23 +393,39 @@ fn fixed_joint_merging_preserves_mass_com_and_inertia() {
 #[test]
 fn fused_dynamics_equal_the_separate_calls() {
     let m = model("justin");
-    let mut d = Data::new(&m);
+    let (mut d, mut ind) = (Data::new(&m), IndependentData::new(&m));
     let mut r = rng(9);
     let mut worst = 0.0f64;
     for _ in 0..10 {
         let q = random_vec(&mut r, m.nq(), 1.5);
         let qd = random_vec(&mut r, m.nq(), 1.0);
         let qr = random_vec(&mut r, m.nq(), 1.0);
-        coupling::dynamics_independent(&m, &mut d, q.as_slice(), qd.as_slice(), qr.as_slice());
-        let (H, c, g) = (d.H_ind.clone(), d.c_ind.clone(), d.g_ind.clone());
-        coupling::crba_independent(&m, &mut d, q.as_slice());
-        coupling::velocity_term_independent(&m, &mut d, q.as_slice(), qd.as_slice(), qr.as_slice());
-        coupling::gravity_independent(&m, &mut d, q.as_slice());
-        worst = worst.max((H - &d.H_ind).abs().max() / d.H_ind.abs().max());
-        worst = worst.max((c - &d.c_ind).abs().max() / d.c_ind.abs().max());
-        worst = worst.max((g - &d.g_ind).abs().max() / d.g_ind.abs().max());
+        coupling::dynamics_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qr.as_slice());
+        let (H, c, g) = (ind.H.clone(), ind.c.clone(), ind.g.clone());
+        coupling::crba_independent(&m, &mut d, &mut ind, q.as_slice());
+        coupling::velocity_term_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qr.as_slice());
+        coupling::gravity_independent(&m, &mut d, &mut ind, q.as_slice());
+        worst = worst.max((H - &ind.H).abs().max() / ind.H.abs().max());
+        worst = worst.max((c - &ind.c).abs().max() / ind.c.abs().max());
+        worst = worst.max((g - &ind.g).abs().max() / ind.g.abs().max());
     }
     println!("fused vs separate dynamics: max relative {worst:.2e}");
     // Measured ~1e-16 (g by composite inertias rounds differently from Newton–Euler).
     assert!(worst < 1e-13, "{worst:e}");
+}
+
+#[test]
+fn nonlinear_effects_are_rnea_with_zero_acceleration_bitwise() {
+    for name in ["justin", "ets7", "planar2"] {
+        let m = model(name);
+        let mut d = Data::new(&m);
+        let zero = DVector::zeros(m.nq_full());
+        for s in 0..5 {
+            let (q, qd, _) = random_state(&m, 500 + s);
+            rnea::rnea(&m, &mut d, q.as_slice(), qd.as_slice(), zero.as_slice());
+            let tau = d.tau.clone();
+            rnea::nonlinear_effects(&m, &mut d, q.as_slice(), qd.as_slice());
+            assert!(tau.iter().zip(d.tau.iter()).all(|(a, b)| a.to_bits() == b.to_bits()), "{name}");
+        }
+    }
 }

@@ -15,7 +15,7 @@ use std::time::Instant;
 use nalgebra::{Rotation3, UnitQuaternion};
 use rayon::prelude::*;
 use rns_controller::control::{Controller, Measured, Reference};
-use rns_controller::{kinematics, Data, Model};
+use rns_controller::{kinematics, Data, IndependentData, Model};
 
 use crate::criteria::{self, Verdict};
 use crate::metrics::{self, Metric};
@@ -198,22 +198,23 @@ fn simulate(sc: &Scenario, mode: Mode) -> Result<Trace, String> {
 pub fn static_equilibrium(model: &Model, q0: &[f64]) -> Result<Vec<f64>, String> {
     let mut q = q0.to_vec();
     let mut data = Data::new(model);
+    let mut ind = IndependentData::new(model);
     let mut converged = false;
     for _ in 0..100 {
-        rns_controller::coupling::gravity_independent(model, &mut data, &q);
+        rns_controller::coupling::gravity_independent(model, &mut data, &mut ind, &q);
         let mut change = 0.0f64;
         for (k, b) in model.base.iter().enumerate() {
             if b.stiffness == 0.0 {
-                if data.g_ind[k].abs() > 1e-9 {
+                if ind.g[k].abs() > 1e-9 {
                     return Err(format!(
                         "initial.base = \"equilibrium\": base coordinate `{}` has no spring and gravity loads it \
                          ({:.3e}); there is no static equilibrium (use `base = \"rest\"`)",
-                        b.joint, data.g_ind[k]
+                        b.joint, ind.g[k]
                     ));
                 }
                 continue;
             }
-            let next = b.rest - data.g_ind[k] / b.stiffness;
+            let next = b.rest - ind.g[k] / b.stiffness;
             change = change.max((next - q[k]).abs());
             q[k] = next;
         }

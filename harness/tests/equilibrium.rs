@@ -1,6 +1,6 @@
 //! The static base equilibrium the runs start from.
 
-use rns_controller::{coupling, Data, Model, ModelOverrides};
+use rns_controller::{coupling, Data, IndependentData, Model, ModelOverrides};
 use rns_harness::runner::static_equilibrium;
 
 fn model(name: &str, ov: &ModelOverrides) -> Model {
@@ -13,11 +13,12 @@ fn springs_balance_gravity_at_the_equilibrium() {
     let q0 = m.pose("arms_extended").unwrap().clone();
     let q = static_equilibrium(&m, q0.as_slice()).unwrap();
     let mut d = Data::new(&m);
-    coupling::gravity_independent(&m, &mut d, &q);
+    let mut ind = IndependentData::new(&m);
+    coupling::gravity_independent(&m, &mut d, &mut ind, &q);
     for (k, b) in m.base.iter().enumerate() {
         let spring = -b.stiffness * (q[k] - b.rest);
         // The spring torque holds the gravity load: residual measured ~1e-12 Nm on ~40 Nm.
-        assert!((spring - d.g_ind[k]).abs() < 1e-8, "{}: spring {spring} vs gravity {}", b.joint, d.g_ind[k]);
+        assert!((spring - ind.g[k]).abs() < 1e-8, "{}: spring {spring} vs gravity {}", b.joint, ind.g[k]);
     }
     assert!(q[1].abs() > 1e-5, "the pitch spring should deflect under the forward CoM, got {}", q[1]);
 }

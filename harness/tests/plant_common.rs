@@ -32,7 +32,7 @@ impl Lcg {
 }
 
 use rns_controller::coupling::{crba_independent, gravity_independent};
-use rns_controller::Data;
+use rns_controller::{Data, IndependentData};
 use rns_harness::plant::{Plant, PlantError};
 
 /// The paper-like experiment: from pose `arms_extended`, settle for `T_SETTLE`,
@@ -73,7 +73,8 @@ pub fn paper_run(model: &Model, plant: &mut dyn Plant, period: f64, t_end: f64) 
     let q0 = q0_paper(model);
     let j = model.independent_index("right_arm_joint_2").expect("joint") - nb;
     let mut data = Data::new(model);
-    crba_independent(model, &mut data, &q0);
+    let mut ind = IndependentData::new(model);
+    crba_independent(model, &mut data, &mut ind, &q0);
     let kp: Vec<f64> = model.independent_names()[nb..]
         .iter()
         .map(|name| {
@@ -90,7 +91,7 @@ pub fn paper_run(model: &Model, plant: &mut dyn Plant, period: f64, t_end: f64) 
     // Table-I-like stiffnesses, capped so that every joint's closed loop stays
     // well inside the 1 kHz sampling (ω_n ≤ 60 rad/s against the effective
     // inertia 1/(H⁻¹)_kk; the model has no rotor inertia), damping ratio 0.7.
-    let Hinv = data.H_ind.clone().try_inverse().expect("H_ind invertible");
+    let Hinv = ind.H.clone().try_inverse().expect("H_ind invertible");
     let I_eff: Vec<f64> = (0..nq - nb).map(|k| 1.0 / Hinv[(nb + k, nb + k)]).collect();
     let kp: Vec<f64> = (0..nq - nb).map(|k| kp[k].min(I_eff[k] * 60.0 * 60.0)).collect();
     let kd: Vec<f64> = (0..nq - nb).map(|k| 2.0 * 0.7 * (kp[k] * I_eff[k]).sqrt()).collect();
@@ -104,7 +105,7 @@ pub fn paper_run(model: &Model, plant: &mut dyn Plant, period: f64, t_end: f64) 
         let t = s.t;
         q_ind[..nb].copy_from_slice(s.base_q.as_slice());
         q_ind[nb..].copy_from_slice(s.q.as_slice());
-        gravity_independent(model, &mut data, &q_ind);
+        gravity_independent(model, &mut data, &mut ind, &q_ind);
         for k in 0..nq - nb {
             let mut qd_des = 0.0;
             let mut q_des = q0[nb + k];
@@ -115,7 +116,7 @@ pub fn paper_run(model: &Model, plant: &mut dyn Plant, period: f64, t_end: f64) 
                     qd_des = dq * (6.0 * x - 6.0 * x * x) / T_MOVE;
                 }
             }
-            tau[k] = data.g_ind[nb + k] + kp[k] * (q_des - s.q[k]) + kd[k] * (qd_des - s.qd[k]);
+            tau[k] = ind.g[nb + k] + kp[k] * (q_des - s.q[k]) + kd[k] * (qd_des - s.qd[k]);
         }
         run.t.push(t);
         run.base_tau.push([s.base_tau[0], s.base_tau[1]]);

@@ -6,7 +6,9 @@
 use std::process::ExitCode;
 
 use nalgebra::{DMatrix, DVector};
-use rns_controller::{coupling, crba, gravity, kinematics, velocity_term, Data, Model, Partition, Set};
+use rns_controller::{
+    coupling, crba, gravity, kinematics, velocity_term, Data, IndependentData, Model, Partition, Set,
+};
 use serde_json::json;
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -114,10 +116,18 @@ fn report(args: &Args) -> Result<String, String> {
     let (mass, com) = (data.mass, data.com);
     let (names, H, c, g): (Vec<&str>, DMatrix<f64>, DVector<f64>, DVector<f64>) = match args.coords {
         Coords::Independent => {
-            coupling::crba_independent(&model, &mut data, q.as_slice());
-            coupling::gravity_independent(&model, &mut data, q.as_slice());
-            coupling::velocity_term_independent(&model, &mut data, q.as_slice(), qd.as_slice(), qd.as_slice());
-            (model.independent_names(), data.H_ind.clone(), data.c_ind.clone(), data.g_ind.clone())
+            let mut ind = IndependentData::new(&model);
+            coupling::crba_independent(&model, &mut data, &mut ind, q.as_slice());
+            coupling::gravity_independent(&model, &mut data, &mut ind, q.as_slice());
+            coupling::velocity_term_independent(
+                &model,
+                &mut data,
+                &mut ind,
+                q.as_slice(),
+                qd.as_slice(),
+                qd.as_slice(),
+            );
+            (model.independent_names(), ind.H, ind.c, ind.g)
         }
         Coords::Full => {
             let mut qd_full = DVector::zeros(model.nq_full());

@@ -13,6 +13,7 @@ use super::{
 use crate::cholesky;
 use crate::coupling::dynamics_independent;
 use crate::data::Data;
+use crate::independent_data::IndependentData;
 use crate::model::Model;
 use crate::partition::Partition;
 
@@ -29,6 +30,7 @@ pub struct Controller {
 
 struct Workspace {
     data: Data,
+    ind: IndependentData,
     nb: usize,
     na: usize,
     /// Independent coordinates of the model: position, measured velocity,
@@ -102,6 +104,7 @@ impl Controller {
         }
         let ws = Workspace {
             data: Data::new(&model),
+            ind: IndependentData::new(&model),
             nb,
             na,
             q: DVector::zeros(nq),
@@ -248,10 +251,10 @@ impl Controller {
         }
 
         // H, c = C(q, q̇) q̇_ref, g.
-        dynamics_independent(model, &mut ws.data, ws.q.as_slice(), ws.qd.as_slice(), ws.qd_ref.as_slice());
-        let H = &ws.data.H_ind;
-        let c = &ws.data.c_ind;
-        let g = &ws.data.g_ind;
+        dynamics_independent(model, &mut ws.data, &mut ws.ind, ws.q.as_slice(), ws.qd.as_slice(), ws.qd_ref.as_slice());
+        let H = &ws.ind.H;
+        let c = &ws.ind.c;
+        let g = &ws.ind.g;
 
         // H_bc⁺ and its conditioning, every tick in every mode.
         // With a subset N of the base rows nulled, the other base coordinates F

@@ -5,7 +5,7 @@
 use nalgebra::{DMatrix, DVector};
 use rns_controller::control::{ControllerConfig, KdPolicy, Mode};
 use rns_controller::coupling::{crba_independent, gravity_independent, rnea_independent};
-use rns_controller::{Data, Model};
+use rns_controller::{Data, IndependentData, Model};
 
 pub fn justin() -> Model {
     Model::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/justin.toml")).unwrap_or_else(|e| panic!("{e}"))
@@ -53,22 +53,22 @@ pub fn justin_config(m: &Model, mode: Mode, driven: &[&str], compensating: &[&st
 pub fn held_base_reaction(m: &Model, q: &DVector<f64>, qd_a: &[f64], tau_a: &DVector<f64>) -> DVector<f64> {
     let (nb, nq) = (m.nb(), m.nq());
     let na = nq - nb;
-    let mut d = Data::new(m);
+    let (mut d, mut ind) = (Data::new(m), IndependentData::new(m));
     let mut qd = DVector::zeros(nq);
     qd.rows_mut(nb, na).copy_from_slice(qd_a);
     let zero = DVector::zeros(nq);
-    rnea_independent(m, &mut d, q.as_slice(), qd.as_slice(), zero.as_slice());
-    let bias = d.tau_ind.clone();
-    crba_independent(m, &mut d, q.as_slice());
-    let H_aa = d.H_ind.view((nb, nb), (na, na)).into_owned();
+    rnea_independent(m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), zero.as_slice());
+    let bias = ind.tau.clone();
+    crba_independent(m, &mut d, &mut ind, q.as_slice());
+    let H_aa = ind.H.view((nb, nb), (na, na)).into_owned();
     let rhs = tau_a - bias.rows(nb, na);
     let qdd_a = H_aa.cholesky().expect("H_aa positive definite").solve(&rhs);
     let mut qdd = DVector::zeros(nq);
     qdd.rows_mut(nb, na).copy_from(&qdd_a);
-    rnea_independent(m, &mut d, q.as_slice(), qd.as_slice(), qdd.as_slice());
-    let tau_b = d.tau_ind.rows(0, nb).into_owned();
-    gravity_independent(m, &mut d, q.as_slice());
-    tau_b - d.g_ind.rows(0, nb)
+    rnea_independent(m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qdd.as_slice());
+    let tau_b = ind.tau.rows(0, nb).into_owned();
+    gravity_independent(m, &mut d, &mut ind, q.as_slice());
+    tau_b - ind.g.rows(0, nb)
 }
 
 /// Independent-coordinate configuration [q_b; q_a].
@@ -80,9 +80,9 @@ pub fn full_q(m: &Model, q_b: &[f64], q_a: &[f64]) -> DVector<f64> {
 }
 
 pub fn H_of(m: &Model, q: &DVector<f64>) -> DMatrix<f64> {
-    let mut d = Data::new(m);
-    crba_independent(m, &mut d, q.as_slice());
-    d.H_ind.clone()
+    let (mut d, mut ind) = (Data::new(m), IndependentData::new(m));
+    crba_independent(m, &mut d, &mut ind, q.as_slice());
+    ind.H
 }
 
 /// Positions of a group's joints in the actuated vector.

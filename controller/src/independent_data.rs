@@ -10,6 +10,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::coupling::StructureOfS;
 use crate::model::Model;
 
 #[derive(Clone, Debug)]
@@ -32,6 +33,9 @@ pub struct IndependentData {
     pub qdd: DVector<f64>,
     /// Cholesky factor of `H` (forward dynamics), lower triangle.
     pub L: DMatrix<f64>,
+    /// The structure of S for the fast expansion and reduction (checked
+    /// against the model by [`IndependentData::fits`]).
+    pub(crate) S: StructureOfS,
 }
 
 impl IndependentData {
@@ -48,6 +52,7 @@ impl IndependentData {
             tau: DVector::zeros(m),
             qdd: DVector::zeros(m),
             L: DMatrix::zeros(m, m),
+            S: StructureOfS::new(model),
         }
     }
 
@@ -61,6 +66,7 @@ impl IndependentData {
             && reduced.iter().all(|&len| len == m)
             && self.H.shape() == (m, m)
             && self.L.shape() == (m, m)
+            && self.S.fits(model)
     }
 }
 
@@ -71,13 +77,17 @@ mod tests {
     /// A field name and how to give that buffer a wrong size.
     type Spoiler = (&'static str, fn(&mut IndependentData));
 
+    fn planar2() -> Model {
+        Model::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/planar2.toml")).unwrap()
+    }
+
     #[test]
     fn fits_checks_every_buffer() {
         let m = Model::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/justin.toml")).unwrap();
         let ind = IndependentData::new(&m);
         assert!(ind.fits(&m));
         // Each spoiler gives one buffer a wrong size (Justin: 20 full, 19 independent).
-        let spoilers: [Spoiler; 10] = [
+        let spoilers: [Spoiler; 11] = [
             ("q_full", |d| d.q_full = DVector::zeros(19)),
             ("qd_full", |d| d.qd_full = DVector::zeros(19)),
             ("qdr_full", |d| d.qdr_full = DVector::zeros(21)),
@@ -88,6 +98,7 @@ mod tests {
             ("g", |d| d.g = DVector::zeros(18)),
             ("tau", |d| d.tau = DVector::zeros(20)),
             ("qdd", |d| d.qdd = DVector::zeros(20)),
+            ("S", |d| d.S = StructureOfS::new(&planar2())),
         ];
         assert_eq!((m.nq_full(), m.nq()), (20, 19));
         for (field, spoil) in &spoilers {

@@ -414,6 +414,101 @@ fn fused_dynamics_equal_the_separate_calls() {
     assert!(worst < 1e-13, "{worst:e}");
 }
 
+/// A tree with couplings of every shape the reduction must handle: non-unit
+/// coefficients, two sources, an offset, and a dependent joint ahead of its
+/// source in the joint order (j1 = 0.7 k2), so a column's identity entry is
+/// not always its first.
+fn coupled_tree() -> Model {
+    let link = |name: &str, m: f64| {
+        format!(
+            r#"<link name="{name}"><inertial><origin xyz="0.05 0.02 0.1" rpy="0 0 0"/><mass value="{m}"/>
+            <inertia ixx="0.02" ixy="0.001" ixz="0" iyy="0.03" iyz="0" izz="0.025"/></inertial></link>"#
+        )
+    };
+    let joint = |name: &str, parent: &str, child: &str, axis: &str| {
+        format!(
+            r#"<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>
+            <origin xyz="0.1 0 0.2" rpy="0.1 0 0.2"/><axis xyz="{axis}"/>
+            <limit lower="-3" upper="3" effort="10" velocity="1"/></joint>"#
+        )
+    };
+    let mut urdf = String::from(r#"<robot name="coupled"><link name="world"/>"#);
+    for (l, m) in [("b", 5.0), ("l1", 2.0), ("l2", 1.5), ("l3", 1.0), ("m1", 2.0), ("m2", 1.0)] {
+        urdf += &link(l, m);
+    }
+    for (j, p, c, a) in [
+        ("base", "world", "b", "1 0 0"),
+        ("j1", "b", "l1", "0 1 0"),
+        ("j2", "l1", "l2", "0 0 1"),
+        ("j3", "l2", "l3", "0 1 0"),
+        ("k1", "b", "m1", "1 0 0"),
+        ("k2", "m1", "m2", "0 1 0"),
+    ] {
+        urdf += &joint(j, p, c, a);
+    }
+    urdf += "</robot>";
+    let variant = r#"
+        name = "coupled"
+        urdf = "coupled.urdf"
+        [[base]]
+        joint = "base"
+        stiffness = 1000.0
+        damping = 10.0
+        [groups]
+        arm = ["j2", "k1", "k2"]
+        [[coupling]]
+        joint = "j1"
+        sources = { k2 = 0.7 }
+        [[coupling]]
+        joint = "j3"
+        sources = { j2 = 0.5, k1 = -1.5 }
+        offset = 0.2
+    "#;
+    let v: rns_controller::variant::VariantFile = toml::from_str(variant).unwrap();
+    let path = std::path::Path::new("coupled.urdf");
+    Model::from_strings(&urdf, path, &v, path, &Default::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The coupled algorithms reduce by columns of S (mostly a gather); that
+/// equals the plain definitions `reduce_matrix`/`reduce_vector` bit for bit.
+#[test]
+fn reduction_by_columns_is_bitwise_the_plain_one() {
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let mut coupled_columns = 0;
+    for m in [model("justin"), coupled_tree(), model("ets7")] {
+        let (mut d, mut ind) = (Data::new(&m), IndependentData::new(&m));
+        coupled_columns += (0..m.nq()).filter(|&a| m.S.column(a).iter().filter(|&&s| s != 0.0).count() > 1).count();
+        let mut plain_H = DMatrix::zeros(m.nq(), m.nq());
+        let mut plain = DVector::zeros(m.nq());
+        let mut r = rng(11);
+        for _ in 0..5 {
+            let (q, qd, qdd) =
+                (random_vec(&mut r, m.nq(), 1.5), random_vec(&mut r, m.nq(), 1.0), random_vec(&mut r, m.nq(), 2.0));
+            coupling::crba_independent(&m, &mut d, &mut ind, q.as_slice());
+            coupling::reduce_matrix(&m, &d.H, &mut plain_H);
+            assert_eq!(bits(ind.H.as_slice()), bits(plain_H.as_slice()), "{}: H", m.name);
+            coupling::gravity_independent(&m, &mut d, &mut ind, q.as_slice());
+            coupling::reduce_vector(&m, &d.g, &mut plain);
+            assert_eq!(bits(ind.g.as_slice()), bits(plain.as_slice()), "{}: g", m.name);
+            coupling::velocity_term_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qdd.as_slice());
+            coupling::reduce_vector(&m, &d.c, &mut plain);
+            assert_eq!(bits(ind.c.as_slice()), bits(plain.as_slice()), "{}: c", m.name);
+            coupling::rnea_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qdd.as_slice());
+            coupling::reduce_vector(&m, &d.tau, &mut plain);
+            assert_eq!(bits(ind.tau.as_slice()), bits(plain.as_slice()), "{}: tau", m.name);
+            coupling::dynamics_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qdd.as_slice());
+            coupling::reduce_matrix(&m, &d.H, &mut plain_H);
+            assert_eq!(bits(ind.H.as_slice()), bits(plain_H.as_slice()), "{}: fused H", m.name);
+            coupling::reduce_vector(&m, &d.c, &mut plain);
+            assert_eq!(bits(ind.c.as_slice()), bits(plain.as_slice()), "{}: fused c", m.name);
+            coupling::reduce_vector(&m, &d.g, &mut plain);
+            assert_eq!(bits(ind.g.as_slice()), bits(plain.as_slice()), "{}: fused g", m.name);
+        }
+    }
+    // Justin's torso joints 2 and 3; j2, k1 and k2 of the test tree; none on ets7.
+    assert_eq!(coupled_columns, 5, "the coupled columns (the sums) were exercised");
+}
+
 #[test]
 fn nonlinear_effects_are_rnea_with_zero_acceleration_bitwise() {
     for name in ["justin", "ets7", "planar2"] {

@@ -4,7 +4,7 @@
 use nalgebra::Vector6;
 
 use crate::data::{check, Data};
-use crate::kinematics::{s_dot, update_joint_transforms};
+use crate::kinematics::{s_dot, s_dot_inertia_motion, update_joint_transforms};
 use crate::model::Model;
 
 /// g(q) into `data.g` (full coordinates). A Newton–Euler pass with zero
@@ -47,6 +47,6 @@ pub(crate) fn gravity_from_composite(model: &Model, data: &mut Data) {
             None => a0,
         };
         data.a[i] = data.X_up[i].apply_motion(&ap);
-        data.g[i] = s_dot(body, &data.IC[i].mul_motion(&data.a[i]));
+        data.g[i] = s_dot_inertia_motion(body, &data.IC[i], &data.a[i]);
     }
 }

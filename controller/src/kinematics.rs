@@ -6,7 +6,7 @@ use nalgebra::{Matrix3, Unit, Vector3, Vector6};
 
 use crate::data::{check, Data};
 use crate::model::{Body, JointType, Model};
-use crate::spatial::Transform;
+use crate::spatial::{SpatialInertia, Transform};
 
 impl Body {
     /// Motion subspace `S` (body frame).
@@ -20,7 +20,7 @@ impl Body {
     }
 
     /// Joint transform `X_J(q)`: from the joint frame at q = 0 to the body frame.
-    #[inline]
+    #[inline(always)]
     pub fn X_J(&self, q: f64) -> Transform {
         match self.joint_type {
             JointType::Revolute => Transform::rotation(&Unit::new_unchecked(self.axis), q),
@@ -37,6 +37,18 @@ pub(crate) fn s_dot(body: &Body, f: &Vector6<f64>) -> f64 {
         JointType::Revolute => a.x * f[0] + a.y * f[1] + a.z * f[2],
         JointType::Prismatic => a.x * f[3] + a.y * f[4] + a.z * f[5],
     }
+}
+
+/// `S_iᵀ (I m)`, computing only the half of `I m` that `S_iᵀ` reads (the
+/// same operations as `s_dot(body, &I.mul_motion(m))`, so the same bits).
+#[inline]
+pub(crate) fn s_dot_inertia_motion(body: &Body, I: &SpatialInertia, m: &Vector6<f64>) -> f64 {
+    let a = body.axis;
+    let f = match body.joint_type {
+        JointType::Revolute => I.mul_motion_angular(m),
+        JointType::Prismatic => I.mul_motion_linear(m),
+    };
+    a.x * f.x + a.y * f.y + a.z * f.z
 }
 
 /// `S_i · qd`.

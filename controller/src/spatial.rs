@@ -8,7 +8,7 @@
 //! Everything here is fixed-size and allocation-free.
 #![allow(non_snake_case)]
 
-use nalgebra::{Matrix3, Matrix6, Rotation3, Unit, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, Unit, Vector3, Vector6};
 
 /// `a × b`, scalar (nalgebra's generic componentwise ops cost more in hot loops).
 #[inline(always)]
@@ -126,9 +126,33 @@ impl Transform {
     }
 
     /// Frame B rotated by `angle` about the unit `axis` (in A coordinates) relative to A.
+    ///
+    /// Rodrigues' formula with the operations of nalgebra's
+    /// `Rotation3::from_axis_angle` (bitwise the same; tested), written out
+    /// so that it always inlines into the joint-transform loop (the library
+    /// call sometimes stays a call there, a quarter of that loop's time).
+    #[inline(always)]
     pub fn rotation(axis: &Unit<Vector3<f64>>, angle: f64) -> Self {
-        let R = Rotation3::from_axis_angle(axis, angle);
-        Self { E: R.matrix().transpose(), r: Vector3::zeros() }
+        if angle == 0.0 {
+            return Self::identity();
+        }
+        let (ux, uy, uz) = (axis.x, axis.y, axis.z);
+        let (sqx, sqy, sqz) = (ux * ux, uy * uy, uz * uz);
+        let (sin, cos) = angle.sin_cos();
+        let one_m_cos = 1.0 - cos;
+        // E = Rᵀ, R as nalgebra builds it (row-major arguments of Matrix3::new).
+        let R = Matrix3::new(
+            sqx + (1.0 - sqx) * cos,
+            ux * uy * one_m_cos - uz * sin,
+            ux * uz * one_m_cos + uy * sin,
+            ux * uy * one_m_cos + uz * sin,
+            sqy + (1.0 - sqy) * cos,
+            uy * uz * one_m_cos - ux * sin,
+            ux * uz * one_m_cos - uy * sin,
+            uy * uz * one_m_cos + ux * sin,
+            sqz + (1.0 - sqz) * cos,
+        );
+        Self { E: R.transpose(), r: Vector3::zeros() }
     }
 
     /// Frame B translated by `r` (in A coordinates) relative to A.
@@ -234,13 +258,21 @@ impl SpatialInertia {
     /// `I m`: the momentum of a body moving with spatial velocity `m`.
     #[inline]
     pub fn mul_motion(&self, m: &Vector6<f64>) -> Vector6<f64> {
-        let w = ang(m);
-        let v = lin(m);
+        join(self.mul_motion_angular(m), self.mul_motion_linear(m))
+    }
+
+    /// The angular half of [`Self::mul_motion`], `I ω + h × v` (the same operations).
+    #[inline(always)]
+    pub fn mul_motion_angular(&self, m: &Vector6<f64>) -> Vector3<f64> {
+        add3(mul3v(&self.I, &ang(m)), cross3(&self.h, &lin(m)))
+    }
+
+    /// The linear half of [`Self::mul_motion`], `m v − h × ω` (the same operations).
+    #[inline(always)]
+    pub fn mul_motion_linear(&self, m: &Vector6<f64>) -> Vector3<f64> {
+        let (w, v) = (ang(m), lin(m));
         let hw = cross3(&self.h, &w);
-        join(
-            add3(mul3v(&self.I, &w), cross3(&self.h, &v)),
-            Vector3::new(self.m * v.x - hw.x, self.m * v.y - hw.y, self.m * v.z - hw.z),
-        )
+        Vector3::new(self.m * v.x - hw.x, self.m * v.y - hw.y, self.m * v.z - hw.z)
     }
 
     /// `Xᵀ I X`: this inertia, given in B coordinates, expressed in A
@@ -291,6 +323,7 @@ impl std::ops::AddAssign for SpatialInertia {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Rotation3;
 
     fn sample_transform() -> Transform {
         let axis = Unit::new_normalize(Vector3::new(0.3, -0.5, 0.8));
@@ -322,6 +355,21 @@ mod tests {
         let m = Vector6::new(0.1, 0.2, -0.3, 0.5, -0.4, 0.9);
         assert!((I.mul_motion(&m) - I.to_matrix() * m).norm() < 1e-14);
         assert!((I.inertia_about_com() - Ic).norm() < 1e-14);
+    }
+
+    #[test]
+    fn rotation_is_bitwise_nalgebras_axis_angle() {
+        let axes =
+            [Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(0.3, -0.5, 0.8), Vector3::new(-1.0, 2.0, 0.5)];
+        for a in axes {
+            let axis = Unit::new_normalize(a);
+            for angle in [0.0, -0.0, 1e-9, 0.3, -1.2, 3.0, 100.0] {
+                let ours = Transform::rotation(&axis, angle).E;
+                let theirs = Rotation3::from_axis_angle(&axis, angle).matrix().transpose();
+                let bits = |m: &Matrix3<f64>| m.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&ours), bits(&theirs), "axis {a:?}, angle {angle}");
+            }
+        }
     }
 
     #[test]

@@ -68,20 +68,35 @@ pub fn mul_tr_sym(a: &[f64], b: &[f64], c: &mut [f64], n: usize) {
     }
 }
 
-/// `C = α A Aᵀ` (A is n × n), as column axpys over the lower triangle.
+/// `C = α A Aᵀ` (A is n × n) over the lower triangle, two columns of C at a
+/// time (each load of A serves both), mirrored for exact symmetry.
 pub fn mul_aat(alpha: f64, a: &[f64], c: &mut [f64], n: usize) {
-    // column j of A Aᵀ = Σ_k A[:, k] A[j, k]
-    for j in 0..n {
-        let cj = col_mut(c, n, j);
-        cj.fill(0.0);
+    // column j of A Aᵀ = Σ_k A[:, k] A[j, k]; rows j.. of it
+    let mut j = 0;
+    while j + 1 < n {
+        let (left, right) = c.split_at_mut((j + 1) * n);
+        let (c0, c1) = (&mut left[j * n + j..], &mut right[j + 1..n]);
+        c0.fill(0.0);
+        c1.fill(0.0);
         for k in 0..n {
-            let ajk = a[j + k * n];
-            if ajk != 0.0 {
-                axpy(alpha * ajk, col(a, n, k), cj);
+            let ak = col(a, n, k);
+            let (s0, s1) = (alpha * ak[j], alpha * ak[j + 1]);
+            c0[0] += s0 * ak[j];
+            for ((x0, x1), &x) in c0[1..].iter_mut().zip(c1.iter_mut()).zip(&ak[j + 1..]) {
+                *x0 += s0 * x;
+                *x1 += s1 * x;
             }
         }
+        j += 2;
     }
-    // exact symmetry: mirror the lower triangle
+    if j < n {
+        let cj = &mut col_mut(c, n, j)[j..];
+        cj.fill(0.0);
+        for k in 0..n {
+            let ak = col(a, n, k);
+            axpy(alpha * ak[j], &ak[j..], cj);
+        }
+    }
     for j in 0..n {
         for i in (j + 1)..n {
             c[j + i * n] = c[i + j * n];

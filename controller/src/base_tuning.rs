@@ -19,6 +19,7 @@
 use crate::coupling::{crba_independent, gravity_independent};
 use crate::data::Data;
 use crate::error::{FieldError, ModelError};
+use crate::independent_data::IndependentData;
 use crate::model::{BaseModes, Model};
 
 /// Set the stiffness and damping of every sprung base coordinate.
@@ -35,9 +36,9 @@ pub(crate) fn apply(model: &mut Model, modes: &BaseModes) -> Result<(), ModelErr
     for (k, b) in model.base.iter().enumerate() {
         q[k] = b.rest;
     }
-    let mut data = Data::new(model);
-    crba_independent(model, &mut data, q.as_slice());
-    let H = data.H_ind.clone();
+    let (mut data, mut ind) = (Data::new(model), IndependentData::new(model));
+    crba_independent(model, &mut data, &mut ind, q.as_slice());
+    let H = ind.H.clone();
     let omega = 2.0 * std::f64::consts::PI * modes.frequency_hz;
     let h = 1e-6;
     let mut tuned = Vec::new();
@@ -49,8 +50,8 @@ pub(crate) fn apply(model: &mut Model, modes: &BaseModes) -> Result<(), ModelErr
         let mut g_at = |dq: f64| {
             let mut qq = q.clone();
             qq[k] += dq;
-            gravity_independent(model, &mut data, qq.as_slice());
-            data.g_ind[k]
+            gravity_independent(model, &mut data, &mut ind, qq.as_slice());
+            ind.g[k]
         };
         let dg = (g_at(h) - g_at(-h)) / (2.0 * h);
         let H_kk = H[(k, k)];

@@ -8,6 +8,7 @@
 
 use crate::coupling::gravity_independent;
 use crate::data::Data;
+use crate::independent_data::IndependentData;
 use crate::model::Model;
 
 /// Why a configuration has no static base equilibrium.
@@ -32,18 +33,18 @@ pub fn base_equilibrium(model: &Model, q0: &[f64]) -> Result<Vec<f64>, Equilibri
         return Err(EquilibriumError::Shape { model: model.name.clone(), found: q0.len(), expected: model.nq() });
     }
     let mut q = q0.to_vec();
-    let mut data = Data::new(model);
+    let (mut data, mut ind) = (Data::new(model), IndependentData::new(model));
     for _ in 0..100 {
-        gravity_independent(model, &mut data, &q);
+        gravity_independent(model, &mut data, &mut ind, &q);
         let mut change = 0.0f64;
         for (k, b) in model.base.iter().enumerate() {
             if b.stiffness == 0.0 {
-                if data.g_ind[k].abs() > 1e-9 {
-                    return Err(EquilibriumError::Unsprung { joint: b.joint.clone(), load: data.g_ind[k] });
+                if ind.g[k].abs() > 1e-9 {
+                    return Err(EquilibriumError::Unsprung { joint: b.joint.clone(), load: ind.g[k] });
                 }
                 continue;
             }
-            let next = b.rest - data.g_ind[k] / b.stiffness;
+            let next = b.rest - ind.g[k] / b.stiffness;
             change = change.max((next - q[k]).abs());
             q[k] = next;
         }

@@ -9,7 +9,8 @@
 //! Algorithms, one per file: [`kinematics`] (forward kinematics, centre of
 //! mass), [`crba`] (H), [`rnea`] (inverse dynamics), [`gravity`] (g),
 //! [`velocity_term`] (c = C(q, q̇) q̇_ref with Ḣ − 2C skew),
-//! [`forward_dynamics`], and [`coupling`] for independent coordinates.
+//! [`forward_dynamics`], and [`coupling`] for independent coordinates (with
+//! their own workspace, [`IndependentData`]).
 //!
 //! Model loading ([`Model::load`], `models/README.md`), one step per file:
 //! [`urdf_source`] (the XML pass: positions, located attribute errors,
@@ -36,6 +37,7 @@ pub mod equilibrium;
 pub mod error;
 pub mod forward_dynamics;
 pub mod gravity;
+pub mod independent_data;
 pub mod inertia_check;
 pub mod kinematics;
 pub mod lock;
@@ -53,5 +55,6 @@ pub mod virtual_base;
 
 pub use data::Data;
 pub use error::{ModelError, ModelErrors};
+pub use independent_data::IndependentData;
 pub use model::{Model, ModelOverrides};
 pub use partition::{Partition, Set};

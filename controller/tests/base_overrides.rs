@@ -8,7 +8,7 @@ use common::*;
 use nalgebra::DVector;
 use rns_controller::coupling::crba_independent;
 use rns_controller::model::BaseModes;
-use rns_controller::{kinematics, Data, Model, ModelOverrides};
+use rns_controller::{kinematics, Data, IndependentData, Model, ModelOverrides};
 
 fn justin_with(ov: &ModelOverrides) -> Model {
     Model::load_with(model_path("justin"), ov).unwrap_or_else(|e| panic!("{e}"))
@@ -53,9 +53,9 @@ fn base_pivot_moves_the_axes_not_the_robot() {
     // measured 1e-16 kg and 1e-15 kg·m
     assert!((mass - mass1).abs() < 1e-12 && (dz - m_filler * h).abs() < 1e-12, "the mass distribution moved");
     let H = |m: &Model| {
-        let mut d = Data::new(m);
-        crba_independent(m, &mut d, q.as_slice());
-        d.H_ind.clone()
+        let (mut d, mut ind) = (Data::new(m), IndependentData::new(m));
+        crba_independent(m, &mut d, &mut ind, q.as_slice());
+        ind.H.clone()
     };
     let (H0, H1) = (H(&m0), H(&m1));
     // The filler stays at the pivot: its parallel-axis term does not change.

@@ -3,7 +3,7 @@
 mod common;
 
 use rns_controller::equilibrium::{base_equilibrium, EquilibriumError};
-use rns_controller::{coupling, Data, Model, ModelOverrides};
+use rns_controller::{coupling, Data, IndependentData, Model, ModelOverrides};
 
 fn model(name: &str, ov: &ModelOverrides) -> Model {
     Model::load_with(common::model_path(name), ov).unwrap()
@@ -15,11 +15,12 @@ fn springs_balance_gravity_at_the_equilibrium() {
     let q0 = m.pose("arms_extended").unwrap().clone();
     let q = base_equilibrium(&m, q0.as_slice()).unwrap();
     let mut d = Data::new(&m);
-    coupling::gravity_independent(&m, &mut d, &q);
+    let mut ind = IndependentData::new(&m);
+    coupling::gravity_independent(&m, &mut d, &mut ind, &q);
     for (k, b) in m.base.iter().enumerate() {
         let spring = -b.stiffness * (q[k] - b.rest);
         // The spring torque holds the gravity load: residual measured ~1e-12 Nm on ~40 Nm.
-        assert!((spring - d.g_ind[k]).abs() < 1e-8, "{}: spring {spring} vs gravity {}", b.joint, d.g_ind[k]);
+        assert!((spring - ind.g[k]).abs() < 1e-8, "{}: spring {spring} vs gravity {}", b.joint, ind.g[k]);
     }
     assert!(q[1].abs() > 1e-5, "the pitch spring should deflect under the forward CoM, got {}", q[1]);
 }

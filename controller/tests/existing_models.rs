@@ -6,7 +6,7 @@
 //! change (commit d145cff). `RNS_WRITE_GOLDEN=1` rewrites it.
 
 use rand::Rng;
-use rns_controller::{coupling, crba, gravity, velocity_term, Data, Model};
+use rns_controller::{coupling, crba, gravity, velocity_term, Data, IndependentData, Model};
 use std::fmt::Write;
 
 fn dump(name: &str, out: &mut String) {
@@ -49,6 +49,7 @@ fn dump(name: &str, out: &mut String) {
     }
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(7);
     let mut d = Data::new(&m);
+    let mut ind = IndependentData::new(&m);
     let mut states: Vec<Vec<f64>> = vec![vec![0.0; m.nq()]];
     states.extend(m.poses.values().map(|q| q.as_slice().to_vec()));
     for _ in 0..3 {
@@ -56,17 +57,17 @@ fn dump(name: &str, out: &mut String) {
     }
     for q in &states {
         let qd: Vec<f64> = (0..m.nq()).map(|_| rng.random_range(-1.0..1.0)).collect();
-        coupling::crba_independent(&m, &mut d, q);
-        coupling::gravity_independent(&m, &mut d, q);
-        coupling::velocity_term_independent(&m, &mut d, q, &qd, &qd);
+        coupling::crba_independent(&m, &mut d, &mut ind, q);
+        coupling::gravity_independent(&m, &mut d, &mut ind, q);
+        coupling::velocity_term_independent(&m, &mut d, &mut ind, q, &qd, &qd);
         let _ = writeln!(
             out,
             "q {q:?}\nH_ind {:?}\nc_ind {:?}\ng_ind {:?}",
-            d.H_ind.as_slice(),
-            d.c_ind.as_slice(),
-            d.g_ind.as_slice()
+            ind.H.as_slice(),
+            ind.c.as_slice(),
+            ind.g.as_slice()
         );
-        let qf = d.q_full.clone();
+        let qf = ind.q_full.clone();
         let qdf = &m.S * nalgebra::DVector::from_column_slice(&qd);
         crba::crba(&m, &mut d, qf.as_slice());
         gravity::gravity(&m, &mut d, qf.as_slice());

@@ -350,14 +350,26 @@ pub enum Sweep {
         /// Uniform ranges per key.
         ranges: BTreeMap<String, [f64; 2]>,
     },
-    /// Named cases, each a set of overrides: `cases = [{ name = "delay-2", set = { "faults.sensor_delay" = 2 } }]`.
+    /// Explicit cases, in order: each a table of key = value, named from its
+    /// keys' leaves (e.g. one factor at a time), or `{ name, set }`.
     Cases { cases: Vec<SweepCase> },
 }
 
-/// One named case of a `kind = "cases"` sweep.
+/// One case of a `kind = "cases"` sweep.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(untagged)]
+pub enum SweepCase {
+    /// Named: `{ name = "delay-1", set = { "faults.sensor_delay" = 1 } }`.
+    Named(NamedCase),
+    /// `--set` paths and values, the case named from their leaves:
+    /// `{ "controller.velocity_term" = false }` is `velocity_term=false`.
+    Sets(#[schemars(with = "BTreeMap<String, serde_json::Value>")] BTreeMap<String, toml::Value>),
+}
+
+/// A case of a `kind = "cases"` sweep with a name of its own.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
-pub struct SweepCase {
+pub struct NamedCase {
     /// The case's name after `@` (`[a-z0-9_-]+`).
     pub name: String,
     /// `--set` paths and values of this case (empty: the spec as written).

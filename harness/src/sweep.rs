@@ -1,14 +1,18 @@
 //! `[sweep]`: one spec → named cases, each a list of `--set` overrides.
+//! Cases: explicit tables of key = value, in order, named from their keys'
+//! leaves, or `{ name, set }` cases named by `name`.
 //! Grid: the cartesian product of the values, keys in sorted order, the last
 //! key varying fastest. Random: `count` draws, uniform in each range, from a
 //! ChaCha8 stream seeded by `seed` (the mapping from the stream to values is
 //! written out here so that it does not depend on `rand`'s distributions).
 
+use std::collections::BTreeMap;
+
 use rand::{RngCore, SeedableRng};
 use toml::Value;
 
 use crate::overrides::{value_str, Set};
-use crate::spec::Sweep;
+use crate::spec::{Sweep, SweepCase};
 
 /// One case of a sweep.
 #[derive(Clone, Debug, PartialEq)]
@@ -18,8 +22,10 @@ pub struct Case {
     pub sets: Vec<Set>,
 }
 
-/// The last path component of a key, without indices (`controller.kp_scale.left_arm` → `left_arm`).
+/// The last path component of a key, without indices (`controller.kp_scale.left_arm` → `left_arm`;
+/// of several paths `a.x|b.x`, the first's).
 fn leaf(key: &str) -> &str {
+    let key = key.split('|').next().unwrap_or(key);
     let last = key.rsplit('.').next().unwrap_or(key);
     last.split('[').next().unwrap_or(last)
 }
@@ -42,15 +48,20 @@ pub fn count(sweep: &Sweep) -> Option<usize> {
     }
 }
 
+/// `key=value,...` from each set's leaf name.
+fn suffix(sets: &[Set]) -> String {
+    sets.iter()
+        .map(|s| format!("{}={}", leaf(&s.path), value_str(&s.value).replace([' ', '"'], "")))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+fn to_sets(table: &BTreeMap<String, Value>) -> Vec<Set> {
+    table.iter().map(|(k, v)| Set { path: k.clone(), value: v.clone() }).collect()
+}
+
 pub fn expand(sweep: &Sweep) -> Vec<Case> {
     match sweep {
-        Sweep::Cases { cases } => cases
-            .iter()
-            .map(|c| Case {
-                suffix: c.name.clone(),
-                sets: c.set.iter().map(|(k, v)| Set { path: k.clone(), value: v.clone() }).collect(),
-            })
-            .collect(),
         Sweep::Grid { values } => {
             let keys: Vec<(&String, &Vec<Value>)> = values.iter().collect();
             let total: usize = keys.iter().map(|(_, v)| v.len()).product();
@@ -69,15 +80,20 @@ pub fn expand(sweep: &Sweep) -> Vec<Case> {
                     .zip(&picks)
                     .map(|((k, vals), &i)| Set { path: (*k).clone(), value: vals[i].clone() })
                     .collect();
-                let suffix = sets
-                    .iter()
-                    .map(|s| format!("{}={}", leaf(&s.path), value_str(&s.value).replace([' ', '"'], "")))
-                    .collect::<Vec<_>>()
-                    .join(",");
-                cases.push(Case { suffix, sets });
+                cases.push(Case { suffix: suffix(&sets), sets });
             }
             cases
         }
+        Sweep::Cases { cases } => cases
+            .iter()
+            .map(|c| match c {
+                SweepCase::Named(n) => Case { suffix: n.name.clone(), sets: to_sets(&n.set) },
+                SweepCase::Sets(t) => {
+                    let sets = to_sets(t);
+                    Case { suffix: suffix(&sets), sets }
+                }
+            })
+            .collect(),
         Sweep::Random { seed, count, ranges } => {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(*seed);
             let width = count.saturating_sub(1).to_string().len().max(2);

@@ -225,15 +225,20 @@ fn check_sweep(src: &Source, sweep: &crate::spec::Sweep) -> Vec<SpecError> {
         }
         crate::spec::Sweep::Cases { cases } => {
             let mut seen = BTreeSet::new();
-            for (i, c) in cases.iter().enumerate() {
-                let path = format!("sweep.cases[{i}].name");
-                if !is_valid_name(&c.name) {
-                    errors.push(
-                        src.error(&path, format!("invalid case name `{}`", c.name))
-                            .expected("lowercase letters, digits, `-` and `_` (it names the golden file)"),
-                    );
-                } else if !seen.insert(c.name.as_str()) {
-                    errors.push(src.error(&path, format!("case `{}` is named twice", c.name)));
+            for (i, (c, expanded)) in cases.iter().zip(crate::sweep::expand(sweep)).enumerate() {
+                let path = format!("sweep.cases[{i}]");
+                if let crate::spec::SweepCase::Named(n) = c {
+                    if !is_valid_name(&n.name) {
+                        errors.push(
+                            src.error(&format!("{path}.name"), format!("invalid case name `{}`", n.name))
+                                .expected("lowercase letters, digits, `-` and `_` (it names the golden file)"),
+                        );
+                        continue;
+                    }
+                }
+                if !seen.insert(expanded.suffix.clone()) {
+                    let at = if matches!(c, crate::spec::SweepCase::Named(_)) { format!("{path}.name") } else { path };
+                    errors.push(src.error(&at, format!("case `{}` is named twice", expanded.suffix)));
                 }
             }
         }

@@ -10,6 +10,7 @@ mod dynamics;
 mod fuzz;
 mod git;
 mod progress;
+mod report;
 mod scenarios;
 mod verify;
 
@@ -40,6 +41,8 @@ enum Command {
     Fuzz(fuzz::Args),
     /// Everything CI runs, in order: format, clippy, the tests, model checks, fuzz, verify.
     Ci(ci::Args),
+    /// Regenerate docs/paper-reproduction.md from the last verify's results (`--check`: only compare).
+    Report(report::Args),
 }
 
 fn main() -> ExitCode {
@@ -54,6 +57,7 @@ fn main() -> ExitCode {
         Command::Dynamics(args) => dynamics::run(args),
         Command::Fuzz(args) => fuzz::run(args),
         Command::Ci(args) => ci::run(args),
+        Command::Report(args) => report::run(args),
     }
 }
 

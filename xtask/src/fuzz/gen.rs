@@ -26,7 +26,7 @@ pub enum Input {
     /// A spec text (named `file`, for robot names and relative paths) and `--set` strings.
     Spec { file: PathBuf, text: String, sets: Vec<String> },
     /// A robot variant and its URDF, with model overrides.
-    Model { urdf_path: PathBuf, urdf: String, variant_path: PathBuf, variant: String, overrides: ModelOverrides },
+    Model { urdf_path: PathBuf, urdf: String, variant_path: PathBuf, variant: String, overrides: Box<ModelOverrides> },
     /// A `--set` argument alone.
     Set(String),
 }
@@ -716,7 +716,13 @@ pub fn generate(c: &Corpus, seed: u64, index: u64) -> Input {
             } else {
                 urdf = mutate_text(&mut u, &urdf, &c.words);
             }
-            Input::Model { urdf_path: m.urdf_path, urdf, variant_path: m.variant_path, variant, overrides: m.overrides }
+            Input::Model {
+                urdf_path: m.urdf_path,
+                urdf,
+                variant_path: m.variant_path,
+                variant,
+                overrides: Box::new(m.overrides),
+            }
         }
         _ => Input::Set(gen_set(&mut u, c)),
     }

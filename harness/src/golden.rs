@@ -130,14 +130,14 @@ pub fn check(dir: &Path, name: &str, content: &str) -> Status {
 /// Write `dir/<name>.snap` in insta's format (and drop a pending `.snap.new`).
 pub fn bless(dir: &Path, name: &str, content: &str) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    std::fs::write(snap_path(dir, name), snap_text(content))?;
+    crate::atomic::write(&snap_path(dir, name), snap_text(content))?;
     remove_pending(dir, name)
 }
 
 /// Write `dir/<name>.snap.new` for `cargo insta review`.
 pub fn write_pending(dir: &Path, name: &str, content: &str) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    std::fs::write(pending_path(dir, name), snap_text(content))
+    crate::atomic::write(&pending_path(dir, name), snap_text(content))
 }
 
 /// Drop a stale `dir/<name>.snap.new` (the golden matches again).

@@ -7,6 +7,7 @@
 //! [`report`], [`record`], [`plot`] (matrix, results.json, junit.xml, MCAP, SVG).
 //! [`pipeline`] strings them together for the command line.
 
+pub mod atomic;
 pub mod claims;
 pub mod criteria;
 pub mod diagnostic;

@@ -247,7 +247,7 @@ pub struct Written {
     pub svg: Option<PathBuf>,
 }
 
-/// Write `<out>/<scenario>.mcap`, `<out>/<scenario>.svg`; returns the paths (errors are reported as strings).
+/// Write `<out>/<scenario>.mcap`, `<out>/<scenario>.svg` (each atomically); returns the paths (errors are reported as strings).
 pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str) -> (Written, Vec<String>) {
     let mut errs = Vec::new();
     let traces: Vec<(&str, &crate::trace::Trace)> =
@@ -257,26 +257,28 @@ pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str) -> (Written, V
         return (w, errs);
     }
     let mcap_path = out.join(format!("{}.mcap", o.scenario.name));
-    match std::fs::File::create(&mcap_path) {
-        Ok(f) => match crate::record::write(std::io::BufWriter::new(f), &o.scenario, &traces, rev) {
-            Ok(()) => w.mcap = Some(mcap_path),
-            Err(e) => errs.push(format!("{}: {e}", mcap_path.display())),
-        },
+    let mcap = crate::atomic::write_with(&mcap_path, |f| {
+        crate::record::write(f, &o.scenario, &traces, rev).map_err(std::io::Error::other)
+    });
+    match mcap {
+        Ok(()) => w.mcap = Some(mcap_path),
         Err(e) => errs.push(format!("{}: {e}", mcap_path.display())),
     }
     let svg_path = out.join(format!("{}.svg", o.scenario.name));
-    match crate::plot::svg(&o.scenario, &traces).and_then(|s| std::fs::write(&svg_path, s).map_err(|e| e.to_string())) {
+    match crate::plot::svg(&o.scenario, &traces)
+        .and_then(|s| crate::atomic::write(&svg_path, s).map_err(|e| e.to_string()))
+    {
         Ok(()) => w.svg = Some(svg_path),
         Err(e) => errs.push(format!("{}: {e}", svg_path.display())),
     }
     (w, errs)
 }
 
-/// Write matrix.md, results.json and junit.xml; returns the matrix.
+/// Write matrix.md, results.json and junit.xml (each atomically); returns the matrix.
 pub fn write_reports(results: &Results, out: &Path) -> Result<String, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let md = crate::report::matrix_md(results) + &crate::report::claims_md(results);
-    let w = |name: &str, text: &str| std::fs::write(out.join(name), text).map_err(|e| format!("{name}: {e}"));
+    let w = |name: &str, text: &str| crate::atomic::write(&out.join(name), text).map_err(|e| format!("{name}: {e}"));
     w("matrix.md", &md)?;
     w("results.json", &(serde_json::to_string_pretty(results).map_err(|e| e.to_string())? + "\n"))?;
     w("junit.xml", &crate::report::junit_xml(results))?;

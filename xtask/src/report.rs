@@ -75,7 +75,7 @@ pub fn run(a: Args) -> ExitCode {
             }
         };
     }
-    if let Err(e) = std::fs::write(&doc_path, &text) {
+    if let Err(e) = rns_harness::atomic::write(&doc_path, &text) {
         eprintln!("error: {}: {e}", doc_path.display());
         return ExitCode::from(2);
     }

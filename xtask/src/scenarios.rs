@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use rns_harness::atomic::OutLock;
 use rns_harness::golden::{self, Status};
 use rns_harness::overrides::Set;
 use rns_harness::pipeline::{self, Outcome};
@@ -233,10 +234,16 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
         eprintln!("error: CI is set: goldens are never written in CI (run `cargo xtask bless` locally)");
         return ExitCode::from(2);
     }
+    let out = out_dir(&c.out);
+    let _lock = match OutLock::acquire(&out) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
     println!("running {} scenario(s) × modes ...", selected.len());
     let outcomes = run_with_progress(selected, c, Some(&golden_dir));
-    let out = out_dir(&c.out);
-    let _ = std::fs::create_dir_all(&out);
     let rev = crate::git::revision(&root);
     let mut reports = Vec::new();
     for o in &outcomes {
@@ -352,9 +359,15 @@ pub fn run(a: RunArgs) -> ExitCode {
         quiet: false,
         limits: a.limits.clone(),
     };
-    let outcomes = run_with_progress(scenarios, &common, Some(&root.join("golden")));
     let out = out_dir(&a.out);
-    let _ = std::fs::create_dir_all(&out);
+    let _lock = match OutLock::acquire(&out) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let outcomes = run_with_progress(scenarios, &common, Some(&root.join("golden")));
     let rev = crate::git::revision(&root);
     let mut reports = Vec::new();
     for o in &outcomes {
@@ -476,7 +489,7 @@ pub fn schema(a: SchemaArgs) -> ExitCode {
             stale |= !current;
             continue;
         }
-        match std::fs::write(&path, text) {
+        match rns_harness::atomic::write(&path, text) {
             Ok(()) => println!("wrote {}", path.display()),
             Err(e) => {
                 eprintln!("error: {}: {e}", path.display());
@@ -523,6 +536,13 @@ pub fn merge(a: MergeArgs) -> ExitCode {
         println!("{}", c.line());
     }
     let out = out_dir(&a.out);
+    let _lock = match OutLock::acquire(&out) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
     match pipeline::write_reports(&merged, &out) {
         Ok(md) => println!("{md}\nmerged {} scenario(s) into {}", merged.scenarios.len(), out.display()),
         Err(e) => {

@@ -107,20 +107,28 @@ pub enum CableSource {
     /// The variant's `cable = { stiffness, damping }`.
     Variant,
     /// Chosen by the loader (`cable.rs`) from the effective inertia the cable
-    /// sees at the zero configuration, kg·m² (or kg), for natural frequency
-    /// `omega` (rad/s) and damping ratio `zeta`.
-    FromInertia { inertia: f64, omega: f64, zeta: f64 },
+    /// sees at the zero configuration, kg·m² (or kg), and the worst gravity
+    /// load it carries, Nm (or N), for natural frequency `omega` (rad/s) and
+    /// damping ratio `zeta`.
+    FromInertia { inertia: f64, load: f64, omega: f64, zeta: f64 },
 }
 
 impl std::fmt::Display for CableSource {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             CableSource::Variant => write!(f, "from the variant"),
-            CableSource::FromInertia { inertia, omega, zeta } => write!(
-                f,
-                "chosen from the inertia {inertia:.4e} it sees: {:.1} Hz, zeta {zeta}",
-                omega / (2.0 * std::f64::consts::PI)
-            ),
+            CableSource::FromInertia { inertia, load, omega, zeta } => {
+                let hz = omega / (2.0 * std::f64::consts::PI);
+                if *load / crate::cable::CABLE_SAG > inertia * crate::cable::CABLE_OMEGA.powi(2) {
+                    write!(
+                        f,
+                        "chosen from the inertia {inertia:.4e} it sees and the gravity load {load:.3e} it carries (sag ≤ {}): {hz:.1} Hz, zeta {zeta}",
+                        crate::cable::CABLE_SAG
+                    )
+                } else {
+                    write!(f, "chosen from the inertia {inertia:.4e} it sees: {hz:.1} Hz, zeta {zeta}")
+                }
+            }
         }
     }
 }
@@ -553,7 +561,7 @@ fn couplings(names: &Names<'_>, decls: &[CouplingDecl], errors: &mut Vec<ModelEr
         let cable_source = if d.cable.is_some() {
             CableSource::Variant
         } else {
-            CableSource::FromInertia { inertia: 0.0, omega: 0.0, zeta: 0.0 }
+            CableSource::FromInertia { inertia: 0.0, load: 0.0, omega: 0.0, zeta: 0.0 }
         };
         out.push(Coupling { joint: j, sources, offset: d.offset, cable: d.cable, origin: d.origin, cable_source });
     }
@@ -695,11 +703,12 @@ fn choose_cables(model: &mut Model, decls: &[CouplingDecl]) -> Result<(), ModelE
             message: format!("cannot choose a cable: {message}"),
         }
     })?;
-    for (&k, &m) in todo.iter().zip(&m_e) {
+    let loads = crate::cable::gravity_loads(model, &todo);
+    for ((&k, &m), &load) in todo.iter().zip(&m_e).zip(&loads) {
         let c = &mut model.couplings[k];
-        c.cable = Some(crate::cable::cable_for(m));
-        c.cable_source =
-            CableSource::FromInertia { inertia: m, omega: crate::cable::CABLE_OMEGA, zeta: crate::cable::CABLE_ZETA };
+        let (cable, omega) = crate::cable::cable_for(m, load);
+        c.cable = Some(cable);
+        c.cable_source = CableSource::FromInertia { inertia: m, load, omega, zeta: crate::cable::CABLE_ZETA };
     }
     Ok(())
 }

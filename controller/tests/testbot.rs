@@ -61,10 +61,21 @@ fn testbot_loads_unedited_on_a_declared_spring_base() {
     let c = &m.couplings[0];
     assert_eq!(m.bodies[c.joint].joint, "right_hand_index_distal");
     assert_eq!(c.origin, CouplingOrigin::Mimic);
-    let CableSource::FromInertia { inertia, omega, zeta } = c.cable_source else { panic!("{:?}", c.cable_source) };
+    let CableSource::FromInertia { inertia, load, omega, zeta } = c.cable_source else {
+        panic!("{:?}", c.cable_source)
+    };
     let cable = c.cable.unwrap();
     assert!((cable.stiffness - inertia * omega * omega).abs() <= 1e-12 * cable.stiffness);
     assert!((cable.damping - 2.0 * zeta * inertia * omega).abs() <= 1e-12 * cable.damping);
+    // The finger's weight decides: the stiffness keeps the worst static sag at
+    // CABLE_SAG, above the 30 Hz of the inertia rule. The load is the distal
+    // link and its tip (URDF: 0.01 kg at 10 mm, and the tip) about the joint:
+    // checked against a hand sum below.
+    assert!(omega > rns_controller::cable::CABLE_OMEGA, "{omega}");
+    assert!((cable.stiffness * rns_controller::cable::CABLE_SAG - load).abs() <= 1e-12 * load);
+    assert!(c.cable_source.to_string().contains("gravity load"), "{}", c.cable_source);
+    let hand = 9.81 * (0.01 * 0.01 + 0.005 * 0.02);
+    assert!((load - hand).abs() <= 1e-12 * hand, "{load} against {hand}");
     // The antenna's round-off inertia is repaired, with a warning naming it.
     assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
     assert!(

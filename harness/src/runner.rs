@@ -236,6 +236,8 @@ pub fn standard_metrics(sc: &Scenario) -> Vec<Metric> {
         out.push(metric(&format!("{b}_torque"), Statistic::SettlingTime, "all"));
     }
     out.push(metric("hbc_sigma_min", Statistic::Min, "all"));
+    // Saturations at the effort limits, per mode: 0 unless a limit hid the demand.
+    out.push(metric("saturated", Statistic::Max, "all"));
     for m in sc.criteria.iter().map(|c| &c.metric).chain(&sc.extra_metrics) {
         if !out.contains(m) {
             out.push(m.clone());

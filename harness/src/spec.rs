@@ -219,6 +219,19 @@ impl Unit {
             Unit::Rad => v,
         }
     }
+    /// A value in rad (or m) back in this unit, for messages.
+    pub fn from_rad(self, v: f64) -> f64 {
+        match self {
+            Unit::Deg => v.to_degrees(),
+            Unit::Rad => v,
+        }
+    }
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Unit::Deg => "deg",
+            Unit::Rad => "rad",
+        }
+    }
 }
 
 /// `[initial]`: the configuration at t = 0 (the robot starts at rest).
@@ -277,6 +290,9 @@ pub struct Segment {
     /// Unit of `by` / `to`.
     pub unit: Unit,
     pub profile: Profile,
+    /// Allow a peak speed above the joint's URDF velocity limit (otherwise an error).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_over_limit: bool,
 }
 
 /// Two modes compared by `reduction = 1 − of / against`.

@@ -232,6 +232,11 @@ impl Robot {
     fn nb(&self) -> usize {
         self.nominal.nb()
     }
+    /// The URDF joint of actuated joint `i`.
+    fn body(&self, i: usize) -> &rns_controller::model::Body {
+        let m = &self.nominal;
+        &m.bodies[m.independent[m.nb() + i]]
+    }
     fn group_names(&self) -> Vec<&str> {
         self.nominal.groups.iter().map(|g| g.name.as_str()).collect()
     }
@@ -621,14 +626,63 @@ fn initial_q0(errs: &mut Errors, s: &Spec, robot: &Robot) -> Vec<f64> {
     let unit = s.initial.unit.unwrap_or(crate::spec::Unit::Rad);
     for (j, v) in &s.initial.joints {
         match robot.actuated.iter().position(|a| a == j) {
-            Some(i) => q0[nb + i] = unit.to_rad(*v),
+            Some(i) => {
+                check_rad_slip(errs, &format!("initial.joints.{j}"), *v, unit, robot.body(i));
+                q0[nb + i] = unit.to_rad(*v);
+            }
             None => {
                 let e = robot.unknown_joint(errs.src, &format!("initial.joints.{j}"), j, true);
                 errs.push(e);
             }
         }
     }
+    for i in 0..robot.actuated.len() {
+        let field = if s.initial.joints.contains_key(&robot.actuated[i]) {
+            format!("initial.joints.{}", robot.actuated[i])
+        } else if s.initial.pose.is_some() {
+            "initial.pose".to_string()
+        } else {
+            "initial".to_string()
+        };
+        check_within_limits(errs, &field, "the initial pose puts", q0[nb + i], unit, robot.body(i));
+    }
     q0
+}
+
+/// A revolute value over 2π given in rad is almost surely degrees.
+fn check_rad_slip(errs: &mut Errors, field: &str, v: f64, unit: crate::spec::Unit, body: &rns_controller::model::Body) {
+    let revolute = body.joint_type == rns_controller::model::JointType::Revolute;
+    if unit == crate::spec::Unit::Rad && revolute && v.abs() > std::f64::consts::TAU {
+        let e = errs
+            .src
+            .error(field, format!("{v} rad on `{}` is more than a full turn", body.joint))
+            .expected("|value| ≤ 2π rad")
+            .hint(Some(format!("did you mean deg? (`unit = \"deg\"`: {v}° = {:.4} rad)", v.to_radians())));
+        errs.push(e);
+    }
+}
+
+/// `q` (rad or m) within the joint's URDF position limits; the message in the user's unit.
+fn check_within_limits(
+    errs: &mut Errors,
+    field: &str,
+    what: &str,
+    q: f64,
+    unit: crate::spec::Unit,
+    body: &rns_controller::model::Body,
+) {
+    let (lo, hi) = (body.limit.lower, body.limit.upper);
+    if !(lo.is_finite() && hi.is_finite()) || (lo == 0.0 && hi == 0.0) || (q >= lo - 1e-9 && q <= hi + 1e-9) {
+        return;
+    }
+    let revolute = body.joint_type == rns_controller::model::JointType::Revolute;
+    let u = if revolute { unit.as_str() } else { "m" };
+    let f = |x: f64| if revolute { unit.from_rad(x) } else { x };
+    let e = errs
+        .src
+        .error(field, format!("{what} `{}` at {:.4} {u}, outside its URDF limits", body.joint, f(q)))
+        .expected(format!("{:.4} ≤ {} ≤ {:.4} {u}", f(lo), body.joint, f(hi)));
+    errs.push(e);
 }
 
 /// The driven joints' references from the segments (in start order per joint).
@@ -715,7 +769,51 @@ fn check_segment(
             return None;
         }
     };
+    let body = robot.body(ai);
+    for (field, v) in [("by", seg.by), ("to", seg.to)] {
+        if let Some(v) = v {
+            check_rad_slip(errs, &format!("{path}.{field}"), v, seg.unit, body);
+        }
+    }
+    let target = if seg.to.is_some() { "to" } else { "by" };
+    check_within_limits(errs, &format!("{path}.{target}"), "the segment moves", to, seg.unit, body);
+    check_speed(errs, &path, seg, (to - from).abs(), body);
     Some((di, Piece { t0: seg.start, t1: end, from, to, profile: seg.profile }))
+}
+
+/// The segment's peak speed against the joint's URDF velocity limit (an
+/// error unless `allow_over_limit`): 1.5 Δ/T for a cubic, 1.875 Δ/T for a quintic.
+fn check_speed(
+    errs: &mut Errors,
+    path: &str,
+    seg: &crate::spec::Segment,
+    delta: f64,
+    body: &rns_controller::model::Body,
+) {
+    let factor = match seg.profile {
+        crate::spec::Profile::Cubic => 1.5,
+        crate::spec::Profile::Quintic => 1.875,
+    };
+    let peak = factor * delta / seg.duration;
+    let limit = body.limit.velocity;
+    if limit.is_finite() && limit > 0.0 && peak > limit * (1.0 + 1e-9) && !seg.allow_over_limit {
+        let revolute = body.joint_type == rns_controller::model::JointType::Revolute;
+        let u = if revolute { "rad/s" } else { "m/s" };
+        let e = errs
+            .src
+            .error(
+                &format!("{path}.duration"),
+                format!(
+                    "the segment's peak speed {peak:.4} {u} exceeds `{}`'s URDF velocity limit {limit:.4} {u}",
+                    body.joint
+                ),
+            )
+            .expected(format!(
+                "a duration ≥ {:.4} s, or `allow_over_limit = true` on the segment",
+                factor * delta / limit
+            ));
+        errs.push(e);
+    }
 }
 
 /// The derived phases, `[phases]` on top, and `all`.

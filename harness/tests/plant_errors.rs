@@ -59,7 +59,10 @@ fn bad_lengths_periods_and_options_are_errors() {
 fn exploding_state_is_reported_with_time() {
     let model = load("planar2");
     for kind in kinds() {
-        let mut plant = build(&model, &options(kind, 1e-3, 1), &[0.0, 0.0, 0.0]).unwrap();
+        // Unlimited torques (the effort limits, on by default, would cap 1e7 Nm).
+        let mut o = options(kind, 1e-3, 1);
+        o.torque_limits = false;
+        let mut plant = build(&model, &o, &[0.0, 0.0, 0.0]).unwrap();
         let mut result = Ok(());
         for _ in 0..1000 {
             result = plant.step(&[1e7, -1e7], 1e-3);

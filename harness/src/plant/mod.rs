@@ -165,8 +165,9 @@ pub struct PlantOptions {
     /// Coulomb friction per actuated joint, Nm (empty = none; one value = all joints).
     #[serde(default)]
     pub coulomb_friction: Vec<f64>,
-    /// Saturate torques at the URDF effort limits.
-    #[serde(default)]
+    /// Saturate torques at the URDF effort limits (on by default; every
+    /// saturation is counted: the `saturated` signal and its standard metric).
+    #[serde(default = "default_torque_limits")]
     pub torque_limits: bool,
     /// Seeded sensor noise (none when absent).
     #[serde(default)]
@@ -181,6 +182,9 @@ pub struct PlantOptions {
     pub coulomb_velocity: f64,
 }
 
+fn default_torque_limits() -> bool {
+    true
+}
 fn default_dt() -> f64 {
     DEFAULT_DT
 }
@@ -193,7 +197,7 @@ fn default_coulomb_velocity() -> f64 {
 }
 
 impl Default for PlantOptions {
-    /// The scenario suite's default: rapier at dt = DEFAULT_DT, 1 substep, no friction, limits, noise.
+    /// The scenario suite's default: rapier at dt = DEFAULT_DT, 1 substep, effort limits on, no friction or noise.
     fn default() -> Self {
         PlantOptions {
             kind: PlantKind::Rapier,
@@ -201,7 +205,7 @@ impl Default for PlantOptions {
             substeps: DEFAULT_SUBSTEPS,
             viscous_friction: Vec::new(),
             coulomb_friction: Vec::new(),
-            torque_limits: false,
+            torque_limits: default_torque_limits(),
             noise: None,
             encoder_resolution: 0.0,
             coulomb_velocity: default_coulomb_velocity(),

@@ -14,6 +14,7 @@ pub mod docs;
 pub mod fmt;
 pub mod golden;
 pub mod metrics;
+pub mod output;
 pub mod overrides;
 pub mod pipeline;
 pub mod plant;

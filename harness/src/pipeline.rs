@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 
 use crate::diagnostic::SpecErrors;
 use crate::golden::{self, Status};
+use crate::output::{write_atomic, AtomicFile};
 use crate::overrides::Set;
+use crate::record::LogOptions;
 use crate::report::{CriterionReport, ModeReport, Results, ScenarioReport};
 use crate::runner::{self, Evaluated, OnRun, Run};
 use crate::validate::{self, Scenario};
@@ -177,14 +179,15 @@ pub fn run(
         .collect()
 }
 
-/// Paths written by [`write_outputs`] per scenario.
+/// Paths written by [`write_scenario_outputs`] per scenario.
 pub struct Written {
     pub mcap: Option<PathBuf>,
     pub svg: Option<PathBuf>,
 }
 
-/// Write `<out>/<scenario>.mcap`, `<out>/<scenario>.svg`; returns the paths (errors are reported as strings).
-pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str) -> (Written, Vec<String>) {
+/// Write `<out>/<scenario>.mcap` and `<out>/<scenario>.svg` (each atomically);
+/// returns the paths (errors are reported as strings).
+pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str, log: &LogOptions) -> (Written, Vec<String>) {
     let mut errs = Vec::new();
     let traces: Vec<(&str, &crate::trace::Trace)> =
         o.runs.iter().filter_map(|r| r.trace.as_ref().ok().map(|t| (r.mode.as_str(), t))).collect();
@@ -193,15 +196,15 @@ pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str) -> (Written, V
         return (w, errs);
     }
     let mcap_path = out.join(format!("{}.mcap", o.scenario.name));
-    match std::fs::File::create(&mcap_path) {
-        Ok(f) => match crate::record::write(std::io::BufWriter::new(f), &o.scenario, &traces, rev) {
-            Ok(()) => w.mcap = Some(mcap_path),
-            Err(e) => errs.push(format!("{}: {e}", mcap_path.display())),
-        },
+    let mcap = AtomicFile::create(&mcap_path)
+        .map_err(|e| e.to_string())
+        .and_then(|f| crate::record::write(f, &o.scenario, &traces, rev, log)?.commit().map_err(|e| e.to_string()));
+    match mcap {
+        Ok(()) => w.mcap = Some(mcap_path),
         Err(e) => errs.push(format!("{}: {e}", mcap_path.display())),
     }
     let svg_path = out.join(format!("{}.svg", o.scenario.name));
-    match crate::plot::svg(&o.scenario, &traces).and_then(|s| std::fs::write(&svg_path, s).map_err(|e| e.to_string())) {
+    match crate::plot::svg(&o.scenario, &traces).and_then(|s| write_atomic(&svg_path, s).map_err(|e| e.to_string())) {
         Ok(()) => w.svg = Some(svg_path),
         Err(e) => errs.push(format!("{}: {e}", svg_path.display())),
     }
@@ -212,7 +215,7 @@ pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str) -> (Written, V
 pub fn write_reports(results: &Results, out: &Path) -> Result<String, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let md = crate::report::matrix_md(results) + &crate::report::claims_md(results);
-    let w = |name: &str, text: &str| std::fs::write(out.join(name), text).map_err(|e| format!("{name}: {e}"));
+    let w = |name: &str, text: &str| write_atomic(&out.join(name), text).map_err(|e| e.to_string());
     w("matrix.md", &md)?;
     w("results.json", &(serde_json::to_string_pretty(results).map_err(|e| e.to_string())? + "\n"))?;
     w("junit.xml", &crate::report::junit_xml(results))?;

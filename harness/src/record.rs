@@ -1,27 +1,99 @@
 #![allow(non_snake_case)]
-//! MCAP logs: one file per scenario with every mode under `/<mode>/…`, so
-//! that Foxglove overlays the modes in one plot. Channels are JSON with JSON
-//! schemas; log_time = publish_time = simulation time in ns.
+//! MCAP logs for Foxglove: one file per scenario with every mode under
+//! `/<mode>/…`, so that Foxglove overlays the modes in one plot and shows
+//! their robots side by side as ghosts in one 3D scene.
 //!
-//! Topics per mode: `/<mode>/base` (per base coordinate `<joint>_torque`,
-//! `_deflection`, `_rate`, `_predicted_reaction`), `/<mode>/joints` (`q`,
-//! `qd`, `q_des`, `qd_des`, `tau`, `tau_ff`, `tau_fb`, each an object keyed by
-//! joint name), `/<mode>/diagnostics` (the scalar signals), `/<mode>/tf`
-//! (`foxglove.FrameTransforms`: every URDF link's pose in `world`, every 10 ms).
-//! Metadata `scenario`: name, spec hash, overrides, git revision and the
-//! resolved spec as TOML.
+//! **Channels** (JSON messages with JSON schemas; log_time = publish_time =
+//! simulation time in ns), per mode:
+//! - `/<mode>/base`: per base coordinate `<joint>_torque`, `_torque_change`,
+//!   `_deflection`, `_rate`, `_predicted_reaction`; at **every control tick**
+//!   (the base reaction is what the scenarios are about).
+//! - `/<mode>/joints`: `q`, `qd`, `q_des`, `qd_des`, `tau`, `tau_ff`,
+//!   `tau_fb`, each an object keyed by joint name, and
+//!   `/<mode>/diagnostics` (the scalar signals): at [`LogOptions::rate`]
+//!   (default [`DEFAULT_LOG_RATE`] Hz, every tick with `--log-rate full`).
+//! - `/<mode>/tf` (`foxglove.FrameTransforms`, every 10 ms): every URDF
+//!   link's pose, frame id `<mode>/<link>`, parent `world`: the modes share
+//!   one world and never a frame, and no frame is its own parent.
+//! - `/<mode>/robot_description` (`std_msgs/String`, once at t = 0): the
+//!   robot's URDF with every link renamed `<mode>/<link>`, the same text as
+//!   the attachment `<mode>/robot.urdf`. Foxglove's URDF layer applies no
+//!   frame prefix, so one URDF per mode is what lets it draw each mode's
+//!   robot on that mode's frames.
+//!
+//! Metadata `scenario`: name, spec hash, overrides, git revision, the
+//! resolved spec as TOML, the modes and the logging rates.
+//!
+//! **Size.** Chunks are zstd-compressed. A float64 in JSON text costs about
+//! as much after compression as its 8 raw bytes, so the size is set by the
+//! number of values: at 1 kHz the joints (7 families × every actuated joint)
+//! dominate, hence their lower default rate; docs/spec-format.md states the
+//! measured sizes.
+//!
+//! **Incremental.** [`Recorder`] is fed as a run goes: [`Recorder::begin_mode`],
+//! then [`Recorder::sample`] per control tick (the row in the layout's signal
+//! order) and [`Recorder::poses`] per pose sample, [`Recorder::end_mode`];
+//! [`Recorder::finish`] writes the summary. It holds one mode's channel ids
+//! and counters, never the samples. [`write`] feeds it whole traces.
+//! The file is deterministic: the same runs give the same bytes.
 
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 
 use serde_json::{json, Map, Value};
 
-use crate::trace::{Channel, Signal, SignalKind, Trace};
+use crate::trace::{Channel, PoseSample, SignalKind, Trace};
 use crate::validate::Scenario;
 
-fn number_object(keys: &[String]) -> Value {
-    let props: Map<String, Value> = keys.iter().map(|k| (k.clone(), json!({"type": "number"}))).collect();
-    json!({"type": "object", "properties": props})
+/// Default rate of the joints and diagnostics channels, Hz.
+pub const DEFAULT_LOG_RATE: f64 = 100.0;
+
+/// Highest rate of the `tf` channel unless the log is at full rate, Hz
+/// (Foxglove interpolates transforms between messages).
+pub const TF_RATE: f64 = 50.0;
+
+/// What the log holds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LogOptions {
+    /// Rate of the joints and diagnostics channels, Hz; `None`: every control
+    /// tick. Rates at or above the control rate log every tick.
+    pub rate: Option<f64>,
+}
+
+impl Default for LogOptions {
+    fn default() -> Self {
+        LogOptions { rate: Some(DEFAULT_LOG_RATE) }
+    }
+}
+
+impl LogOptions {
+    /// `full` or a rate in Hz (> 0, finite), as `--log-rate` takes it.
+    pub fn parse_rate(s: &str) -> Result<LogOptions, String> {
+        if s.trim() == "full" {
+            return Ok(LogOptions { rate: None });
+        }
+        match s.trim().parse::<f64>() {
+            Ok(r) if r.is_finite() && r > 0.0 => Ok(LogOptions { rate: Some(r) }),
+            _ => Err(format!("`{s}`: expected a rate in Hz (> 0) or `full`")),
+        }
+    }
+
+    /// Control ticks between two joints/diagnostics messages.
+    pub fn every(&self, period: f64) -> usize {
+        match self.rate {
+            None => 1,
+            Some(r) => ((1.0 / (r * period)).round() as usize).max(1),
+        }
+    }
+
+    /// Pose samples (one every `pose_period` s) between two `tf` messages:
+    /// at most [`TF_RATE`] (or the log rate, if lower), every sample at full rate.
+    pub fn tf_every(&self, pose_period: f64) -> usize {
+        match self.rate {
+            None => 1,
+            Some(r) => ((1.0 / (r.min(TF_RATE) * pose_period)).round() as usize).max(1),
+        }
+    }
 }
 
 const FRAME_TRANSFORMS_SCHEMA: &str = r#"{
@@ -45,107 +117,449 @@ const FRAME_TRANSFORMS_SCHEMA: &str = r#"{
   }
 }"#;
 
+const STRING_SCHEMA: &str =
+    r#"{"title": "std_msgs/String", "type": "object", "properties": {"data": {"type": "string"}}}"#;
+
+/// The world frame every mode's frames hang from.
+pub const WORLD: &str = "world";
+
 fn ns(t: f64) -> u64 {
     (t * 1e9).round().max(0.0) as u64
 }
 
-/// Write the MCAP of one scenario's runs (modes that failed are skipped).
+fn number_object(keys: &[String]) -> Value {
+    let props: Map<String, Value> = keys.iter().map(|k| (k.clone(), json!({"type": "number"}))).collect();
+    json!({"type": "object", "properties": props})
+}
+
+/// Append `v` as a JSON number at float32 precision: the shortest text
+/// that reads back as the same float32 (relative error ≤ 2⁻²³ ≈ 1.2e-7), `null` when
+/// not finite. Values beyond float32's range keep float64 precision.
+pub fn push_number(out: &mut String, v: f64) {
+    use std::fmt::Write as _;
+    let f = v as f32;
+    let _ = if !v.is_finite() {
+        write!(out, "null")
+    } else if !f.is_finite() || (f == 0.0 && v != 0.0) {
+        write!(out, "{v:e}")
+    } else if f == 0.0 {
+        write!(out, "0")
+    } else if (1e-4..1e7).contains(&f.abs()) {
+        write!(out, "{f}")
+    } else {
+        write!(out, "{f:e}")
+    };
+}
+
+/// A JSON object of numbers, keys already JSON-quoted.
+fn push_object(out: &mut String, keys: &[(String, usize)], row: &[f64]) {
+    out.push('{');
+    for (n, (key, i)) in keys.iter().enumerate() {
+        if n > 0 {
+            out.push(',');
+        }
+        out.push_str(key);
+        out.push(':');
+        push_number(out, row[*i]);
+    }
+    out.push('}');
+}
+
+fn quoted(s: &str) -> String {
+    serde_json::to_string(s).expect("a string serialises")
+}
+
+fn mcap_err(e: mcap::McapError) -> String {
+    format!("MCAP: {e}")
+}
+
+/// The frame id of a link in a mode: `<mode>/<link>`.
+pub fn frame_id(mode: &str, link: &str) -> String {
+    format!("{mode}/{link}")
+}
+
+/// The URDF with every link renamed `<prefix><link>` (the `name` of each
+/// `<link>`, the `link` of each joint's `<parent>` and `<child>`); the rest
+/// of the text is kept byte for byte.
+pub fn prefixed_urdf(urdf: &str, prefix: &str) -> Result<String, String> {
+    let doc = roxmltree::Document::parse(urdf).map_err(|e| format!("URDF: {e}"))?;
+    let root = doc.root_element();
+    if root.tag_name().name() != "robot" {
+        return Err(format!("URDF: the root element is <{}>, expected <robot>", root.tag_name().name()));
+    }
+    let mut at: Vec<usize> = Vec::new();
+    for el in root.children().filter(|n| n.is_element()) {
+        match el.tag_name().name() {
+            "link" => at.extend(el.attribute_node("name").map(|a| a.range_value().start)),
+            "joint" => {
+                for end in el.children().filter(|n| n.is_element() && matches!(n.tag_name().name(), "parent" | "child"))
+                {
+                    at.extend(end.attribute_node("link").map(|a| a.range_value().start));
+                }
+            }
+            _ => {}
+        }
+    }
+    at.sort_unstable();
+    let mut out = String::with_capacity(urdf.len() + at.len() * prefix.len());
+    let mut from = 0;
+    for i in at {
+        out.push_str(&urdf[from..i]);
+        out.push_str(prefix);
+        from = i;
+    }
+    out.push_str(&urdf[from..]);
+    Ok(out)
+}
+
+/// Which columns of a tick's row go into which message: (key, column).
+struct Columns {
+    base: Vec<(String, usize)>,
+    diagnostics: Vec<(String, usize)>,
+    /// Per family (`q`, `tau`, ...), keyed by joint.
+    joints: Vec<(&'static str, Vec<(String, usize)>)>,
+    width: usize,
+}
+
+impl Columns {
+    fn of(sc: &Scenario) -> Columns {
+        let signals = sc.layout.signals();
+        let on = |c: Channel| -> Vec<(String, usize)> {
+            signals
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.kind.channel() == c)
+                .map(|(i, s)| (s.name.clone(), i))
+                .collect()
+        };
+        let joints = SignalKind::ALL
+            .iter()
+            .filter(|k| k.channel() == Channel::Joints)
+            .map(|&k| {
+                let cols =
+                    signals.iter().enumerate().filter(|(_, s)| s.kind == k).map(|(i, s)| (s.of.clone(), i)).collect();
+                (k.short(), cols)
+            })
+            .collect();
+        Columns { base: on(Channel::Base), diagnostics: on(Channel::Diagnostics), joints, width: signals.len() }
+    }
+
+    /// The same with every key JSON-quoted, for writing messages.
+    fn quoted(&self) -> Columns {
+        let q = |v: &[(String, usize)]| v.iter().map(|(k, i)| (quoted(k), *i)).collect();
+        Columns {
+            base: q(&self.base),
+            diagnostics: q(&self.diagnostics),
+            joints: self.joints.iter().map(|(f, c)| (*f, q(c))).collect(),
+            width: self.width,
+        }
+    }
+}
+
+struct Schemas {
+    base: u16,
+    joints: u16,
+    diagnostics: u16,
+    tf: u16,
+    string: u16,
+}
+
+/// The channels and counters of the mode being written.
+struct ModeLog {
+    name: String,
+    base: u16,
+    joints: u16,
+    diagnostics: u16,
+    tf: u16,
+    /// Control ticks and pose samples seen.
+    ticks: usize,
+    pose_samples: usize,
+    /// Per channel message sequence numbers.
+    seq: BTreeMap<u16, u32>,
+}
+
+/// An MCAP log being written; see the module doc for the order of calls.
+pub struct Recorder<W: Write + Seek> {
+    w: mcap::Writer<W>,
+    columns: Columns,
+    links: Vec<String>,
+    urdf: String,
+    schemas: Schemas,
+    every: usize,
+    tf_every: usize,
+    /// Reused message buffer.
+    text: String,
+    meta: BTreeMap<String, String>,
+    modes: Vec<String>,
+    current: Option<ModeLog>,
+}
+
+impl<W: Write + Seek> Recorder<W> {
+    /// Start a log of `sc` (reads the scenario's URDF for the robot descriptions).
+    pub fn new(out: W, sc: &Scenario, git_revision: &str, opts: &LogOptions) -> Result<Recorder<W>, String> {
+        let urdf_path = &sc.truth.urdf_path;
+        let urdf = std::fs::read_to_string(urdf_path).map_err(|e| format!("{}: {e}", urdf_path.display()))?;
+        prefixed_urdf(&urdf, "")?;
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(9)
+            .chunk_size(Some(4 << 20))
+            .library(format!("rns-harness {}", env!("CARGO_PKG_VERSION")));
+        let mut w = mcap::Writer::with_options(out, options).map_err(mcap_err)?;
+        let columns = Columns::of(sc);
+        let keys = |v: &[(String, usize)]| v.iter().map(|(k, _)| k.clone()).collect::<Vec<_>>();
+        let joints_schema = json!({
+            "type": "object",
+            "properties": columns.joints.iter().map(|(f, cols)| (f.to_string(), number_object(&keys(cols)))).collect::<Map<String, Value>>()
+        });
+        let schema =
+            |w: &mut mcap::Writer<W>, name: &str, data: &str| w.add_schema(name, "jsonschema", data.as_bytes());
+        let schemas = Schemas {
+            base: schema(&mut w, "rns.BaseState", &number_object(&keys(&columns.base)).to_string())
+                .map_err(mcap_err)?,
+            joints: schema(&mut w, "rns.JointStates", &joints_schema.to_string()).map_err(mcap_err)?,
+            diagnostics: schema(&mut w, "rns.Diagnostics", &number_object(&keys(&columns.diagnostics)).to_string())
+                .map_err(mcap_err)?,
+            tf: schema(&mut w, "foxglove.FrameTransforms", FRAME_TRANSFORMS_SCHEMA).map_err(mcap_err)?,
+            string: schema(&mut w, "std_msgs/String", STRING_SCHEMA).map_err(mcap_err)?,
+        };
+        let every = opts.every(sc.period);
+        let tf_every = opts.tf_every(crate::runner::POSE_PERIOD);
+        let mut meta = BTreeMap::new();
+        meta.insert("name".to_string(), sc.name.clone());
+        meta.insert("spec_hash".to_string(), sc.spec_hash.clone());
+        meta.insert("overrides".to_string(), sc.sets.join(" "));
+        meta.insert("git_revision".to_string(), git_revision.to_string());
+        meta.insert("spec".to_string(), toml::to_string(&sc.spec).unwrap_or_default());
+        meta.insert("base_rate_hz".to_string(), format!("{}", 1.0 / sc.period));
+        meta.insert("joints_rate_hz".to_string(), format!("{}", 1.0 / (every as f64 * sc.period)));
+        meta.insert("tf_rate_hz".to_string(), format!("{}", 1.0 / (tf_every as f64 * crate::runner::POSE_PERIOD)));
+        meta.insert("precision".to_string(), "float32 (shortest text that reads back as the same float32)".into());
+        Ok(Recorder {
+            w,
+            columns: columns.quoted(),
+            links: sc.truth.frames.iter().map(|f| f.link.clone()).collect(),
+            urdf,
+            schemas,
+            every,
+            tf_every,
+            text: String::new(),
+            meta,
+            modes: Vec::new(),
+            current: None,
+        })
+    }
+
+    /// The URDF links whose poses [`Recorder::poses`] takes, in order.
+    pub fn links(&self) -> &[String] {
+        &self.links
+    }
+
+    /// Start a mode: its channels, its robot description and URDF attachment.
+    pub fn begin_mode(&mut self, mode: &str) -> Result<(), String> {
+        if let Some(m) = &self.current {
+            return Err(format!("MCAP: mode `{}` is still open", m.name));
+        }
+        if self.modes.iter().any(|m| m == mode) {
+            return Err(format!("MCAP: mode `{mode}` was already written"));
+        }
+        let no_meta = BTreeMap::new();
+        let mut channel =
+            |schema: u16, topic: &str| self.w.add_channel(schema, &format!("/{mode}/{topic}"), "json", &no_meta);
+        let base = channel(self.schemas.base, "base").map_err(mcap_err)?;
+        let joints = channel(self.schemas.joints, "joints").map_err(mcap_err)?;
+        let diagnostics = channel(self.schemas.diagnostics, "diagnostics").map_err(mcap_err)?;
+        let tf = channel(self.schemas.tf, "tf").map_err(mcap_err)?;
+        let description = channel(self.schemas.string, "robot_description").map_err(mcap_err)?;
+        let urdf = prefixed_urdf(&self.urdf, &frame_id(mode, ""))?;
+        self.w
+            .attach(&mcap::Attachment {
+                log_time: 0,
+                create_time: 0,
+                name: format!("{mode}/robot.urdf"),
+                media_type: "application/xml".into(),
+                data: std::borrow::Cow::Borrowed(urdf.as_bytes()),
+            })
+            .map_err(mcap_err)?;
+        self.current = Some(ModeLog {
+            name: mode.to_string(),
+            base,
+            joints,
+            diagnostics,
+            tf,
+            ticks: 0,
+            pose_samples: 0,
+            seq: BTreeMap::new(),
+        });
+        self.put(description, 0.0, &json!({ "data": urdf }))?;
+        self.modes.push(mode.to_string());
+        Ok(())
+    }
+
+    fn put(&mut self, channel: u16, t: f64, v: &Value) -> Result<(), String> {
+        self.text.clear();
+        self.text.push_str(&v.to_string());
+        self.put_text(channel, t)
+    }
+
+    /// Write `self.text` as one message.
+    fn put_text(&mut self, channel: u16, t: f64) -> Result<(), String> {
+        let m = self.current.as_mut().ok_or("MCAP: no mode is open (begin_mode first)")?;
+        let seq = m.seq.entry(channel).or_insert(0);
+        *seq += 1;
+        let header =
+            mcap::records::MessageHeader { channel_id: channel, sequence: *seq, log_time: ns(t), publish_time: ns(t) };
+        self.w.write_to_known_channel(&header, self.text.as_bytes()).map_err(mcap_err)
+    }
+
+    /// One control tick: `row` holds every signal in the layout's order
+    /// ([`crate::trace::Layout::signals`]). The base message is written every
+    /// tick, joints and diagnostics every [`LogOptions::every`] ticks.
+    pub fn sample(&mut self, t: f64, row: &[f64]) -> Result<(), String> {
+        if row.len() != self.columns.width {
+            return Err(format!("MCAP: a row of {} values, the layout has {} signals", row.len(), self.columns.width));
+        }
+        let m = self.current.as_mut().ok_or("MCAP: no mode is open (begin_mode first)")?;
+        let (k, base, joints, diagnostics) = (m.ticks, m.base, m.joints, m.diagnostics);
+        m.ticks += 1;
+        self.text.clear();
+        push_object(&mut self.text, &self.columns.base, row);
+        self.put_text(base, t)?;
+        if k % self.every == 0 {
+            self.text.clear();
+            push_object(&mut self.text, &self.columns.diagnostics, row);
+            self.put_text(diagnostics, t)?;
+            self.text.clear();
+            self.text.push('{');
+            for (n, (family, cols)) in self.columns.joints.iter().enumerate() {
+                if n > 0 {
+                    self.text.push(',');
+                }
+                self.text.push_str(&quoted(family));
+                self.text.push(':');
+                push_object(&mut self.text, cols, row);
+            }
+            self.text.push('}');
+            self.put_text(joints, t)?;
+        }
+        Ok(())
+    }
+
+    /// Every link's pose at one time (in [`Recorder::links`] order).
+    pub fn poses(&mut self, p: &PoseSample) -> Result<(), String> {
+        if p.poses.len() != self.links.len() {
+            return Err(format!("MCAP: {} poses, the robot has {} links", p.poses.len(), self.links.len()));
+        }
+        let m = self.current.as_mut().ok_or("MCAP: no mode is open (begin_mode first)")?;
+        let (mode, tf, k) = (m.name.clone(), m.tf, m.pose_samples);
+        m.pose_samples += 1;
+        if k % self.tf_every != 0 {
+            return Ok(());
+        }
+        let stamp = ns(p.t);
+        let (sec, nsec) = (stamp / 1_000_000_000, stamp % 1_000_000_000);
+        let t = &mut self.text;
+        t.clear();
+        t.push_str("{\"transforms\":[");
+        for (n, (link, (x, q))) in self.links.iter().zip(&p.poses).enumerate() {
+            if n > 0 {
+                t.push(',');
+            }
+            t.push_str(&format!(
+                "{{\"timestamp\":{{\"sec\":{sec},\"nsec\":{nsec}}},\"parent_frame_id\":{},\"child_frame_id\":{},\"translation\":",
+                quoted(WORLD),
+                quoted(&frame_id(&mode, link))
+            ));
+            let cols = [("\"x\"".to_string(), 0), ("\"y\"".to_string(), 1), ("\"z\"".to_string(), 2)];
+            push_object(t, &cols, x);
+            t.push_str(",\"rotation\":");
+            let cols = [
+                ("\"x\"".to_string(), 0),
+                ("\"y\"".to_string(), 1),
+                ("\"z\"".to_string(), 2),
+                ("\"w\"".to_string(), 3),
+            ];
+            push_object(t, &cols, q);
+            t.push('}');
+        }
+        t.push_str("]}");
+        self.put_text(tf, p.t)
+    }
+
+    /// Close the current mode.
+    pub fn end_mode(&mut self) -> Result<(), String> {
+        self.current.take().map(|_| ()).ok_or_else(|| "MCAP: no mode is open".to_string())
+    }
+
+    /// Write the metadata and the summary; returns the output.
+    pub fn finish(mut self) -> Result<W, String> {
+        if let Some(m) = &self.current {
+            return Err(format!("MCAP: mode `{}` was not ended", m.name));
+        }
+        self.meta.insert("modes".to_string(), self.modes.join(","));
+        self.w
+            .write_metadata(&mcap::records::Metadata { name: "scenario".into(), metadata: self.meta.clone() })
+            .map_err(mcap_err)?;
+        self.w.finish().map_err(mcap_err)?;
+        Ok(self.w.into_inner())
+    }
+}
+
+/// Write the MCAP of one scenario's runs (whole traces; modes that failed are left out by the caller).
 pub fn write<W: Write + Seek>(
     out: W,
     sc: &Scenario,
     runs: &[(&str, &Trace)],
     git_revision: &str,
-) -> Result<(), String> {
-    let e = |e: mcap::McapError| e.to_string();
-    let mut w = mcap::Writer::new(out).map_err(e)?;
-    let L = &sc.layout;
-    let signals = L.signals();
-    let of_channel = |c: Channel| -> Vec<&Signal> { signals.iter().filter(|s| s.kind.channel() == c).collect() };
-    let (base_sigs, diag_sigs) = (of_channel(Channel::Base), of_channel(Channel::Diagnostics));
-    let base_keys: Vec<String> = base_sigs.iter().map(|s| s.name.clone()).collect();
-    let diag_keys: Vec<String> = diag_sigs.iter().map(|s| s.name.clone()).collect();
-    let families: Vec<SignalKind> =
-        SignalKind::ALL.iter().copied().filter(|k| k.channel() == Channel::Joints).collect();
-    let joint_obj = number_object(&L.actuated);
-    let joints_schema = json!({
-        "type": "object",
-        "properties": families.iter().map(|f| (f.short().to_string(), joint_obj.clone())).collect::<Map<String, Value>>()
-    });
-    let s_base =
-        w.add_schema("rns.BaseState", "jsonschema", number_object(&base_keys).to_string().as_bytes()).map_err(e)?;
-    let s_joints = w.add_schema("rns.JointStates", "jsonschema", joints_schema.to_string().as_bytes()).map_err(e)?;
-    let s_diag =
-        w.add_schema("rns.Diagnostics", "jsonschema", number_object(&diag_keys).to_string().as_bytes()).map_err(e)?;
-    let s_tf = w.add_schema("foxglove.FrameTransforms", "jsonschema", FRAME_TRANSFORMS_SCHEMA.as_bytes()).map_err(e)?;
-    let no_meta = BTreeMap::new();
-
-    let mut meta = BTreeMap::new();
-    meta.insert("name".to_string(), sc.name.clone());
-    meta.insert("spec_hash".to_string(), sc.spec_hash.clone());
-    meta.insert("overrides".to_string(), sc.sets.join(" "));
-    meta.insert("git_revision".to_string(), git_revision.to_string());
-    meta.insert("spec".to_string(), toml::to_string(&sc.spec).unwrap_or_default());
-    meta.insert("modes".to_string(), runs.iter().map(|(m, _)| *m).collect::<Vec<_>>().join(","));
-    w.write_metadata(&mcap::records::Metadata { name: "scenario".into(), metadata: meta }).map_err(e)?;
-
-    for (m, tr) in runs {
-        let c_base = w.add_channel(s_base, &format!("/{m}/base"), "json", &no_meta).map_err(e)?;
-        let c_joints = w.add_channel(s_joints, &format!("/{m}/joints"), "json", &no_meta).map_err(e)?;
-        let c_diag = w.add_channel(s_diag, &format!("/{m}/diagnostics"), "json", &no_meta).map_err(e)?;
-        let c_tf = w.add_channel(s_tf, &format!("/{m}/tf"), "json", &no_meta).map_err(e)?;
-        let col = |name: &str| tr.index(name);
-        let base_idx: Vec<Option<usize>> = base_keys.iter().map(|k| col(k)).collect();
-        let diag_idx: Vec<Option<usize>> = diag_keys.iter().map(|k| col(k)).collect();
-        let joint_idx: Vec<Vec<Option<usize>>> =
-            families.iter().map(|f| L.actuated.iter().map(|j| col(&format!("{}[{j}]", f.short()))).collect()).collect();
-        let value = |i: Option<usize>, k: usize| -> Value {
-            i.and_then(|i| serde_json::Number::from_f64(tr.columns[i][k])).map(Value::Number).unwrap_or(Value::Null)
-        };
-        let mut seq = 0u32;
-        let mut put = |w: &mut mcap::Writer<W>, ch: u16, t: f64, v: &Value| -> Result<(), String> {
-            seq += 1;
-            let hdr =
-                mcap::records::MessageHeader { channel_id: ch, sequence: seq, log_time: ns(t), publish_time: ns(t) };
-            w.write_to_known_channel(&hdr, v.to_string().as_bytes()).map_err(|x| x.to_string())
-        };
-        for k in 0..tr.len() {
-            let t = tr.t[k];
-            let b: Map<String, Value> =
-                base_keys.iter().zip(&base_idx).map(|(n, i)| (n.clone(), value(*i, k))).collect();
-            put(&mut w, c_base, t, &Value::Object(b))?;
-            let d: Map<String, Value> =
-                diag_keys.iter().zip(&diag_idx).map(|(n, i)| (n.clone(), value(*i, k))).collect();
-            put(&mut w, c_diag, t, &Value::Object(d))?;
-            let j: Map<String, Value> = families
-                .iter()
-                .zip(&joint_idx)
-                .map(|(f, idx)| {
-                    let o: Map<String, Value> =
-                        L.actuated.iter().zip(idx).map(|(n, i)| (n.clone(), value(*i, k))).collect();
-                    (f.short().to_string(), Value::Object(o))
-                })
-                .collect();
-            put(&mut w, c_joints, t, &Value::Object(j))?;
+    opts: &LogOptions,
+) -> Result<W, String> {
+    let mut rec = Recorder::new(out, sc, git_revision, opts)?;
+    let names = sc.layout.signal_names();
+    for (mode, tr) in runs {
+        let cols: Vec<Option<&[f64]>> = names.iter().map(|n| tr.signal(n)).collect();
+        if tr.links != rec.links() && !tr.poses.is_empty() {
+            return Err(format!("MCAP: mode `{mode}`: the trace's links are not the scenario's"));
+        }
+        rec.begin_mode(mode)?;
+        let mut row = vec![f64::NAN; names.len()];
+        for (k, &t) in tr.t.iter().enumerate() {
+            for (r, c) in row.iter_mut().zip(&cols) {
+                *r = c.map(|c| c[k]).unwrap_or(f64::NAN);
+            }
+            rec.sample(t, &row)?;
         }
         for p in &tr.poses {
-            let stamp = ns(p.t);
-            let transforms: Vec<Value> = tr
-                .links
-                .iter()
-                .zip(&p.poses)
-                .map(|(link, (x, q))| {
-                    json!({
-                        "timestamp": {"sec": stamp / 1_000_000_000, "nsec": stamp % 1_000_000_000},
-                        "parent_frame_id": "world",
-                        "child_frame_id": link,
-                        "translation": {"x": x[0], "y": x[1], "z": x[2]},
-                        "rotation": {"x": q[0], "y": q[1], "z": q[2], "w": q[3]},
-                    })
-                })
-                .collect();
-            put(&mut w, c_tf, p.t, &json!({ "transforms": transforms }))?;
+            rec.poses(p)?;
+        }
+        rec.end_mode()?;
+    }
+    rec.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn urdf_links_are_prefixed_and_the_rest_kept() {
+        let urdf = "<robot name=\"r\">\n  <link name=\"world\"/>\n  <link name='a'><visual/></link>\n  <joint name=\"j\" type=\"revolute\">\n    <parent link=\"world\"/>\n    <child  link = 'a'/>\n  </joint>\n</robot>\n";
+        let p = prefixed_urdf(urdf, "off/").unwrap();
+        assert_eq!(p, "<robot name=\"r\">\n  <link name=\"off/world\"/>\n  <link name='off/a'><visual/></link>\n  <joint name=\"j\" type=\"revolute\">\n    <parent link=\"off/world\"/>\n    <child  link = 'off/a'/>\n  </joint>\n</robot>\n");
+        assert!(prefixed_urdf("<robot", "x/").is_err());
+        assert!(prefixed_urdf("<model/>", "x/").is_err());
+    }
+
+    #[test]
+    fn log_rates() {
+        assert_eq!(LogOptions::parse_rate("full").unwrap().every(1e-3), 1);
+        assert_eq!(LogOptions::parse_rate("250").unwrap().every(1e-3), 4);
+        assert_eq!(LogOptions::parse_rate("4000").unwrap().every(1e-3), 1);
+        assert_eq!(LogOptions::default().every(2.5e-4), 40);
+        assert_eq!(LogOptions::default().tf_every(0.01), 2);
+        assert_eq!(LogOptions::parse_rate("full").unwrap().tf_every(0.01), 1);
+        assert_eq!(LogOptions::parse_rate("10").unwrap().tf_every(0.01), 10);
+        for bad in ["0", "-1", "nan", "inf", "fast"] {
+            assert!(LogOptions::parse_rate(bad).is_err(), "{bad}");
         }
     }
-    w.finish().map_err(e)?;
-    Ok(())
 }

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use rns_harness::golden::{self, Status};
 use rns_harness::overrides::Set;
 use rns_harness::pipeline::{self, Outcome};
+use rns_harness::record::LogOptions;
 use rns_harness::report::Results;
 use rns_harness::runner::Run;
 
@@ -29,6 +30,10 @@ pub struct Common {
     /// No progress lines.
     #[arg(long)]
     pub quiet: bool,
+    /// MCAP rate of the joints and diagnostics channels: Hz, or `full` for every
+    /// control tick (base torques are always logged at every tick).
+    #[arg(long, value_name = "HZ|full", value_parser = LogOptions::parse_rate, default_value = "100")]
+    pub log_rate: LogOptions,
 }
 
 pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
@@ -208,7 +213,7 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
             print_outcome(o);
             record_pending(&golden_dir, o);
         }
-        let (_, errs) = pipeline::write_scenario_outputs(o, &out, &rev);
+        let (_, errs) = pipeline::write_scenario_outputs(o, &out, &rev, &c.log_rate);
         for e in errs {
             println!("  warning: {e}");
         }
@@ -263,6 +268,9 @@ pub struct RunArgs {
     pub jobs: usize,
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// MCAP rate of the joints and diagnostics channels: Hz, or `full`.
+    #[arg(long, value_name = "HZ|full", value_parser = LogOptions::parse_rate, default_value = "100")]
+    pub log_rate: LogOptions,
 }
 
 /// One spec, verbose: every verdict, every metric, where its MCAP and SVG are.
@@ -293,7 +301,8 @@ pub fn run(a: RunArgs) -> ExitCode {
         }
     };
     let root = crate::workspace_root();
-    let common = Common { filter: None, jobs: a.jobs, out: a.out.clone(), sets: Vec::new(), quiet: false };
+    let common =
+        Common { filter: None, jobs: a.jobs, out: a.out.clone(), sets: Vec::new(), quiet: false, log_rate: a.log_rate };
     let outcomes = run_with_progress(scenarios, &common, Some(&root.join("golden")));
     let out = out_dir(&a.out);
     let _ = std::fs::create_dir_all(&out);
@@ -307,7 +316,7 @@ pub fn run(a: RunArgs) -> ExitCode {
                 println!("    {k} = {}", rns_harness::fmt::sig4(*v));
             }
         }
-        let (w, errs) = pipeline::write_scenario_outputs(o, &out, &rev);
+        let (w, errs) = pipeline::write_scenario_outputs(o, &out, &rev, &a.log_rate);
         for e in errs {
             println!("  warning: {e}");
         }

@@ -17,6 +17,14 @@ pub enum Subject {
 }
 
 impl Subject {
+    /// The modes it reads.
+    pub fn modes(&self) -> Vec<&str> {
+        match self {
+            Subject::Mode(m) => vec![m],
+            Subject::Reduction { of, against } => vec![of, against],
+        }
+    }
+
     pub fn label(&self) -> String {
         match self {
             Subject::Mode(m) => m.to_string(),
@@ -73,12 +81,49 @@ pub struct Verdict {
     /// Why it could not be evaluated, if it could not.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// Deliberately not evaluated (its modes were left out of the run, e.g.
+    /// `xtask run --mode rns`): neither a pass nor a failure.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub not_evaluated: bool,
 }
 
 impl Verdict {
+    /// `PASS`, `FAIL` or `SKIP` (not evaluated).
+    pub fn status(&self) -> &'static str {
+        match (self.not_evaluated, self.pass) {
+            (true, _) => "SKIP",
+            (false, true) => "PASS",
+            (false, false) => "FAIL",
+        }
+    }
+
+    /// Whether it keeps the scenario from passing (a failure; not a skip).
+    pub fn fails(&self) -> bool {
+        !self.pass && !self.not_evaluated
+    }
+
+    /// Mark as not evaluated, with the reason.
+    pub fn skip(&mut self, reason: String) {
+        self.not_evaluated = true;
+        self.pass = false;
+        self.actual = None;
+        self.margin = None;
+        self.reason = Some(reason);
+    }
+
     /// `PASS name: actual 0.7412 (bound ≥ 0.6, margin +0.1412)`.
     pub fn line(&self) -> String {
-        let status = if self.pass { "PASS" } else { "FAIL" };
+        let status = self.status();
+        if self.not_evaluated {
+            return format!(
+                "{status} {}: {} of {} not evaluated: {} (bound {})",
+                self.name,
+                self.subject,
+                self.metric,
+                self.reason.as_deref().unwrap_or("unknown"),
+                self.bound
+            );
+        }
         match (self.actual, self.margin) {
             (Some(a), Some(m)) => format!(
                 "{status} {}: {} of {} = {} (bound {}, margin {}{})",
@@ -127,6 +172,7 @@ pub fn evaluate(check: &Check, lookup: &Lookup) -> Verdict {
                 margin: Some(margin),
                 pass: margin >= 0.0,
                 reason: None,
+                not_evaluated: false,
             }
         }
         other => Verdict {
@@ -141,6 +187,7 @@ pub fn evaluate(check: &Check, lookup: &Lookup) -> Verdict {
                 Err(e) => e,
                 Ok(a) => format!("value is {a}"),
             }),
+            not_evaluated: false,
         },
     }
 }

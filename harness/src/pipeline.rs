@@ -91,13 +91,26 @@ pub struct Outcome {
     pub scenario: Scenario,
     pub runs: Vec<Run>,
     pub evaluated: Evaluated,
-    pub summary: String,
-    pub golden: Option<Status>,
+    /// This run's golden (what `bless` or a pending `.snap.new` would hold, before merging).
+    pub snapshot: golden::Golden,
+    pub golden: Status,
+}
+
+/// What to do with the goldens.
+#[derive(Clone, Copy, Debug)]
+pub enum Goldens<'a> {
+    /// Compare with the goldens in this folder (never writes).
+    Check(&'a Path),
+    /// Do not compare, and why (`--set`, `--mode`, `--no-golden`).
+    Skip(&'a str),
 }
 
 impl Outcome {
+    /// Every mode ran, no criterion failed (skipped ones do not count) and the golden did not fail.
     pub fn pass(&self) -> bool {
-        self.evaluated.pass() && self.golden.as_ref().is_none_or(|g| *g == Status::Match)
+        self.evaluated.modes.iter().all(|m| m.error.is_none())
+            && !self.evaluated.verdicts.iter().any(|v| v.fails())
+            && !self.golden.fails()
     }
 
     pub fn report(&self) -> ScenarioReport {
@@ -126,7 +139,7 @@ impl Outcome {
             spec_hash: sc.spec_hash.clone(),
             overrides: sc.sets.clone(),
             pass: self.pass(),
-            golden: self.golden.as_ref().map(|g| g.label().to_string()).unwrap_or_else(|| "not_checked".into()),
+            golden: self.golden.label().to_string(),
             modes: self
                 .evaluated
                 .modes
@@ -151,6 +164,7 @@ impl Outcome {
                     margin: v.margin,
                     pass: v.pass,
                     reason: v.reason.clone(),
+                    not_evaluated: v.not_evaluated,
                 })
                 .collect(),
             key_metrics: key,
@@ -158,12 +172,12 @@ impl Outcome {
     }
 }
 
-/// Run and evaluate; compare with the goldens in `golden_dir` if given (never writes).
+/// Run and evaluate; compare with the goldens (never writes them).
 pub fn run(
     scenarios: Vec<Scenario>,
     jobs: usize,
     registry: &Registry,
-    golden_dir: Option<&Path>,
+    goldens: Goldens,
     on_run: &OnRun,
 ) -> Vec<Outcome> {
     let runs = runner::run_all(&scenarios, jobs, registry, on_run);
@@ -171,12 +185,26 @@ pub fn run(
         .into_iter()
         .zip(runs)
         .map(|(sc, runs)| {
-            let evaluated = runner::evaluate(&sc, &runs);
-            let summary = golden::summary(&sc, &evaluated, &runs);
-            let golden = golden_dir.map(|d| golden::check(d, &sc.name, &summary));
-            Outcome { scenario: sc, runs, evaluated, summary, golden }
+            let mut evaluated = runner::evaluate(&sc, &runs);
+            skip_criteria_of_modes_not_run(&sc, &mut evaluated);
+            let snapshot = golden::build(&sc, &evaluated, &runs);
+            let golden = match goldens {
+                Goldens::Check(d) => golden::check(d, &snapshot),
+                Goldens::Skip(why) => Status::Skipped(why.to_string()),
+            };
+            Outcome { scenario: sc, runs, evaluated, snapshot, golden }
         })
         .collect()
+}
+
+/// A criterion that reads a mode the run left out (`xtask run --mode rns` of a
+/// spec comparing `rns` against `off`) is not evaluated rather than failed.
+fn skip_criteria_of_modes_not_run(sc: &Scenario, ev: &mut Evaluated) {
+    for (v, c) in ev.verdicts.iter_mut().zip(&sc.criteria) {
+        if let Some(m) = c.subject.modes().into_iter().find(|m| !sc.modes.iter().any(|x| x == m)) {
+            v.skip(format!("mode `{m}` is not in this run"));
+        }
+    }
 }
 
 /// Paths written by [`write_scenario_outputs`] per scenario.

@@ -56,6 +56,16 @@ pub struct CriterionReport {
     pub pass: bool,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// Deliberately not evaluated (its modes were not run): neither pass nor failure.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub not_evaluated: bool,
+}
+
+/// Which shard of a sharded run: `k` of `n` (1-based).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -63,6 +73,12 @@ pub struct Results {
     pub schema: String,
     pub git_revision: String,
     pub pass: bool,
+    /// The shard these results are (none: the whole selection).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<Shard>,
+    /// Cases selected across all shards (`scenarios` holds this shard's).
+    #[serde(default)]
+    pub cases_total: usize,
     pub scenarios: Vec<ScenarioReport>,
     /// Every claim and cross-scenario requirement (`specs/claims/`), evaluated.
     #[serde(default)]
@@ -72,10 +88,22 @@ pub struct Results {
 pub const SCHEMA: &str = "rns-results/1";
 
 impl Results {
-    pub fn new(git_revision: String, mut scenarios: Vec<ScenarioReport>) -> Results {
+    /// Unsharded results: the total is the number of scenarios.
+    pub fn new(git_revision: String, scenarios: Vec<ScenarioReport>) -> Results {
+        let n = scenarios.len();
+        Results::sharded(git_revision, scenarios, None, n)
+    }
+
+    /// Results of shard `shard` of a selection of `cases_total` cases.
+    pub fn sharded(
+        git_revision: String,
+        mut scenarios: Vec<ScenarioReport>,
+        shard: Option<Shard>,
+        cases_total: usize,
+    ) -> Results {
         scenarios.sort_by(|a, b| a.name.cmp(&b.name));
         let pass = scenarios.iter().all(|s| s.pass);
-        Results { schema: SCHEMA.into(), git_revision, pass, scenarios, claims: Vec::new() }
+        Results { schema: SCHEMA.into(), git_revision, pass, shard, cases_total, scenarios, claims: Vec::new() }
     }
     /// Evaluate the claims from these results; a failing claim fails the results.
     pub fn evaluate_claims(&mut self, claims: &[crate::claims::Claims]) {
@@ -84,18 +112,50 @@ impl Results {
         self.claims = reports;
     }
 
-    /// Join shards (a scenario present twice keeps the first).
-    pub fn merge(parts: Vec<Results>) -> Results {
-        let rev = parts.first().map(|p| p.git_revision.clone()).unwrap_or_default();
+    /// Join the shards of one run: exactly shards 1..=N of the same N, each
+    /// once, of the same total, whose cases add up to it, each case once.
+    /// Results without a shard count as shard 1/1. Errors name every problem.
+    pub fn merge(parts: Vec<(String, Results)>) -> Result<Results, Vec<String>> {
+        let mut errs = Vec::new();
+        let shard = |r: &Results| r.shard.unwrap_or(Shard { k: 1, n: 1 });
+        let Some((_, first)) = parts.first() else { return Err(vec!["no results to merge".into()]) };
+        let (n, total) = (shard(first).n, first.cases_total);
+        let mut seen: Vec<(usize, &str)> = Vec::new();
+        for (from, r) in &parts {
+            let s = shard(r);
+            if s.n != n {
+                errs.push(format!("{from}: shard {}/{}, but {} is shard {}/{n}", s.k, s.n, parts[0].0, shard(first).k));
+            }
+            if r.cases_total != total {
+                errs.push(format!("{from}: a run of {} cases, {} is of {total}", r.cases_total, parts[0].0));
+            }
+            match seen.iter().find(|(k, _)| *k == s.k) {
+                Some((_, other)) => errs.push(format!("{from}: shard {}/{} is also {other}", s.k, s.n)),
+                None => seen.push((s.k, from)),
+            }
+        }
+        let missing: Vec<String> =
+            (1..=n).filter(|k| !seen.iter().any(|(x, _)| x == k)).map(|k| format!("{k}/{n}")).collect();
+        if !missing.is_empty() {
+            errs.push(format!("shard(s) {} missing", missing.join(", ")));
+        }
         let mut all: Vec<ScenarioReport> = Vec::new();
-        for p in parts {
-            for s in p.scenarios {
-                if !all.iter().any(|x| x.name == s.name) {
-                    all.push(s);
+        for (from, r) in &parts {
+            for s in &r.scenarios {
+                if all.iter().any(|x| x.name == s.name) {
+                    errs.push(format!("{from}: case `{}` is in two shards", s.name));
+                } else {
+                    all.push(s.clone());
                 }
             }
         }
-        Results::new(rev, all)
+        if errs.is_empty() && all.len() != total {
+            errs.push(format!("the shards hold {} cases, the run selected {total}", all.len()));
+        }
+        if !errs.is_empty() {
+            return Err(errs);
+        }
+        Ok(Results::sharded(first.git_revision.clone(), all, None, total))
     }
 }
 
@@ -285,6 +345,7 @@ mod tests {
                 margin: Some(-1.5),
                 pass: false,
                 reason: None,
+                not_evaluated: false,
             }],
             key_metrics: vec!["x.peak_abs.all".into()],
         };

@@ -36,7 +36,7 @@ pub struct Scenario {
     pub file: PathBuf,
     /// The resolved spec (overrides applied, sweep removed).
     pub spec: Spec,
-    /// FNV-1a 64 of the resolved spec's JSON, hex.
+    /// What changes the numbers, hashed: [`crate::golden::spec_hash`].
     pub spec_hash: String,
     /// Overrides applied on top of the file (command line, then sweep case).
     pub sets: Vec<String>,
@@ -69,15 +69,6 @@ impl Scenario {
         c.params = self.spec.controller.law.0.get(mode).cloned().unwrap_or_default();
         c
     }
-}
-
-fn fnv1a(s: &str) -> String {
-    let mut h: u64 = 0xcbf29ce484222325;
-    for b in s.bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100000001b3);
-    }
-    format!("{h:016x}")
 }
 
 /// The one rule for scenario names: lowercase letters, digits, `-` and `_`.
@@ -288,7 +279,7 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>, registry: &Registry) -> Re
     }
     let (truth, belief) = models.expect("no errors, so the models loaded");
     let ticks = (spec.scenario.duration / period).round() as usize;
-    let spec_hash = fnv1a(&serde_json::to_string(&spec).unwrap_or_default());
+    let spec_hash = crate::golden::spec_hash(&spec, &robot_path, &truth.urdf_path);
     Ok(Scenario {
         name: spec.scenario.name.clone(),
         file: src.file.clone(),

@@ -66,7 +66,8 @@ fn run(reg: &Registry, scale: f64) -> Vec<rns_harness::runner::Run> {
         Set::parse(&format!("controller.law.scaled_rns.scale={scale:?}")).unwrap(),
     ];
     let scenarios = rns_harness::validate::load_with(&spec(), &sets, reg).unwrap_or_else(|e| panic!("{e}"));
-    let mut outcomes = rns_harness::pipeline::run(scenarios, 0, reg, None, &|_, _| {});
+    let goldens = rns_harness::pipeline::Goldens::Skip("a test");
+    let mut outcomes = rns_harness::pipeline::run(scenarios, 0, reg, goldens, &|_, _| {});
     outcomes.remove(0).runs
 }
 

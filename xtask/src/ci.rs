@@ -128,8 +128,11 @@ fn models(root: &Path) -> Result<(), String> {
     }
 }
 
+/// `cargo xtask verify`; with `RNS_AGAINST=REV` set (the workflow sets it to a
+/// pull request's base), also the golden changes against REV.
 fn verify() -> Result<(), String> {
-    let code = crate::verify::run(crate::verify::Args::default());
+    let against = std::env::var("RNS_AGAINST").ok().filter(|s| !s.trim().is_empty());
+    let code = crate::verify::run(crate::verify::Args { against, ..Default::default() });
     if code == ExitCode::SUCCESS {
         Ok(())
     } else {

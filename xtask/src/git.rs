@@ -43,3 +43,28 @@ pub fn step_summary(md: &str) {
 pub fn is_ci() -> bool {
     std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0")
 }
+
+/// Check that `rev` names a commit.
+pub fn verify_revision(root: &Path, rev: &str) -> Result<(), String> {
+    let out = std::process::Command::new("git")
+        .args(["rev-parse", "--verify", "--quiet", &format!("{rev}^{{commit}}")])
+        .current_dir(root)
+        .output()
+        .map_err(|e| format!("git: {e}"))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err("not a commit of this repository".into())
+    }
+}
+
+/// A file's content at `rev` (`git show REV:PATH`), None when it is not there.
+pub fn show(root: &Path, rev: &str, path: &str) -> Option<String> {
+    std::process::Command::new("git")
+        .args(["show", &format!("{rev}:{path}")])
+        .current_dir(root)
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+}

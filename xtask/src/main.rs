@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 mod ci;
 mod dynamics;
 mod git;
+mod golden_diff;
 mod progress;
 mod scenarios;
 mod verify;

@@ -4,10 +4,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use rns_harness::golden::{self, Status};
+use rns_harness::output::OutLock;
 use rns_harness::overrides::Set;
-use rns_harness::pipeline::{self, Outcome};
+use rns_harness::pipeline::{self, Goldens, Outcome};
 use rns_harness::record::LogOptions;
-use rns_harness::report::Results;
+use rns_harness::report::{Results, Shard};
 use rns_harness::runner::Run;
 
 use crate::git::is_ci;
@@ -24,7 +25,8 @@ pub struct Common {
     /// Output folder (default target/rns).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Override a spec field for this run, e.g. `--set plant.kind=reference` (repeatable).
+    /// Override a spec field for this run, e.g. `--set plant.kind=reference` (repeatable);
+    /// the goldens are then not checked (they hold the committed specs).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
     /// No progress lines.
@@ -62,16 +64,25 @@ fn parse_sets(sets: &[String]) -> Result<Vec<Set>, ExitCode> {
     })
 }
 
+/// Lock the output folder for this command (exit 2 with the reason when another run holds it).
+fn lock(out: &Path) -> Result<OutLock, ExitCode> {
+    OutLock::acquire(out).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(2)
+    })
+}
+
 /// Run the scenarios with a progress display.
 fn run_with_progress(
     scenarios: Vec<rns_harness::validate::Scenario>,
-    c: &Common,
-    golden_dir: Option<&Path>,
+    jobs: usize,
+    quiet: bool,
+    goldens: Goldens,
 ) -> Vec<Outcome> {
     let total = scenarios.iter().map(|s| s.modes.len()).sum();
-    let progress = Progress::new(total, c.quiet);
+    let progress = Progress::new(total, quiet);
     let on_run = |name: &str, run: &Run| progress.finish_one(name, run);
-    let outcomes = pipeline::run(scenarios, c.jobs, &registry(), golden_dir, &on_run);
+    let outcomes = pipeline::run(scenarios, jobs, &registry(), goldens, &on_run);
     progress.finish();
     outcomes
 }
@@ -80,6 +91,9 @@ fn run_with_progress(
 pub fn registry() -> rns_controller::control::Registry {
     rns_controller::control::Registry::builtin()
 }
+
+/// Differences printed per drifted golden (the rest are counted).
+const SHOWN_DIFFERENCES: usize = 25;
 
 /// Print an outcome: the verdicts, errors and golden status.
 fn print_outcome(o: &Outcome) {
@@ -93,26 +107,30 @@ fn print_outcome(o: &Outcome) {
     for v in &o.evaluated.verdicts {
         println!("  {}", v.line());
     }
+    let name = &o.scenario.name;
+    let review = |what: &str| {
+        let pending = if is_ci() { String::new() } else { format!(" (this run is in {}.new)", golden_rel(name)) };
+        println!(
+            "  FAIL golden {} {what}; review it with `cargo insta review`{pending}, or accept it with `cargo xtask bless {name}`",
+            golden_rel(name)
+        )
+    };
     match &o.golden {
-        Some(Status::Match) => println!("  PASS golden {}", golden_rel(&o.scenario.name)),
-        Some(Status::Missing) => println!(
-            "  FAIL golden {} is missing: review the run, then `cargo xtask bless {}`",
-            golden_rel(&o.scenario.name),
-            o.scenario.name
-        ),
-        Some(Status::Drift(d)) => {
-            println!(
-                "  FAIL golden {} drifted; review it with `cargo insta review` (this run is in {}.new), or \
-                 accept it with `cargo xtask bless {}`",
-                golden_rel(&o.scenario.name),
-                golden_rel(&o.scenario.name),
-                o.scenario.name
-            );
-            for l in d.lines() {
-                println!("    {l}");
+        Status::Match => println!("  PASS golden {} (within relative {:e})", golden_rel(name), golden::RTOL),
+        Status::Skipped(why) => println!("  SKIP golden {}: {why}", golden_rel(name)),
+        Status::Missing => {
+            println!("  FAIL golden {} is missing: review the run, then `cargo xtask bless {name}`", golden_rel(name))
+        }
+        Status::Unreadable(e) => review(&format!("cannot be read ({e})")),
+        Status::Drift(d) => {
+            review(&format!("drifted: {} difference(s) beyond the tolerance", d.len()));
+            for x in d.iter().take(SHOWN_DIFFERENCES) {
+                println!("    {}", x.line());
+            }
+            if d.len() > SHOWN_DIFFERENCES {
+                println!("    ... and {} more", d.len() - SHOWN_DIFFERENCES);
             }
         }
-        None => {}
     }
 }
 
@@ -120,13 +138,15 @@ fn golden_rel(name: &str) -> String {
     format!("golden/{name}.snap")
 }
 
-/// A drifted or missing golden leaves this run's summary in `golden/<name>.snap.new`
-/// for `cargo insta review` (not in CI, where goldens are only checked); a
-/// matching one removes a stale pending file.
-fn record_pending(golden_dir: &Path, o: &Outcome) {
+/// A drifted or missing golden leaves this run's golden in `golden/<name>.snap.new`
+/// (and `golden/traces/<name>.snap.new`) for `cargo insta review`: not in CI,
+/// where goldens are only checked, unless `allow_in_ci`; a matching one removes
+/// stale pending files.
+fn record_pending(golden_dir: &Path, o: &Outcome, allow_in_ci: bool) {
     let r = match &o.golden {
-        Some(Status::Match) => golden::remove_pending(golden_dir, &o.scenario.name),
-        Some(_) if !is_ci() => golden::write_pending(golden_dir, &o.scenario.name, &o.summary),
+        Status::Match => golden::remove_pending(golden_dir, &o.scenario.name),
+        Status::Skipped(_) => Ok(()),
+        _ if !is_ci() || allow_in_ci => golden::write_pending(golden_dir, &golden::to_write(golden_dir, &o.snapshot)),
         _ => Ok(()),
     };
     if let Err(e) = r {
@@ -134,13 +154,40 @@ fn record_pending(golden_dir: &Path, o: &Outcome) {
     }
 }
 
-/// verify (and, with `write_goldens`, bless).
-pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) -> ExitCode {
+/// What a verify-like run does besides running.
+#[derive(Clone, Debug, Default)]
+pub struct Job {
+    pub shard: Option<(usize, usize)>,
+    /// Also print and write the golden changes against the goldens at this git revision.
+    pub against: Option<String>,
+    /// Write pending `.snap.new` files even in CI.
+    pub write_pending: bool,
+    /// Write the goldens (bless), refusing cases with failing verdicts unless `allow_failing`.
+    pub bless: bool,
+    pub allow_failing: bool,
+}
+
+/// verify (and, with `job.bless`, bless).
+pub fn verify(c: &Common, job: &Job) -> ExitCode {
     let root = crate::workspace_root();
     let sets = match parse_sets(&c.sets) {
         Ok(s) => s,
         Err(code) => return code,
     };
+    if job.bless && is_ci() {
+        eprintln!("error: CI is set: goldens are never written in CI (run `cargo xtask bless` locally)");
+        return ExitCode::from(2);
+    }
+    if job.bless && !sets.is_empty() {
+        eprintln!("error: bless takes no --set: a golden holds the committed spec's numbers");
+        return ExitCode::from(2);
+    }
+    if let Some(rev) = &job.against {
+        if let Err(e) = crate::git::verify_revision(&root, rev) {
+            eprintln!("error: --against {rev}: {e}");
+            return ExitCode::from(2);
+        }
+    }
     let mut bad_input = false;
     match stale_generated() {
         Ok(stale) => {
@@ -186,32 +233,30 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
             o.display()
         );
     }
-    let selected = pipeline::select(all, c.filter.as_deref(), shard);
+    let cases_total = all.iter().filter(|s| c.filter.as_deref().is_none_or(|f| s.name.contains(f))).count();
+    let selected = pipeline::select(all, c.filter.as_deref(), job.shard);
     if selected.is_empty() {
         eprintln!("error: no scenario matches{}", c.filter.as_ref().map(|f| format!(" `{f}`")).unwrap_or_default());
         return ExitCode::from(2);
     }
-    if write_goldens && is_ci() {
-        eprintln!("error: CI is set: goldens are never written in CI (run `cargo xtask bless` locally)");
-        return ExitCode::from(2);
-    }
-    println!("running {} scenario(s) × modes ...", selected.len());
-    let outcomes = run_with_progress(selected, c, Some(&golden_dir));
     let out = out_dir(&c.out);
-    let _ = std::fs::create_dir_all(&out);
+    let _lock = match lock(&out) {
+        Ok(l) => l,
+        Err(code) => return code,
+    };
+    let goldens =
+        if sets.is_empty() { Goldens::Check(&golden_dir) } else { Goldens::Skip("--set changes the committed spec") };
+    println!("running {} scenario(s) × modes ...", selected.len());
+    let outcomes = run_with_progress(selected, c.jobs, c.quiet, goldens);
     let rev = crate::git::revision(&root);
     let mut reports = Vec::new();
+    let mut refused = 0;
     for o in &outcomes {
-        if write_goldens {
-            if o.golden != Some(Status::Match) {
-                match golden::bless(&golden_dir, &o.scenario.name, &o.summary) {
-                    Ok(()) => println!("blessed {}", golden_rel(&o.scenario.name)),
-                    Err(e) => println!("FAIL writing {}: {e}", golden_rel(&o.scenario.name)),
-                }
-            }
+        if job.bless {
+            refused += usize::from(!bless_one(&golden_dir, o, job.allow_failing));
         } else {
             print_outcome(o);
-            record_pending(&golden_dir, o);
+            record_pending(&golden_dir, o, job.write_pending);
         }
         let (_, errs) = pipeline::write_scenario_outputs(o, &out, &rev, &c.log_rate);
         for e in errs {
@@ -219,9 +264,10 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
         }
         reports.push(o.report());
     }
-    let mut results = Results::new(rev, reports);
+    let shard = job.shard.map(|(k, n)| Shard { k, n });
+    let mut results = Results::sharded(rev, reports, shard, cases_total);
     results.evaluate_claims(&claims);
-    if !write_goldens {
+    if !job.bless {
         for c in &results.claims {
             println!("{}", c.line());
         }
@@ -229,18 +275,33 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
     let claims_failed = results.claims.iter().filter(|c| c.fails()).count();
     match pipeline::write_reports(&results, &out) {
         Ok(md) => {
-            if !write_goldens {
+            if !job.bless {
                 println!("\n{md}");
                 crate::git::step_summary(&md);
             }
         }
         Err(e) => println!("warning: reports: {e}"),
     }
-    let passed = outcomes.iter().filter(|o| o.pass()).count();
-    let failed = outcomes.len() - passed;
-    if write_goldens {
+    if let Some(against) = &job.against {
+        let md = crate::golden_diff::table(&root, against, &outcomes);
+        println!("\n{md}");
+        crate::git::step_summary(&md);
+        if let Err(e) = rns_harness::output::write_atomic(&out.join("golden-diff.md"), &md) {
+            println!("warning: {e}");
+        }
+    }
+    if job.bless {
+        if refused > 0 {
+            println!(
+                "{refused} golden(s) not written: their verdicts fail; fix the scenario, or bless with \
+                 `--allow-failing` to record a failing result on purpose"
+            );
+            return ExitCode::from(1);
+        }
         return ExitCode::SUCCESS;
     }
+    let passed = outcomes.iter().filter(|o| o.pass()).count();
+    let failed = outcomes.len() - passed;
     println!("outputs in {}", out.display());
     println!(
         "{passed} passed, {failed} failed; claims: {claims_failed} changed or failing of {}",
@@ -255,61 +316,132 @@ pub fn verify(c: &Common, shard: Option<(usize, usize)>, write_goldens: bool) ->
     }
 }
 
+/// Bless one case; false when refused (failing verdicts without `allow_failing`).
+fn bless_one(golden_dir: &Path, o: &Outcome, allow_failing: bool) -> bool {
+    let name = &o.scenario.name;
+    let failing: Vec<String> = o
+        .evaluated
+        .modes
+        .iter()
+        .filter_map(|m| m.error.as_ref().map(|e| format!("mode {}: {e}", m.mode)))
+        .chain(o.evaluated.verdicts.iter().filter(|v| v.fails()).map(|v| v.line()))
+        .collect();
+    if !failing.is_empty() && !allow_failing {
+        println!("REFUSED {}: its verdicts fail (bless with --allow-failing to record them):", golden_rel(name));
+        for f in failing {
+            println!("  {f}");
+        }
+        return false;
+    }
+    if o.golden == Status::Match {
+        return true;
+    }
+    match golden::bless(golden_dir, &golden::to_write(golden_dir, &o.snapshot)) {
+        Ok(()) => {
+            println!("blessed {}{}", golden_rel(name), if failing.is_empty() { "" } else { " (with failing verdicts)" })
+        }
+        Err(e) => println!("FAIL writing {}: {e}", golden_rel(name)),
+    }
+    true
+}
+
 #[derive(clap::Args)]
 pub struct RunArgs {
     /// A spec file.
     pub spec: PathBuf,
-    /// Run only these modes (repeatable; default: the spec's).
+    /// Run only these modes (repeatable; default: the spec's). Criteria that
+    /// compare with a mode left out are reported as not evaluated.
     #[arg(long = "mode")]
     pub modes: Vec<String>,
+    /// Override a spec field (repeatable); the golden is then not checked.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
+    /// Output folder (default target/rns/run/<scenario>).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// MCAP rate of the joints and diagnostics channels: Hz, or `full`.
     #[arg(long, value_name = "HZ|full", value_parser = LogOptions::parse_rate, default_value = "100")]
     pub log_rate: LogOptions,
+    /// Do not compare with the golden.
+    #[arg(long)]
+    pub no_golden: bool,
 }
 
-/// One spec, verbose: every verdict, every metric, where its MCAP and SVG are.
+/// Load a spec for `run`, restricted to `modes` (each a registered law; one the
+/// spec does not run is validated with its parameters as if listed).
+fn load_for_run(a: &RunArgs, sets: &[Set]) -> Result<Vec<rns_harness::validate::Scenario>, ExitCode> {
+    let reg = registry();
+    for m in &a.modes {
+        if reg.get(m).is_none() {
+            let names: Vec<&str> = reg.names().collect();
+            eprintln!("error: --mode `{m}`: unknown mode; expected one of {}", names.join(", "));
+            return Err(ExitCode::from(2));
+        }
+    }
+    let load = |sets: &[Set]| {
+        rns_harness::validate::load_with(&a.spec, sets, &reg).map_err(|e| {
+            eprintln!("{e}");
+            ExitCode::from(2)
+        })
+    };
+    let mut scenarios = load(sets)?;
+    if a.modes.is_empty() {
+        return Ok(scenarios);
+    }
+    let listed = scenarios.first().map(|s| s.modes.clone()).unwrap_or_default();
+    if a.modes.iter().any(|m| !listed.contains(m)) {
+        let mut all = listed.clone();
+        all.extend(a.modes.iter().filter(|m| !listed.contains(m)).cloned());
+        let mut with = sets.to_vec();
+        with.push(Set {
+            path: "controller.modes".into(),
+            value: toml::Value::Array(all.into_iter().map(toml::Value::String).collect()),
+        });
+        scenarios = load(&with)?;
+    }
+    for sc in &mut scenarios {
+        sc.modes = a.modes.clone();
+    }
+    Ok(scenarios)
+}
+
+/// One spec, verbose: every verdict, every metric, where its outputs are.
+/// Exit codes as verify's: 1 when a criterion, a mode or the golden fails.
 pub fn run(a: RunArgs) -> ExitCode {
-    let mut sets = match parse_sets(&a.sets) {
+    let sets = match parse_sets(&a.sets) {
         Ok(s) => s,
         Err(code) => return code,
     };
-    if !a.modes.is_empty() {
-        let reg = registry();
-        for m in &a.modes {
-            if reg.get(m).is_none() {
-                let names: Vec<&str> = reg.names().collect();
-                eprintln!("error: unknown mode `{m}`; expected one of {}", names.join(", "));
-                return ExitCode::from(2);
-            }
-        }
-        sets.push(Set {
-            path: "controller.modes".into(),
-            value: toml::Value::Array(a.modes.iter().map(|m| toml::Value::String(m.clone())).collect()),
-        });
-    }
-    let scenarios = match rns_harness::validate::load_with(&a.spec, &sets, &registry()) {
+    let scenarios = match load_for_run(&a, &sets) {
         Ok(s) => s,
-        Err(e) => {
-            eprintln!("{e}");
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     let root = crate::workspace_root();
-    let common =
-        Common { filter: None, jobs: a.jobs, out: a.out.clone(), sets: Vec::new(), quiet: false, log_rate: a.log_rate };
-    let outcomes = run_with_progress(scenarios, &common, Some(&root.join("golden")));
-    let out = out_dir(&a.out);
-    let _ = std::fs::create_dir_all(&out);
+    let golden_dir = root.join("golden");
+    let subset = scenarios.first().is_some_and(|s| s.modes != s.spec.controller.modes);
+    let goldens = if a.no_golden {
+        Goldens::Skip("--no-golden")
+    } else if !sets.is_empty() {
+        Goldens::Skip("--set changes the committed spec")
+    } else if subset {
+        Goldens::Skip("--mode runs a subset of the spec's modes")
+    } else {
+        Goldens::Check(&golden_dir)
+    };
+    let spec_name = scenarios.first().map(|s| s.name.split('@').next().unwrap_or("").to_string()).unwrap_or_default();
+    let out = a.out.clone().unwrap_or_else(|| root.join("target").join("rns").join("run").join(&spec_name));
+    let _lock = match lock(&out) {
+        Ok(l) => l,
+        Err(code) => return code,
+    };
+    let outcomes = run_with_progress(scenarios, a.jobs, false, goldens);
     let rev = crate::git::revision(&root);
     let mut reports = Vec::new();
     for o in &outcomes {
         print_outcome(o);
+        record_pending(&golden_dir, o, false);
         for m in &o.evaluated.modes {
             println!("  metrics of {} ({:.2} s wall):", m.mode, m.wall_s);
             for (k, v) in &m.metrics {
@@ -329,10 +461,11 @@ pub fn run(a: RunArgs) -> ExitCode {
         reports.push(o.report());
     }
     let results = Results::new(rev, reports);
-    if let Ok(md) = pipeline::write_reports(&results, &out) {
-        println!("\n{md}");
+    match pipeline::write_reports(&results, &out) {
+        Ok(md) => println!("\n{md}\noutputs in {}", out.display()),
+        Err(e) => println!("warning: reports: {e}"),
     }
-    if outcomes.iter().all(|o| o.evaluated.pass()) {
+    if outcomes.iter().all(|o| o.pass()) {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
@@ -343,10 +476,13 @@ pub fn run(a: RunArgs) -> ExitCode {
 pub struct BlessArgs {
     #[command(flatten)]
     pub common: Common,
+    /// Also write goldens whose verdicts fail (recording a failing result on purpose).
+    #[arg(long)]
+    pub allow_failing: bool,
 }
 
 pub fn bless(a: BlessArgs) -> ExitCode {
-    verify(&a.common, None, true)
+    verify(&a.common, &Job { bless: true, allow_failing: a.allow_failing, ..Job::default() })
 }
 
 #[derive(clap::Args)]
@@ -455,14 +591,22 @@ pub fn merge(a: MergeArgs) -> ExitCode {
     let mut parts = Vec::new();
     for d in &a.dirs {
         match rns_harness::report::read_results(&Path::new(d).join("results.json")) {
-            Ok(r) => parts.push(r),
+            Ok(r) => parts.push((d.display().to_string(), r)),
             Err(e) => {
                 eprintln!("error: {e}");
                 return ExitCode::from(2);
             }
         }
     }
-    let mut merged = Results::merge(parts);
+    let mut merged = match Results::merge(parts) {
+        Ok(m) => m,
+        Err(errs) => {
+            for e in errs {
+                eprintln!("error: merge: {e}");
+            }
+            return ExitCode::from(1);
+        }
+    };
     match rns_harness::claims::load_dir(&claims_dir()) {
         Ok(claims) => merged.evaluate_claims(&claims),
         Err(e) => {
@@ -474,6 +618,10 @@ pub fn merge(a: MergeArgs) -> ExitCode {
         println!("{}", c.line());
     }
     let out = out_dir(&a.out);
+    let _lock = match lock(&out) {
+        Ok(l) => l,
+        Err(code) => return code,
+    };
     match pipeline::write_reports(&merged, &out) {
         Ok(md) => println!("{md}\nmerged {} scenario(s) into {}", merged.scenarios.len(), out.display()),
         Err(e) => {

@@ -2,8 +2,9 @@
 //! model in models/ (loads; H symmetric positive definite at every named
 //! pose; RNEA = H q̈ + c + g), that `specs/scenario.schema.json` is current,
 //! then runs every scenario (or those matching FILTER / in shard K/N),
-//! evaluates the criteria, compares with the goldens (never writes them)
-//! and writes the reports. Exit code: 0 all pass, 1 a criterion, a run or a
+//! evaluates the criteria, compares with the goldens (never writes them;
+//! on a mismatch outside CI it leaves `golden/*.snap.new` for review) and
+//! writes the reports. Exit code: 0 all pass, 1 a criterion, a run or a
 //! golden failed, 2 bad input.
 #![allow(non_snake_case)]
 
@@ -19,11 +20,24 @@ pub struct Args {
     /// Run only shard K of N (1-based), e.g. `--shard 2/4`.
     #[arg(long, value_parser = crate::scenarios::parse_shard)]
     pub shard: Option<(usize, usize)>,
+    /// Also print (and write to the step summary and `<out>/golden-diff.md`) every
+    /// metric and verdict that differs from the goldens at git revision REV.
+    #[arg(long, value_name = "REV")]
+    pub against: Option<String>,
+    /// Write pending `golden/*.snap.new` files on a mismatch even when CI is set.
+    #[arg(long)]
+    pub write_pending: bool,
 }
 
 pub fn run(args: Args) -> ExitCode {
     let models_failed = check_models();
-    let code = crate::scenarios::verify(&args.common, args.shard, false);
+    let job = crate::scenarios::Job {
+        shard: args.shard,
+        against: args.against.clone(),
+        write_pending: args.write_pending,
+        ..Default::default()
+    };
+    let code = crate::scenarios::verify(&args.common, &job);
     if models_failed > 0 && code == ExitCode::SUCCESS {
         return ExitCode::from(1);
     }

@@ -1,7 +1,9 @@
 # The one CI path: `cargo xtask ci` (format, clippy, the README's test
 # command, model checks, `cargo xtask verify`), as .ci/run runs it. Every
-# scenario is simulated once. The outputs (matrix, results.json, junit.xml,
-# MCAP logs, plots) are uploaded for review; goldens are never written here.
+# scenario is simulated once. The report page (target/rns/index.html, the
+# figures inline) is the artifact a reviewer opens; the whole output folder
+# (matrix, results.json, junit.xml, MCAP logs, plots) is uploaded beside it.
+# Goldens are never written here.
 name: verify
 on: [push, pull_request]
 
@@ -17,6 +19,11 @@ jobs:
       - run: bash .ci/run
         env:
           CI: "true"
+      - uses: actions/upload-artifact@v4
+        if: always()
+        with:
+          name: rns-report
+          path: target/rns/index.html
       - uses: actions/upload-artifact@v4
         if: always()
         with:

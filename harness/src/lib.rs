@@ -4,7 +4,8 @@
 //! Flow: [`validate::load`] (spec file → checked [`validate::Scenario`]s) →
 //! [`runner::run_all`] (closed loop per scenario and mode → [`trace::Trace`]) →
 //! [`runner::evaluate`] (metrics, criteria) → [`golden`] (snapshot check) →
-//! [`report`], [`record`], [`plot`] (matrix, results.json, junit.xml, MCAP, SVG).
+//! [`report`], [`record`], [`plot`], [`page`] (matrix, results.json, junit.xml, MCAP, SVG,
+//! index.html), written atomically ([`output`]).
 //! [`pipeline`] strings them together for the command line.
 
 pub mod claims;
@@ -16,6 +17,7 @@ pub mod golden;
 pub mod metrics;
 pub mod output;
 pub mod overrides;
+pub mod page;
 pub mod pipeline;
 pub mod plant;
 pub mod plot;

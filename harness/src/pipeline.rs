@@ -220,10 +220,20 @@ pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str, log: &LogOptio
     let traces: Vec<(&str, &crate::trace::Trace)> =
         o.runs.iter().filter_map(|r| r.trace.as_ref().ok().map(|t| (r.mode.as_str(), t))).collect();
     let mut w = Written { mcap: None, svg: None };
+    let mcap_path = out.join(format!("{}.mcap", o.scenario.name));
+    let svg_path = out.join(format!("{}.svg", o.scenario.name));
+    // A previous run's log or figure must not pass for this run's (the report
+    // page inlines and links what it finds).
+    for p in [&mcap_path, &svg_path] {
+        if let Err(e) = std::fs::remove_file(p) {
+            if e.kind() != std::io::ErrorKind::NotFound {
+                errs.push(format!("{}: {e}", p.display()));
+            }
+        }
+    }
     if traces.is_empty() {
         return (w, errs);
     }
-    let mcap_path = out.join(format!("{}.mcap", o.scenario.name));
     let mcap = AtomicFile::create(&mcap_path)
         .map_err(|e| e.to_string())
         .and_then(|f| crate::record::write(f, &o.scenario, &traces, rev, log)?.commit().map_err(|e| e.to_string()));
@@ -231,7 +241,6 @@ pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str, log: &LogOptio
         Ok(()) => w.mcap = Some(mcap_path),
         Err(e) => errs.push(format!("{}: {e}", mcap_path.display())),
     }
-    let svg_path = out.join(format!("{}.svg", o.scenario.name));
     match crate::plot::svg(&o.scenario, &traces).and_then(|s| write_atomic(&svg_path, s).map_err(|e| e.to_string())) {
         Ok(()) => w.svg = Some(svg_path),
         Err(e) => errs.push(format!("{}: {e}", svg_path.display())),
@@ -239,7 +248,10 @@ pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str, log: &LogOptio
     (w, errs)
 }
 
-/// Write matrix.md, results.json and junit.xml; returns the matrix.
+/// Write matrix.md (with the claims table), results.json, junit.xml, each
+/// sweep's trade-off figure `<sweep>.svg` and the report page index.html
+/// (inlining each scenario's figure `<out>/<scenario>.svg` and linking its
+/// log `<out>/<scenario>.mcap` where they exist); returns the matrix.
 pub fn write_reports(results: &Results, out: &Path) -> Result<String, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let md = crate::report::matrix_md(results) + &crate::report::claims_md(results);
@@ -247,5 +259,24 @@ pub fn write_reports(results: &Results, out: &Path) -> Result<String, String> {
     w("matrix.md", &md)?;
     w("results.json", &(serde_json::to_string_pretty(results).map_err(|e| e.to_string())? + "\n"))?;
     w("junit.xml", &crate::report::junit_xml(results))?;
+    let mut figures = std::collections::BTreeMap::new();
+    for sw in crate::report::sweeps(results) {
+        if sw.params.is_empty() {
+            continue;
+        }
+        let svg = crate::plot::tradeoff_svg(&sw)?;
+        w(&format!("{}.svg", sw.name), &svg)?;
+        figures.insert(sw.name.clone(), svg);
+    }
+    let mut logs = std::collections::BTreeSet::new();
+    for sc in &results.scenarios {
+        if let Ok(svg) = std::fs::read_to_string(out.join(format!("{}.svg", sc.name))) {
+            figures.insert(sc.name.clone(), svg);
+        }
+        if out.join(format!("{}.mcap", sc.name)).is_file() {
+            logs.insert(sc.name.clone());
+        }
+    }
+    w("index.html", &crate::page::index_html(results, &crate::page::Assets { figures, logs }))?;
     Ok(md)
 }

@@ -1,11 +1,28 @@
 #![allow(non_snake_case)]
-//! SVG plots in the style of the paper's Fig. 4: (a) the base torque of the
-//! first base coordinate (roll on Justin), mode `off` red dashed, the others
-//! solid; (b) the driven joints' torques; (c) the compensating joint with the
-//! largest torque swing; (d) the driven and compensating error norms.
+//! SVG figures.
+//!
+//! [`svg`]: one scenario in the style of the paper's Fig. 4, mode `off` red
+//! dashed and the others solid, the phases as labelled bands:
+//! - one panel per base coordinate: its spring torque (force on a prismatic
+//!   coordinate) or, where it has no spring (stiffness 0, a free-floating
+//!   base), its deflection in rad or m, since its torque is identically zero;
+//! - the driven joints' torques;
+//! - the compensating joints' torques: every joint when there are at most
+//!   [`EVERY_JOINT_UP_TO`], else the norm ‖τ_c‖ and the three joints with the
+//!   largest swing (in the first compensating mode);
+//! - the driven and compensating error norms.
+//!
+//! [`tradeoff_svg`]: one sweep, a metric against each swept parameter, one
+//! line per mode.
+//!
+//! Lines are thinned to at most [`BUCKETS`] × 4 points (first, min, max and
+//! last of each bucket), which keeps every peak a reader could see at this
+//! width and keeps a 20 s run's figure as small as a 1.5 s one.
 
 use plotters::prelude::*;
 
+use crate::fmt::sig4;
+use crate::report::{ScenarioReport, Sweep};
 use crate::trace::Trace;
 use crate::validate::Scenario;
 
@@ -22,16 +39,36 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(23, 190, 207),
 ];
 
+/// Phase band fills, in the order of the scenario's phases.
+const BANDS: [RGBColor; 4] =
+    [RGBColor(255, 236, 179), RGBColor(200, 230, 201), RGBColor(187, 222, 251), RGBColor(225, 190, 231)];
+
+/// Compensating joints shown one by one up to this many; beyond, the norm and the top three.
+pub const EVERY_JOINT_UP_TO: usize = 4;
+
+/// Thinning buckets per line: the plot area is ~800 px wide, so a bucket is
+/// ~4 px and its four points keep its extremes (400 buckets doubled the
+/// figures' size, 0.4 MB for set 1, with nothing more to see).
+pub const BUCKETS: usize = 200;
+
+const WIDTH: u32 = 900;
+const PANEL_HEIGHT: u32 = 240;
+
 fn color(index: usize) -> RGBColor {
     PALETTE[index % PALETTE.len()]
 }
 
-/// (label, mode index, (t, value) points).
-type Line = (String, usize, Vec<(f64, f64)>);
+/// (label, mode index, shade, (t, value) points).
+struct Line {
+    label: String,
+    mode: usize,
+    shade: usize,
+    points: Vec<(f64, f64)>,
+}
 
 struct Panel {
     title: String,
-    unit: &'static str,
+    unit: String,
     lines: Vec<Line>,
 }
 
@@ -39,9 +76,35 @@ fn e<E: std::fmt::Debug>(x: E) -> String {
     format!("plot: {x:?}")
 }
 
+/// First, min, max and last of each of `buckets` equal time buckets, in time order.
+pub fn thin(points: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)> {
+    if points.len() <= 4 * buckets || buckets == 0 {
+        return points.to_vec();
+    }
+    let per = points.len().div_ceil(buckets);
+    let mut out = Vec::with_capacity(4 * buckets);
+    for chunk in points.chunks(per) {
+        let (mut lo, mut hi) = (0, 0);
+        for (i, p) in chunk.iter().enumerate() {
+            if p.1 < chunk[lo].1 {
+                lo = i;
+            }
+            if p.1 > chunk[hi].1 {
+                hi = i;
+            }
+        }
+        let mut idx = vec![0, lo, hi, chunk.len() - 1];
+        idx.sort_unstable();
+        idx.dedup();
+        out.extend(idx.into_iter().map(|i| chunk[i]));
+    }
+    out
+}
+
 fn series(tr: &Trace, name: &str) -> Option<Vec<(f64, f64)>> {
     let x = tr.signal(name)?;
-    Some(tr.t.iter().copied().zip(x.iter().copied()).filter(|(_, v)| v.is_finite()).collect())
+    let pts: Vec<(f64, f64)> = tr.t.iter().copied().zip(x.iter().copied()).filter(|(_, v)| v.is_finite()).collect();
+    Some(thin(&pts, BUCKETS))
 }
 
 fn swing(tr: &Trace, name: &str) -> f64 {
@@ -53,119 +116,355 @@ fn swing(tr: &Trace, name: &str) -> f64 {
         .unwrap_or(0.0)
 }
 
-/// Render the SVG to a string.
+/// The panels of one base coordinate: torque, or deflection where it has no spring.
+fn base_panel(sc: &Scenario, runs: &[(&str, &Trace)], k: usize, index: &dyn Fn(&str) -> usize) -> Panel {
+    let b = &sc.layout.base[k];
+    let coordinate = sc.truth.base.iter().find(|c| &c.joint == b);
+    let prismatic = sc
+        .truth
+        .body_index(b)
+        .is_some_and(|i| sc.truth.bodies[i].joint_type == rns_controller::model::JointType::Prismatic);
+    let springless = coordinate.is_some_and(|c| c.stiffness == 0.0);
+    let (signal, what, unit) = match (springless, prismatic) {
+        (true, true) => (format!("{b}_deflection"), "deflection, no spring", "m"),
+        (true, false) => (format!("{b}_deflection"), "deflection, no spring", "rad"),
+        (false, true) => (format!("{b}_torque"), "spring force", "N"),
+        (false, false) => (format!("{b}_torque"), "spring torque", "Nm"),
+    };
+    Panel {
+        title: format!("base {b}: {what} ({signal})"),
+        unit: unit.into(),
+        lines: runs
+            .iter()
+            .filter_map(|(m, tr)| {
+                series(tr, &signal).map(|points| Line { label: m.to_string(), mode: index(m), shade: 0, points })
+            })
+            .collect(),
+    }
+}
+
+/// One line per (joint, mode) of `tau[joint]`.
+fn joint_lines(sc: &Scenario, runs: &[(&str, &Trace)], joints: &[usize], index: &dyn Fn(&str) -> usize) -> Vec<Line> {
+    let mut lines = Vec::new();
+    for (shade, &i) in joints.iter().enumerate() {
+        let name = format!("tau[{}]", sc.layout.actuated[i]);
+        for (m, tr) in runs {
+            if let Some(points) = series(tr, &name) {
+                lines.push(Line { label: format!("{m} {}", sc.layout.actuated[i]), mode: index(m), shade, points });
+            }
+        }
+    }
+    lines
+}
+
+/// The compensating panels: every joint, or the norm and the three with the largest swing.
+fn compensating_panels(sc: &Scenario, runs: &[(&str, &Trace)], index: &dyn Fn(&str) -> usize) -> Vec<Panel> {
+    let L = &sc.layout;
+    if L.compensating.is_empty() {
+        return Vec::new();
+    }
+    if L.compensating.len() <= EVERY_JOINT_UP_TO {
+        return vec![Panel {
+            title: "compensating joint torques".into(),
+            unit: "Nm".into(),
+            lines: joint_lines(sc, runs, &L.compensating, index),
+        }];
+    }
+    let norm = Panel {
+        title: format!("compensating torque norm ‖τ_c‖ over {} joints", L.compensating.len()),
+        unit: "Nm".into(),
+        lines: runs
+            .iter()
+            .filter_map(|(m, tr)| {
+                series(tr, "compensating_torque_norm").map(|points| Line {
+                    label: m.to_string(),
+                    mode: index(m),
+                    shade: 0,
+                    points,
+                })
+            })
+            .collect(),
+    };
+    let by = runs.iter().find(|(m, _)| index(m) != 0).or(runs.first());
+    let mut top: Vec<usize> = L.compensating.clone();
+    if let Some((_, tr)) = by {
+        top.sort_by(|&a, &b| {
+            swing(tr, &format!("tau[{}]", L.actuated[b])).total_cmp(&swing(tr, &format!("tau[{}]", L.actuated[a])))
+        });
+    }
+    top.truncate(3);
+    let names: Vec<&str> = top.iter().map(|&i| L.actuated[i].as_str()).collect();
+    let joints = Panel {
+        title: format!("the three compensating joints with the largest torque swing: {}", names.join(", ")),
+        unit: "Nm".into(),
+        lines: joint_lines(sc, runs, &top, index),
+    };
+    vec![norm, joints]
+}
+
+/// Render the scenario's figure to a string.
 pub fn svg(sc: &Scenario, runs: &[(&str, &Trace)]) -> Result<String, String> {
     let index = |m: &str| sc.modes.iter().position(|x| x == m).unwrap_or(0);
     let L = &sc.layout;
-    let mut panels = Vec::new();
-    if let Some(b) = L.base.first() {
-        let name = format!("{b}_torque");
-        panels.push(Panel {
-            title: format!("(a) base disturbance torque `{name}`"),
-            unit: "Nm",
-            lines: runs.iter().filter_map(|(m, tr)| series(tr, &name).map(|s| (m.to_string(), index(m), s))).collect(),
-        });
-    }
+    let mut panels: Vec<Panel> = (0..L.base.len()).map(|k| base_panel(sc, runs, k, &index)).collect();
     let moving: Vec<usize> =
         sc.trajectory.joints.iter().zip(&L.driven).filter(|(j, _)| !j.pieces.is_empty()).map(|(_, &i)| i).collect();
+    panels.push(Panel {
+        title: "driven joint torques".into(),
+        unit: "Nm".into(),
+        lines: joint_lines(sc, runs, &moving, &index),
+    });
+    panels.extend(compensating_panels(sc, runs, &index));
     let mut lines = Vec::new();
-    for &i in &moving {
-        let name = format!("tau[{}]", L.actuated[i]);
+    for (shade, sig) in ["driven_error_norm", "compensating_error_norm"].iter().enumerate() {
         for (m, tr) in runs {
-            if let Some(s) = series(tr, &name) {
-                lines.push((format!("{m} {}", L.actuated[i]), index(m), s));
+            if let Some(points) = series(tr, sig) {
+                lines.push(Line {
+                    label: format!("{m} {}", sig.trim_end_matches("_error_norm")),
+                    mode: index(m),
+                    shade,
+                    points,
+                });
             }
         }
     }
-    panels.push(Panel { title: "(b) driven joint torque".into(), unit: "Nm", lines });
-    let comp_mode = runs.iter().find(|(m, _)| index(m) != 0).or(runs.first());
-    if let Some((_, tr)) = comp_mode {
-        let best = L.compensating.iter().copied().max_by(|&a, &b| {
-            swing(tr, &format!("tau[{}]", L.actuated[a])).total_cmp(&swing(tr, &format!("tau[{}]", L.actuated[b])))
-        });
-        if let Some(i) = best {
-            let name = format!("tau[{}]", L.actuated[i]);
-            panels.push(Panel {
-                title: format!("(c) compensating joint torque `{}`", L.actuated[i]),
-                unit: "Nm",
-                lines: runs
-                    .iter()
-                    .filter_map(|(m, tr)| series(tr, &name).map(|s| (m.to_string(), index(m), s)))
-                    .collect(),
-            });
-        }
+    panels.push(Panel { title: "joint error norms ‖q_des − q‖".into(), unit: "rad".into(), lines });
+    for (k, p) in panels.iter_mut().enumerate() {
+        p.title = format!("({}) {}", (b'a' + k as u8) as char, p.title);
     }
-    let mut lines = Vec::new();
-    for sig in ["driven_error_norm", "compensating_error_norm"] {
-        for (m, tr) in runs {
-            if let Some(s) = series(tr, sig) {
-                lines.push((format!("{m} {}", sig.trim_end_matches("_error_norm")), index(m), s));
-            }
-        }
-    }
-    panels.push(Panel { title: "(d) joint error norms".into(), unit: "rad", lines });
+    let bands: Vec<(String, f64, f64)> =
+        sc.phases.windows.iter().filter(|w| w.name != "all").map(|w| (w.name.clone(), w.start, w.end)).collect();
+    let title = format!("{}: off dashed, compensation solid", sc.name);
+    render(&title, &panels, &bands, sc.spec.scenario.duration, "t [s]", runs.len())
+}
 
+/// Draw stacked panels sharing an x range.
+fn render(
+    title: &str,
+    panels: &[Panel],
+    bands: &[(String, f64, f64)],
+    x_end: f64,
+    x_desc: &str,
+    modes: usize,
+) -> Result<String, String> {
     let mut out = String::new();
     {
-        let height = 260 * panels.len() as u32 + 40;
-        let root = SVGBackend::with_string(&mut out, (900, height)).into_drawing_area();
+        let height = PANEL_HEIGHT * panels.len() as u32 + 40;
+        let root = SVGBackend::with_string(&mut out, (WIDTH, height)).into_drawing_area();
         root.fill(&WHITE).map_err(e)?;
-        let root = root
-            .titled(&format!("{} — off (dashed) vs compensation (solid)", sc.name), ("sans-serif", 20))
-            .map_err(e)?;
+        let root = root.titled(title, ("sans-serif", 20)).map_err(e)?;
         let areas = root.split_evenly((panels.len(), 1));
         for (p, area) in panels.iter().zip(areas.iter()) {
-            let t_end = sc.spec.scenario.duration;
-            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            for (_, _, s) in &p.lines {
-                for (_, v) in s {
-                    lo = lo.min(*v);
-                    hi = hi.max(*v);
-                }
-            }
-            if !lo.is_finite() {
-                (lo, hi) = (-1.0, 1.0);
-            }
-            let pad = ((hi - lo) * 0.08).max(1e-9);
-            let mut chart = ChartBuilder::on(area)
-                .caption(&p.title, ("sans-serif", 15))
-                .margin(8)
-                .x_label_area_size(28)
-                .y_label_area_size(60)
-                .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
-                .map_err(e)?;
-            chart.configure_mesh().x_desc("t [s]").y_desc(p.unit).light_line_style(WHITE.mix(0.0)).draw().map_err(e)?;
-            for w in &sc.phases.windows {
-                if w.name == "all" {
-                    continue;
-                }
-                for x in [w.start, w.end] {
-                    chart
-                        .draw_series(LineSeries::new(vec![(x, lo - pad), (x, hi + pad)], BLACK.mix(0.15)))
-                        .map_err(e)?;
-                }
-            }
-            for (k, (label, mode, s)) in p.lines.iter().enumerate() {
-                let c = color(*mode);
-                let shade = c.mix(1.0 - 0.25 * (k / runs.len().max(1)).min(3) as f64);
-                let style = ShapeStyle { color: shade, filled: false, stroke_width: 2 };
-                if *mode == 0 {
-                    chart.draw_series(DashedLineSeries::new(s.iter().copied(), 6, 4, style)).map_err(e)?
-                } else {
-                    chart.draw_series(LineSeries::new(s.iter().copied(), style)).map_err(e)?
-                }
-                .label(label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK.mix(0.3))
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()
-                .map_err(e)?;
+            draw_panel(area, p, bands, x_end, x_desc, modes)?;
         }
         root.present().map_err(e)?;
     }
     Ok(out)
+}
+
+/// An axis label: 4 significant digits, and 0 for a tick that is zero but
+/// for rounding (`4.337e-19` on a ±0.002 axis).
+fn tick(v: f64, span: f64) -> String {
+    if v.abs() < 1e-9 * span.abs() {
+        "0".into()
+    } else {
+        sig4(v)
+    }
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    p: &Panel,
+    bands: &[(String, f64, f64)],
+    x_end: f64,
+    x_desc: &str,
+    modes: usize,
+) -> Result<(), String> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for l in &p.lines {
+        for (_, v) in &l.points {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+    }
+    if !lo.is_finite() {
+        (lo, hi) = (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.08).max(1e-12 * hi.abs().max(lo.abs()).max(1e-300));
+    let (y0, y1) = (lo - pad, hi + 2.5 * pad);
+    let mut chart = ChartBuilder::on(area)
+        .caption(&p.title, ("sans-serif", 15))
+        .margin(8)
+        .x_label_area_size(28)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..x_end, y0..y1)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(p.unit.as_str())
+        .y_label_formatter(&|v| tick(*v, y1 - y0))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(e)?;
+    for (k, (name, a, b)) in bands.iter().enumerate() {
+        let fill = BANDS[k % BANDS.len()].mix(0.45).filled();
+        chart.draw_series(std::iter::once(Rectangle::new([(*a, y0), (*b, y1)], fill))).map_err(e)?;
+        let row = (k % 2) as f64;
+        let y = y1 - (0.05 + 0.07 * row) * (y1 - y0);
+        chart
+            .draw_series(std::iter::once(Text::new(name.clone(), (*a + 0.005 * x_end, y), ("sans-serif", 11))))
+            .map_err(e)?;
+    }
+    for l in &p.lines {
+        let c = color(l.mode);
+        let shade = c.mix(1.0 - 0.22 * (l.shade.min(3)) as f64);
+        let style = ShapeStyle { color: shade, filled: false, stroke_width: if l.shade == 0 { 2 } else { 1 } };
+        if l.mode == 0 && modes > 1 {
+            chart.draw_series(DashedLineSeries::new(l.points.iter().copied(), 6, 4, style)).map_err(e)?
+        } else {
+            chart.draw_series(LineSeries::new(l.points.iter().copied(), style)).map_err(e)?
+        }
+        .label(l.label.as_str())
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+    }
+    if !p.lines.is_empty() {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.3))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(e)?;
+    }
+    Ok(())
+}
+
+/// The metric a sweep's trade-off figure plots first: the metric of its
+/// first criterion, else its first key metric.
+pub fn sweep_metric(case: &ScenarioReport) -> Option<String> {
+    case.criteria.first().map(|c| c.metric.clone()).or_else(|| case.key_metrics.first().cloned())
+}
+
+/// What the compensation costs: how far the compensating subsystem moves.
+pub const COST_METRIC: &str = "compensating_displacement_norm.peak_abs.all";
+
+/// One sweep's trade-off figure: per swept parameter, the sweep's metric and
+/// the compensating displacement against the parameter, one line per mode.
+pub fn tradeoff_svg(sweep: &Sweep) -> Result<String, String> {
+    let Some(first) = sweep.cases.first() else { return Err("plot: a sweep without cases".into()) };
+    let metric = sweep_metric(first.0).ok_or("plot: the sweep has no metric")?;
+    let modes: Vec<&String> = {
+        let mut m: Vec<&String> = first.0.modes.keys().collect();
+        m.sort_by_key(|x| (x.as_str() != "off", x.as_str()));
+        m
+    };
+    let mut out = String::new();
+    {
+        let rows = [metric.as_str(), COST_METRIC];
+        let cols = sweep.params.len().max(1);
+        let height = PANEL_HEIGHT * rows.len() as u32 + 40;
+        let root = SVGBackend::with_string(&mut out, (WIDTH, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(e)?;
+        let root = root
+            .titled(
+                &format!("{}: trade-off over {} cases, off dashed", sweep.name, sweep.cases.len()),
+                ("sans-serif", 20),
+            )
+            .map_err(e)?;
+        let areas = root.split_evenly((rows.len(), cols));
+        for (r, m) in rows.iter().enumerate() {
+            for (c, param) in sweep.params.iter().enumerate() {
+                let area = &areas[r * cols + c];
+                let mut lines = Vec::new();
+                for (k, mode) in modes.iter().enumerate() {
+                    let mut pts: Vec<(f64, f64)> = sweep
+                        .cases
+                        .iter()
+                        .filter_map(|(sc, values)| {
+                            let y = sc.modes.get(*mode)?.metrics.get(*m).copied()?;
+                            y.is_finite().then_some((values[c], y))
+                        })
+                        .collect();
+                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    lines.push(Line { label: mode.to_string(), mode: k, shade: 0, points: pts });
+                }
+                draw_xy(area, &format!("{m} against {param}"), param, &lines)?;
+            }
+        }
+        root.present().map_err(e)?;
+    }
+    Ok(out)
+}
+
+/// A panel of (x, y) lines with markers.
+fn draw_xy<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    x_desc: &str,
+    lines: &[Line],
+) -> Result<(), String> {
+    let pts = lines.iter().flat_map(|l| l.points.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for (x, y) in pts {
+        (x0, x1, y0, y1) = (x0.min(*x), x1.max(*x), y0.min(*y), y1.max(*y));
+    }
+    if !x0.is_finite() {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    let (px, py) = (((x1 - x0) * 0.05).max(1e-9), ((y1 - y0) * 0.1).max(1e-12 * y1.abs().max(1e-300)));
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 13))
+        .margin(8)
+        .x_label_area_size(28)
+        .y_label_area_size(60)
+        .build_cartesian_2d((x0 - px)..(x1 + px), (y0 - py)..(y1 + py))
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .x_label_formatter(&|v| tick(*v, x1 - x0 + 2.0 * px))
+        .y_label_formatter(&|v| tick(*v, y1 - y0 + 2.0 * py))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(e)?;
+    for l in lines {
+        let style = ShapeStyle { color: color(l.mode).to_rgba(), filled: false, stroke_width: 2 };
+        if l.mode == 0 && lines.len() > 1 {
+            chart.draw_series(DashedLineSeries::new(l.points.iter().copied(), 6, 4, style)).map_err(e)?
+        } else {
+            chart.draw_series(LineSeries::new(l.points.iter().copied(), style)).map_err(e)?
+        }
+        .label(l.label.as_str())
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+        let fill = color(l.mode).filled();
+        chart.draw_series(l.points.iter().map(|p| Circle::new(*p, 3, fill))).map_err(e)?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.3))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(e)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thinning_keeps_every_peak_and_the_ends() {
+        let pts: Vec<(f64, f64)> = (0..20_000).map(|i| (i as f64, ((i * 7919) % 1000) as f64)).collect();
+        let t = thin(&pts, 100);
+        assert!(t.len() <= 400, "{}", t.len());
+        assert_eq!(t.first(), pts.first());
+        assert_eq!(t.last(), pts.last());
+        let max = |v: &[(f64, f64)]| v.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+        let min = |v: &[(f64, f64)]| v.iter().map(|p| p.1).fold(f64::MAX, f64::min);
+        assert_eq!((max(&t), min(&t)), (max(&pts), min(&pts)));
+        assert!(t.windows(2).all(|w| w[0].0 < w[1].0), "time order");
+        assert_eq!(thin(&pts[..50], 100), pts[..50].to_vec(), "short lines are kept whole");
+    }
 }

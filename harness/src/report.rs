@@ -168,62 +168,251 @@ pub fn read_results(path: &std::path::Path) -> Result<Results, String> {
     Ok(r)
 }
 
-/// The comparison matrix: a row per scenario; per key metric the value per mode and the reduction
-/// of each mode against the first (`1 − mode/first`); pass/fail per criterion.
+/// A sweep's cases with the values of its swept parameters.
+pub struct Sweep<'a> {
+    pub name: String,
+    /// The swept `--set` keys (those whose value differs between cases).
+    pub params: Vec<String>,
+    /// Each case and its parameter values (in `params` order).
+    pub cases: Vec<(&'a ScenarioReport, Vec<f64>)>,
+}
+
+/// The sweeps among the results: cases `<sweep>@<case>` grouped by sweep,
+/// with the numeric overrides that vary between the cases as parameters.
+pub fn sweeps(r: &Results) -> Vec<Sweep<'_>> {
+    let mut names: Vec<&str> = r.scenarios.iter().filter_map(|s| s.name.split_once('@').map(|(a, _)| a)).collect();
+    names.dedup();
+    let mut out = Vec::new();
+    for name in names {
+        let cases: Vec<&ScenarioReport> =
+            r.scenarios.iter().filter(|s| s.name.split_once('@').is_some_and(|(a, _)| a == name)).collect();
+        let value = |s: &ScenarioReport, key: &str| -> Option<f64> {
+            s.overrides
+                .iter()
+                .find_map(|o| o.split_once('=').filter(|(k, _)| *k == key))
+                .and_then(|(_, v)| v.parse().ok())
+        };
+        let mut keys: Vec<String> =
+            cases[0].overrides.iter().filter_map(|o| o.split_once('=')).map(|(k, _)| k.to_string()).collect();
+        keys.retain(|k| {
+            let vals: Vec<Option<f64>> = cases.iter().map(|c| value(c, k)).collect();
+            vals.iter().all(Option::is_some) && vals.windows(2).any(|w| w[0] != w[1])
+        });
+        keys.dedup();
+        let cases =
+            cases.into_iter().map(|c| (c, keys.iter().map(|k| value(c, k).unwrap_or(f64::NAN)).collect())).collect();
+        out.push(Sweep { name: name.to_string(), params: keys, cases });
+    }
+    out
+}
+
+/// The baseline mode of a scenario: `off` if it ran, else the first.
+fn baseline(sc: &ScenarioReport) -> Option<&String> {
+    sc.modes.keys().find(|m| *m == "off").or(sc.modes.keys().next())
+}
+
+/// The headline metric: the first reduction criterion's, else the first key metric.
+pub fn key_metric(sc: &ScenarioReport) -> Option<&str> {
+    sc.criteria
+        .iter()
+        .find(|c| c.subject.starts_with("reduction"))
+        .map(|c| c.metric.as_str())
+        .or(sc.key_metrics.first().map(String::as_str))
+}
+
+/// Per non-baseline mode, the change of `metric` against the baseline, %.
+fn cuts(sc: &ScenarioReport, metric: &str) -> Vec<(String, Option<f64>)> {
+    let Some(base) = baseline(sc) else { return Vec::new() };
+    let b = sc.modes[base].metrics.get(metric).copied();
+    sc.modes
+        .iter()
+        .filter(|(m, _)| *m != base)
+        .map(|(m, x)| {
+            let change = match (x.metrics.get(metric), b) {
+                (Some(v), Some(b)) if b != 0.0 && b.is_finite() => Some(100.0 * (v / b - 1.0)),
+                _ => None,
+            };
+            (m.clone(), change)
+        })
+        .collect()
+}
+
+fn pct(x: Option<f64>) -> String {
+    x.map(|v| format!("{v:+.0} %").replace('-', "−")).unwrap_or_else(|| "—".into())
+}
+
+fn mark(pass: bool) -> &'static str {
+    if pass {
+        "✅"
+    } else {
+        "❌"
+    }
+}
+
+fn criterion_mark(c: &CriterionReport) -> &'static str {
+    if c.not_evaluated {
+        "⏸"
+    } else {
+        mark(c.pass)
+    }
+}
+
+/// The criterion closest to failing (or failing by most): (margin, name).
+pub fn worst_margin(sc: &ScenarioReport) -> Option<(f64, &str)> {
+    sc.criteria
+        .iter()
+        .filter(|c| !c.not_evaluated)
+        .map(|c| (c.margin.unwrap_or(f64::NEG_INFINITY), c.name.as_str()))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+/// The key cut of a scenario, e.g. `rns −62 %, rns_feedback −70 %`.
+pub fn key_cut(sc: &ScenarioReport) -> String {
+    let Some(m) = key_metric(sc) else { return "—".into() };
+    let c = cuts(sc, m);
+    if c.is_empty() {
+        return "—".into();
+    }
+    c.iter().map(|(mode, x)| format!("{mode} {}", pct(*x))).collect::<Vec<_>>().join(", ")
+}
+
+/// The comparison matrix (Markdown): a summary table first (one row per
+/// scenario: pass, key cut, worst criterion margin, golden), then each
+/// sweep pivoted by its parameters, then per scenario its criteria and key
+/// metrics (rows that are zero in every mode left out).
 pub fn matrix_md(r: &Results) -> String {
     let mut s = String::new();
     let passed = r.scenarios.iter().filter(|x| x.pass).count();
+    let shard = r.shard.map(|x| format!(" (shard {}/{} of {} cases)", x.k, x.n, r.cases_total)).unwrap_or_default();
+    let _ =
+        writeln!(s, "## Reactionless motion: {passed}/{} scenarios pass {}{shard}\n", r.scenarios.len(), mark(r.pass));
     let _ = writeln!(
         s,
-        "## Reactionless motion: {passed}/{} scenarios pass {}\n",
-        r.scenarios.len(),
-        if r.pass { "✅" } else { "❌" }
+        "Key cut: the change of each mode's headline metric against `off` (the first reduction criterion's metric).\n"
     );
-    let _ = writeln!(s, "| scenario | metric | modes (change vs off) | criteria | golden |");
+    let _ = writeln!(s, "| | scenario | key cut | worst criterion margin | golden |");
     let _ = writeln!(s, "|---|---|---|---|---|");
     for sc in &r.scenarios {
-        let mode_names: Vec<&String> = sc.modes.keys().collect();
-        let first = sc.modes.keys().find(|m| *m == "off").or(mode_names.first().copied());
-        let crit = if sc.criteria.is_empty() {
-            "—".to_string()
-        } else {
-            sc.criteria
-                .iter()
-                .map(|c| {
-                    let a = c.actual.map(sig4).unwrap_or_else(|| "n/a".into());
-                    format!("{} {} = {a} ({})", if c.pass { "✅" } else { "❌" }, c.name, c.bound)
-                })
-                .collect::<Vec<_>>()
-                .join("<br>")
-        };
-        let errors: Vec<String> =
-            sc.modes.iter().filter_map(|(m, x)| x.error.as_ref().map(|e| format!("`{m}` error: {e}"))).collect();
-        for (k, metric) in sc.key_metrics.iter().enumerate() {
-            let base = first.and_then(|f| sc.modes[f].metrics.get(metric)).copied();
-            let cells: Vec<String> = sc
-                .modes
-                .iter()
-                .map(|(m, x)| {
-                    let v = x.metrics.get(metric).copied();
-                    let red = match (v, base, Some(m) != first) {
-                        (Some(v), Some(b), true) if b != 0.0 => format!(" ({:+.0} %)", -100.0 * (1.0 - v / b)),
-                        _ => String::new(),
-                    };
-                    format!("{m} {}{red}", v.map(sig4).unwrap_or_else(|| "—".into()))
-                })
-                .collect();
-            let (name, crit_cell, golden) = if k == 0 {
-                let status = if sc.pass { "✅" } else { "❌" };
-                (format!("{status} `{}`", sc.name), format!("{crit}{}", errors.join("<br>")), sc.golden.clone())
-            } else {
-                (String::new(), String::new(), String::new())
-            };
-            let _ = writeln!(s, "| {name} | `{metric}` | {} | {crit_cell} | {golden} |", cells.join(" · "));
-        }
-        if sc.key_metrics.is_empty() {
-            let _ = writeln!(s, "| `{}` | | | {crit}{} | {} |", sc.name, errors.join("<br>"), sc.golden);
+        let worst = worst_margin(sc)
+            .map(|(m, n)| if m.is_finite() { format!("{} ({n})", sig4(m)) } else { format!("not evaluated ({n})") })
+            .unwrap_or_else(|| "—".into());
+        let errors = sc.modes.values().filter(|m| m.error.is_some()).count();
+        let err = if errors > 0 { format!(" · {errors} mode(s) failed") } else { String::new() };
+        let _ = writeln!(s, "| {} | `{}` | {}{err} | {worst} | {} |", mark(sc.pass), sc.name, key_cut(sc), sc.golden);
+    }
+    for sw in sweeps(r) {
+        s.push_str(&sweep_md(&sw));
+    }
+    let _ = writeln!(s, "\n### Per scenario\n");
+    for sc in &r.scenarios {
+        s.push_str(&details_md(sc));
+    }
+    s
+}
+
+/// One sweep as a table: a row per case, its parameters, the sweep metric per mode and the change.
+fn sweep_md(sw: &Sweep) -> String {
+    let mut s = String::new();
+    let Some((first, _)) = sw.cases.first() else { return s };
+    let Some(metric) = crate::plot::sweep_metric(first) else { return s };
+    let modes: Vec<&String> = first.modes.keys().collect();
+    let _ = writeln!(s, "\n### Sweep `{}`: `{metric}`\n", sw.name);
+    let params: Vec<String> = sw.params.iter().map(|p| format!("`{p}`")).collect();
+    let _ = writeln!(
+        s,
+        "| {} | {} | change | pass | golden |",
+        params.join(" | "),
+        modes.iter().map(|m| m.as_str()).collect::<Vec<_>>().join(" | ")
+    );
+    let _ = writeln!(s, "|{}", "---|".repeat(params.len() + modes.len() + 3));
+    for (sc, values) in &sw.cases {
+        let vals: Vec<String> = values.iter().map(|v| sig4(*v)).collect();
+        let per: Vec<String> = modes
+            .iter()
+            .map(|m| {
+                sc.modes.get(*m).and_then(|x| x.metrics.get(&metric)).map(|v| sig4(*v)).unwrap_or_else(|| "—".into())
+            })
+            .collect();
+        let change = cuts(sc, &metric).iter().map(|(m, x)| format!("{m} {}", pct(*x))).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            s,
+            "| {} | {} | {change} | {} | {} |",
+            vals.join(" | "),
+            per.join(" | "),
+            mark(sc.pass),
+            sc.golden
+        );
+    }
+    s
+}
+
+/// One scenario's criteria and key metrics, folded.
+fn details_md(sc: &ScenarioReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "<details><summary>{} <code>{}</code>: {}</summary>\n",
+        mark(sc.pass),
+        xml_escape(&sc.name),
+        key_cut(sc)
+    );
+    for (m, x) in &sc.modes {
+        if let Some(e) = &x.error {
+            let _ = writeln!(s, "- ❌ mode `{m}` failed: {e}");
         }
     }
+    if sc.criteria.is_empty() {
+        let _ = writeln!(s, "No criteria.\n");
+    } else {
+        let _ = writeln!(s, "| | criterion | value | bound | margin |\n|---|---|---|---|---|");
+        for c in &sc.criteria {
+            let v = c.actual.map(sig4).unwrap_or_else(|| c.reason.clone().unwrap_or_else(|| "n/a".into()));
+            let m = c.margin.map(sig4).unwrap_or_else(|| "—".into());
+            let _ = writeln!(
+                s,
+                "| {} | {} ({} of `{}`) | {v} | {} | {m} |",
+                criterion_mark(c),
+                c.name,
+                c.subject,
+                c.metric,
+                c.bound
+            );
+        }
+        s.push('\n');
+    }
+    let base = baseline(sc);
+    let modes: Vec<&String> = sc.modes.keys().collect();
+    let _ = writeln!(
+        s,
+        "| metric | {} |\n|---|{}",
+        modes.iter().map(|m| m.as_str()).collect::<Vec<_>>().join(" | "),
+        "---|".repeat(modes.len())
+    );
+    let mut omitted = 0;
+    for metric in &sc.key_metrics {
+        let vals: Vec<Option<f64>> = modes.iter().map(|m| sc.modes[*m].metrics.get(metric).copied()).collect();
+        if vals.iter().all(|v| v.is_none_or(|x| x == 0.0)) {
+            omitted += 1;
+            continue;
+        }
+        let b = base.and_then(|m| sc.modes[m].metrics.get(metric)).copied();
+        let cells: Vec<String> = modes
+            .iter()
+            .zip(&vals)
+            .map(|(m, v)| {
+                let change = match (v, b, Some(*m) != base) {
+                    (Some(v), Some(b), true) if b != 0.0 => format!(" ({})", pct(Some(100.0 * (v / b - 1.0)))),
+                    _ => String::new(),
+                };
+                format!("{}{change}", v.map(sig4).unwrap_or_else(|| "—".into()))
+            })
+            .collect();
+        let _ = writeln!(s, "| `{metric}` | {} |", cells.join(" | "));
+    }
+    if omitted > 0 {
+        let _ = writeln!(s, "\n{omitted} metric(s) zero in every mode left out.");
+    }
+    let _ = writeln!(s, "\n</details>\n");
     s
 }
 
@@ -263,37 +452,46 @@ fn xml_escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
-/// JUnit: a testsuite per scenario, a testcase per criterion, plus `golden` and one per failed mode.
+/// JUnit: a testsuite per scenario, a testcase per criterion, plus `golden`
+/// and one per failed mode; what was deliberately not checked is `skipped`.
 pub fn junit_xml(r: &Results) -> String {
     let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    let golden_fails = |g: &str| g != "match" && g != "skipped";
+    let fails = |x: &ScenarioReport| {
+        x.criteria.iter().filter(|c| !c.pass && !c.not_evaluated).count() + usize::from(golden_fails(&x.golden))
+    };
     let total: usize = r.scenarios.iter().map(|x| x.criteria.len() + 1).sum();
-    let failures: usize = r
-        .scenarios
-        .iter()
-        .map(|x| x.criteria.iter().filter(|c| !c.pass).count() + usize::from(x.golden != "match"))
-        .sum();
+    let failures: usize = r.scenarios.iter().map(fails).sum();
     let _ = writeln!(s, "<testsuites name=\"rns\" tests=\"{total}\" failures=\"{failures}\">");
     for sc in &r.scenarios {
         let n = sc.criteria.len() + 1;
-        let f = sc.criteria.iter().filter(|c| !c.pass).count() + usize::from(sc.golden != "match");
-        let _ = writeln!(s, "  <testsuite name=\"{}\" tests=\"{n}\" failures=\"{f}\">", xml_escape(&sc.name));
+        let _ = writeln!(s, "  <testsuite name=\"{}\" tests=\"{n}\" failures=\"{}\">", xml_escape(&sc.name), fails(sc));
         for c in &sc.criteria {
             let _ = write!(s, "    <testcase classname=\"{}\" name=\"{}\"", xml_escape(&sc.name), xml_escape(&c.name));
-            if c.pass {
+            if c.not_evaluated {
+                let msg = format!("not evaluated: {}", c.reason.as_deref().unwrap_or(""));
+                let _ = writeln!(s, ">\n      <skipped message=\"{}\"/>\n    </testcase>", xml_escape(&msg));
+            } else if c.pass {
                 let _ = writeln!(s, "/>");
             } else {
                 let msg = match c.actual {
                     Some(a) => format!("{} of {} = {} (bound {})", c.subject, c.metric, sig4(a), c.bound),
-                    None => format!("not evaluated: {}", c.reason.as_deref().unwrap_or("")),
+                    None => format!("could not be evaluated: {}", c.reason.as_deref().unwrap_or("")),
                 };
                 let _ = writeln!(s, ">\n      <failure message=\"{}\"/>\n    </testcase>", xml_escape(&msg));
             }
         }
         let _ = write!(s, "    <testcase classname=\"{}\" name=\"golden\"", xml_escape(&sc.name));
-        if sc.golden == "match" {
-            let _ = writeln!(s, "/>");
-        } else {
-            let _ = writeln!(s, ">\n      <failure message=\"golden: {}\"/>\n    </testcase>", xml_escape(&sc.golden));
+        match sc.golden.as_str() {
+            "match" => {
+                let _ = writeln!(s, "/>");
+            }
+            "skipped" => {
+                let _ = writeln!(s, ">\n      <skipped message=\"golden not checked\"/>\n    </testcase>");
+            }
+            g => {
+                let _ = writeln!(s, ">\n      <failure message=\"golden: {}\"/>\n    </testcase>", xml_escape(g));
+            }
         }
         let _ = writeln!(s, "  </testsuite>");
     }
@@ -320,41 +518,92 @@ pub fn junit_xml(r: &Results) -> String {
 mod tests {
     use super::*;
 
-    #[test]
-    fn matrix_and_junit_render() {
+    fn case(name: &str, overrides: &[&str], off: f64, rns: f64, zero: bool) -> ScenarioReport {
         let mut modes = std::collections::BTreeMap::new();
-        for (m, v) in [("off", 10.0), ("rns", 2.5)] {
+        for (m, v) in [("off", off), ("rns", rns)] {
             let mut metrics = std::collections::BTreeMap::new();
             metrics.insert("x.peak_abs.all".to_string(), v);
+            metrics.insert("float_x_torque_change.peak_abs.all".to_string(), if zero { 0.0 } else { 1.0 });
             modes.insert(m.to_string(), ModeReport { error: None, wall_s: 0.1, metrics });
         }
-        let sc = ScenarioReport {
-            name: "a<b".into(),
+        ScenarioReport {
+            name: name.into(),
             file: "specs/a.toml".into(),
             spec_hash: "0".into(),
-            overrides: vec![],
-            pass: false,
+            overrides: overrides.iter().map(|s| s.to_string()).collect(),
+            pass: 1.0 - rns / off >= 0.875,
             golden: "drift".into(),
             modes,
             criteria: vec![CriterionReport {
-                name: "c".into(),
+                name: "cut".into(),
                 metric: "x.peak_abs.all".into(),
-                subject: "rns".into(),
-                actual: Some(2.5),
-                bound: "≤ 1".into(),
-                margin: Some(-1.5),
-                pass: false,
+                subject: "reduction 1 − rns/off".into(),
+                actual: Some(1.0 - rns / off),
+                bound: "≥ 0.875".into(),
+                margin: Some(1.0 - rns / off - 0.875),
+                pass: 1.0 - rns / off >= 0.875,
                 reason: None,
                 not_evaluated: false,
             }],
-            key_metrics: vec!["x.peak_abs.all".into()],
-        };
-        let r = Results::new("abc".into(), vec![sc]);
+            key_metrics: vec!["float_x_torque_change.peak_abs.all".into(), "x.peak_abs.all".into()],
+        }
+    }
+
+    #[test]
+    fn the_matrix_summarises_first_omits_zero_rows_and_pivots_sweeps() {
+        let r = Results::new(
+            "abc".into(),
+            vec![
+                // Dyadic values, so that results.json round-trips them exactly.
+                case("a<b", &[], 16.0, 4.0, true),
+                case("s@k=1", &["controller.kp_scale.c=1.0"], 16.0, 1.0, false),
+                case("s@k=5", &["controller.kp_scale.c=5.0"], 16.0, 0.5, false),
+            ],
+        );
         let md = matrix_md(&r);
-        assert!(md.contains("off 10 · rns 2.5 (-75 %)"), "{md}");
+        let summary = md.find("| | scenario | key cut | worst criterion margin | golden |").unwrap();
+        assert!(summary < md.find("### Per scenario").unwrap(), "the summary comes first");
+        assert!(md.contains("| ❌ | `a<b` | rns −75 % | -0.125 (cut) | drift |"), "{md}");
+        assert!(md.contains("### Sweep `s`: `x.peak_abs.all`"), "{md}");
+        assert!(md.contains("| 1 | 16 | 1 | rns −94 % | ✅ | drift |"), "{md}");
+        assert!(md.contains("| 5 | 16 | 0.5 | rns −97 % | ✅ | drift |"), "{md}");
+        let a = &md[md.find("<code>a&lt;b</code>").unwrap()..];
+        let a = &a[..a.find("</details>").unwrap()];
+        assert!(!a.contains("float_x_torque_change"), "an all-zero row: {a}");
+        assert!(a.contains("1 metric(s) zero in every mode left out"), "{a}");
+        let sw = sweeps(&r);
+        assert_eq!(sw.len(), 1);
+        assert_eq!(sw[0].params, ["controller.kp_scale.c"]);
         let xml = junit_xml(&r);
         assert!(xml.contains("name=\"a&lt;b\"") && xml.contains("failures=\"2\""), "{xml}");
         let back: Results = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
         assert_eq!(back, r);
+    }
+
+    #[test]
+    fn merge_refuses_missing_duplicated_and_short_shards() {
+        let part = |k, n, names: &[&str], total| {
+            let sc: Vec<ScenarioReport> = names.iter().map(|x| case(x, &[], 10.0, 2.5, false)).collect();
+            Results::sharded("abc".into(), sc, Some(Shard { k, n }), total)
+        };
+        let ok = Results::merge(vec![("1".into(), part(1, 2, &["a", "c"], 3)), ("2".into(), part(2, 2, &["b"], 3))])
+            .unwrap();
+        assert_eq!(ok.scenarios.len(), 3);
+        assert_eq!((ok.shard, ok.cases_total), (None, 3));
+        let missing = Results::merge(vec![("1".into(), part(1, 2, &["a", "c"], 3))]).unwrap_err();
+        assert!(missing.iter().any(|e| e.contains("shard(s) 2/2 missing")), "{missing:?}");
+        let twice = Results::merge(vec![
+            ("1".into(), part(1, 2, &["a", "c"], 3)),
+            ("1 again".into(), part(1, 2, &["a", "c"], 3)),
+        ])
+        .unwrap_err();
+        assert!(twice.iter().any(|e| e.contains("shard 1/2 is also 1")), "{twice:?}");
+        let short =
+            Results::merge(vec![("1".into(), part(1, 2, &["a"], 3)), ("2".into(), part(2, 2, &["b"], 3))]).unwrap_err();
+        assert!(short.iter().any(|e| e.contains("the shards hold 2 cases, the run selected 3")), "{short:?}");
+        let unsharded = Results::new("abc".into(), vec![case("a", &[], 10.0, 2.5, false)]);
+        let same_folder_twice =
+            Results::merge(vec![("d".into(), unsharded.clone()), ("d".into(), unsharded)]).unwrap_err();
+        assert!(!same_folder_twice.is_empty());
     }
 }

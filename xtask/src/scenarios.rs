@@ -512,7 +512,13 @@ pub fn new(a: NewArgs) -> ExitCode {
         return ExitCode::from(2);
     }
     match rns_harness::validate::load(&path, &[]) {
-        Ok(_) => println!("wrote {} (valid); edit it, then `cargo xtask run {}`", path.display(), path.display()),
+        Ok(_) => println!(
+            "wrote {} (valid); edit it, then `cargo xtask run {}`; once its numbers are right, \
+             `cargo xtask bless {}` records its golden (until then the run reports it missing)",
+            path.display(),
+            path.display(),
+            a.name
+        ),
         Err(e) => println!("wrote {}; it does not validate for robot `{}` yet:\n{e}", path.display(), a.robot),
     }
     ExitCode::SUCCESS
@@ -598,6 +604,12 @@ pub fn merge(a: MergeArgs) -> ExitCode {
             }
         }
     }
+    let sources: Vec<(PathBuf, Vec<String>)> = a
+        .dirs
+        .iter()
+        .zip(&parts)
+        .map(|(d, (_, r))| (d.clone(), r.scenarios.iter().map(|s| s.name.clone()).collect()))
+        .collect();
     let mut merged = match Results::merge(parts) {
         Ok(m) => m,
         Err(errs) => {
@@ -622,6 +634,12 @@ pub fn merge(a: MergeArgs) -> ExitCode {
         Ok(l) => l,
         Err(code) => return code,
     };
+    for (dir, names) in &sources {
+        if let Err(e) = gather(dir, names, &out) {
+            eprintln!("error: merge: {e}");
+            return ExitCode::from(2);
+        }
+    }
     match pipeline::write_reports(&merged, &out) {
         Ok(md) => println!("{md}\nmerged {} scenario(s) into {}", merged.scenarios.len(), out.display()),
         Err(e) => {
@@ -634,4 +652,30 @@ pub fn merge(a: MergeArgs) -> ExitCode {
     } else {
         ExitCode::from(1)
     }
+}
+
+/// Bring each merged scenario's figure and log from its shard's folder into
+/// `out` (a hard link where the file system allows, else a copy), so that the
+/// merged report page inlines and links them like a single run's.
+fn gather(dir: &Path, names: &[String], out: &Path) -> Result<(), String> {
+    let same = |a: &Path, b: &Path| a.canonicalize().ok().is_some_and(|a| b.canonicalize().ok() == Some(a));
+    if same(dir, out) {
+        return Ok(());
+    }
+    for name in names {
+        for ext in ["svg", "mcap"] {
+            let (from, to) = (dir.join(format!("{name}.{ext}")), out.join(format!("{name}.{ext}")));
+            match std::fs::remove_file(&to) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(format!("{}: {e}", to.display())),
+                _ => {}
+            }
+            if !from.is_file() {
+                continue;
+            }
+            if std::fs::hard_link(&from, &to).is_err() {
+                std::fs::copy(&from, &to).map_err(|e| format!("{} → {}: {e}", from.display(), to.display()))?;
+            }
+        }
+    }
+    Ok(())
 }

@@ -1,0 +1,184 @@
+//! The outputs a reader opens, built from real runs (planar2 and its gain
+//! sweep, ETS-VII's free-floating base, the paper's set 1 on Justin) the way
+//! `cargo xtask verify` writes them:
+//! - the figures show every base coordinate (set 1: roll *and* pitch), the
+//!   compensating joints (the norm and the top three of ten), labelled phase
+//!   bands and plain-text titles, and deflection, not an identically zero
+//!   torque, on a springless coordinate;
+//! - index.html is self-contained (nothing fetched), every link resolves to
+//!   a file beside it or an anchor in it, every scenario has its section,
+//!   criteria and inline figure, and each sweep its trade-off figure.
+//!
+//! The page is checked structurally here; CI needs no browser.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use rns_harness::pipeline::{self, Goldens};
+use rns_harness::record::LogOptions;
+use rns_harness::report::Results;
+
+const SPECS: [&str; 4] = [
+    "planar2-reactionless.toml",
+    "planar2-gain-sweep.toml",
+    "beyond-ets7-free-floating.toml",
+    "paper-set1-left-arm-torso.toml",
+];
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+/// Run the specs once and write every output to a folder; (folder, results).
+fn outputs() -> &'static (PathBuf, Results) {
+    static OUT: OnceLock<(PathBuf, Results)> = OnceLock::new();
+    OUT.get_or_init(|| {
+        let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report_page");
+        let _ = std::fs::remove_dir_all(&out);
+        std::fs::create_dir_all(&out).unwrap();
+        let reg = rns_controller::control::Registry::builtin();
+        let files: Vec<PathBuf> = SPECS.iter().map(|s| root().join("specs").join(s)).collect();
+        let scenarios = pipeline::load_all(&files, &[], &reg).unwrap_or_else(|e| panic!("{e}"));
+        let scenarios = pipeline::select(scenarios, None, None);
+        let outcomes = pipeline::run(scenarios, 0, &reg, Goldens::Check(&root().join("golden")), &|_, _| {});
+        let mut reports = Vec::new();
+        for o in &outcomes {
+            let (w, errs) = pipeline::write_scenario_outputs(o, &out, "test", &LogOptions::default());
+            assert!(errs.is_empty(), "{errs:?}");
+            assert!(w.svg.is_some() && w.mcap.is_some(), "{}: no figure or log", o.scenario.name);
+            reports.push(o.report());
+        }
+        let results = Results::new("test".into(), reports);
+        pipeline::write_reports(&results, &out).unwrap();
+        (out, results)
+    })
+}
+
+fn read(name: &str) -> String {
+    let p = outputs().0.join(name);
+    std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The text nodes of an SVG (titles, axis labels, legends, phase labels).
+fn texts(svg: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut rest = svg;
+    while let Some(i) = rest.find("<text") {
+        let after = &rest[i..];
+        let open = after.find('>').unwrap() + 1;
+        let close = after.find("</text>").unwrap();
+        out.push(after[open..close].to_string());
+        rest = &after[close..];
+    }
+    out
+}
+
+fn has(texts: &[String], needle: &str) -> bool {
+    texts.iter().any(|t| t.contains(needle))
+}
+
+#[test]
+fn the_set1_figure_shows_roll_and_pitch_the_compensating_joints_and_labelled_phases() {
+    let t = texts(&read("paper-set1-left-arm-torso.svg"));
+    assert!(has(&t, "base base_roll: spring torque"), "{t:#?}");
+    assert!(has(&t, "base base_pitch: spring torque"), "no pitch panel: {t:#?}");
+    assert!(has(&t, "compensating torque norm ‖τ_c‖ over 10 joints"), "{t:#?}");
+    let top = t
+        .iter()
+        .find(|x| x.contains("the three compensating joints with the largest torque swing"))
+        .expect("a top-three panel");
+    assert_eq!(top.rsplit(':').next().unwrap().split(',').count(), 3, "{top}");
+    for phase in ["acceleration", "deceleration", "settling"] {
+        assert!(t.iter().filter(|x| x.trim() == phase).count() >= 1, "the phase `{phase}` is not labelled: {t:#?}");
+    }
+    for x in &t {
+        assert!(!x.contains('`'), "Markdown in a figure's text: {x}");
+    }
+}
+
+#[test]
+fn a_springless_base_plots_its_deflection_not_its_zero_torque() {
+    let svg = read("beyond-ets7-free-floating.svg");
+    let t = texts(&svg);
+    assert!(has(&t, "base float_x: deflection, no spring (float_x_deflection)"), "{t:#?}");
+    assert!(has(&t, "base float_roll: deflection, no spring (float_roll_deflection)"), "{t:#?}");
+    assert!(!svg.contains("float_x_torque"), "a torque that is identically zero is plotted");
+    // Prismatic coordinates in m, revolute ones in rad.
+    assert!(t.iter().any(|x| x.trim() == "m") && t.iter().any(|x| x.trim() == "rad"), "{t:#?}");
+}
+
+/// Attribute values `name="…"` in a page.
+fn attributes<'a>(html: &'a str, name: &str) -> Vec<&'a str> {
+    let key = format!(" {name}=\"");
+    let mut out = Vec::new();
+    let mut rest = html;
+    while let Some(i) = rest.find(&key) {
+        let v = &rest[i + key.len()..];
+        let end = v.find('"').unwrap();
+        out.push(&v[..end]);
+        rest = &v[end..];
+    }
+    out
+}
+
+#[test]
+fn the_report_page_is_self_contained_and_every_link_resolves() {
+    let (out, results) = outputs();
+    let html = read("index.html");
+    assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"));
+    for fetch in ["<script", "<link", "<img", "<iframe", "@import", "url(", " src="] {
+        assert!(!html.contains(fetch), "the page fetches or runs something: `{fetch}`");
+    }
+    let ids: BTreeSet<&str> = attributes(&html, "id").into_iter().collect();
+    let hrefs = attributes(&html, "href");
+    let files: Vec<&str> = hrefs.iter().copied().filter(|h| !h.starts_with('#')).collect();
+    assert!(hrefs.len() > 2 * results.scenarios.len(), "the test is not exercising the links: {hrefs:?}");
+    for h in &hrefs {
+        if let Some(id) = h.strip_prefix('#') {
+            assert!(ids.contains(id), "a link to a missing anchor: {h}");
+        } else {
+            assert!(!h.contains("://") && !h.starts_with('/'), "a link leaves the folder: {h}");
+            assert!(out.join(h).is_file(), "a link to a missing file: {h}");
+        }
+    }
+    assert_eq!(files.len(), results.scenarios.len(), "one MCAP link per scenario: {files:?}");
+    // Sections: every scenario with its criteria and its figure, inline.
+    let sections: Vec<&str> = html.split("<h3 id=\"s-").skip(1).collect();
+    for sc in &results.scenarios {
+        let s = sections
+            .iter()
+            .find(|s| s.contains(&format!("<code>{}</code></h3>", sc.name)))
+            .unwrap_or_else(|| panic!("no section for {}", sc.name));
+        assert!(s.contains(&format!("aria-label=\"figure of {}\"", sc.name)), "{}: no inline figure", sc.name);
+        for c in &sc.criteria {
+            assert!(s.contains(&rns_harness::page::esc(&c.name)), "{}: criterion {} missing", sc.name, c.name);
+        }
+        assert!(
+            html.contains(&format!("<a href=\"#s-{}\">", sc.name.replace(['@', '=', '.'], "_"))),
+            "{} not in the summary",
+            sc.name
+        );
+    }
+    let sweeps = rns_harness::report::sweeps(results);
+    assert_eq!(sweeps.len(), 1, "the planar2 gain sweep");
+    assert!(html.contains("aria-label=\"trade-off figure of sweep planar2-gain-sweep\""));
+    assert!(out.join("planar2-gain-sweep.svg").is_file());
+    // Every inline figure is an SVG with a size, and none carries an XML prolog.
+    let svgs = html.matches("<svg ").count();
+    assert_eq!(svgs, results.scenarios.len() + sweeps.len());
+    assert!(!html.contains("<?xml"));
+}
+
+#[test]
+fn the_matrix_is_compact_with_its_summary_first() {
+    let (_, results) = outputs();
+    let md = read("matrix.md");
+    let summary = md.find("| | scenario | key cut | worst criterion margin | golden |").expect("a summary table");
+    let details = md.find("### Per scenario").unwrap();
+    assert!(summary < details);
+    let rows = md[summary..details].lines().filter(|l| l.starts_with("| ✅") || l.starts_with("| ❌")).count();
+    assert_eq!(rows, results.scenarios.len(), "one summary row per scenario");
+    assert!(md.contains("### Sweep `planar2-gain-sweep`"), "the sweep pivoted by its parameter");
+    assert!(!md.contains("| off 0 | rns 0 |") && !md.lines().any(|l| l.ends_with("| 0 | 0 | 0 |")), "an all-zero row");
+}

@@ -29,7 +29,7 @@ use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, BatchSize, Criterion};
 use rns_controller::coupling::{crba_independent, gravity_independent};
 use rns_controller::variant::{BaseSpec, VariantFile};
-use rns_controller::{Data, Model, ModelOverrides};
+use rns_controller::{Data, IndependentData, Model, ModelOverrides};
 use rns_harness::plant::{build, Plant, PlantKind, PlantOptions};
 
 /// The paper-set specs' plant step and control period.
@@ -110,14 +110,14 @@ struct Hold {
 impl Hold {
     fn new(model: &Model, q0: &[f64], kp_nominal: f64) -> Hold {
         let (nb, nq) = (model.nb(), model.nq());
-        let mut data = Data::new(model);
-        crba_independent(model, &mut data, q0);
-        gravity_independent(model, &mut data, q0);
-        let Hinv = data.H_ind.clone().try_inverse().expect("H_ind invertible");
+        let (mut data, mut ind) = (Data::new(model), IndependentData::new(model));
+        crba_independent(model, &mut data, &mut ind, q0);
+        gravity_independent(model, &mut data, &mut ind, q0);
+        let Hinv = ind.H.clone().try_inverse().expect("H_ind invertible");
         let I_eff: Vec<f64> = (nb..nq).map(|k| 1.0 / Hinv[(k, k)]).collect();
         let kp: Vec<f64> = I_eff.iter().map(|I| kp_nominal.min(I * 60.0 * 60.0)).collect();
         let kd = kp.iter().zip(&I_eff).map(|(kp, I)| 2.0 * 0.7 * (kp * I).sqrt()).collect();
-        Hold { q0: q0[nb..].to_vec(), g0: data.g_ind.as_slice()[nb..].to_vec(), kp, kd }
+        Hold { q0: q0[nb..].to_vec(), g0: ind.g.as_slice()[nb..].to_vec(), kp, kd }
     }
 
     fn torques(&self, plant: &dyn Plant, tau: &mut [f64]) {
@@ -151,7 +151,12 @@ fn plant_step(c: &mut Criterion<CpuTime>) {
 }
 
 /// The paper's motion under a PD with gravity compensation, 1.5 s at 1 kHz.
-fn paper_mode(model: &Model, data: &mut Data, hold: &Hold, plant: &mut dyn Plant) -> f64 {
+fn paper_mode(
+    model: &Model,
+    (data, ind): (&mut Data, &mut IndependentData),
+    hold: &Hold,
+    plant: &mut dyn Plant,
+) -> f64 {
     let nb = model.nb();
     let j = model.independent_index("right_arm_joint_2").expect("joint") - nb;
     let (t0, T, dq) = (0.1, 0.55, 30f64.to_radians());
@@ -162,7 +167,7 @@ fn paper_mode(model: &Model, data: &mut Data, hold: &Hold, plant: &mut dyn Plant
         let s = plant.sensors();
         q[..nb].copy_from_slice(s.base_q.as_slice());
         q[nb..].copy_from_slice(s.q.as_slice());
-        gravity_independent(model, data, &q);
+        gravity_independent(model, data, ind, &q);
         let x = ((s.t - t0) / T).clamp(0.0, 1.0);
         for k in 0..tau.len() {
             let (mut q_des, mut qd_des) = (hold.q0[k], 0.0);
@@ -170,7 +175,7 @@ fn paper_mode(model: &Model, data: &mut Data, hold: &Hold, plant: &mut dyn Plant
                 q_des += dq * (3.0 * x * x - 2.0 * x * x * x);
                 qd_des = dq * (6.0 * x - 6.0 * x * x) / T;
             }
-            tau[k] = data.g_ind[nb + k] + hold.kp[k] * (q_des - s.q[k]) + hold.kd[k] * (qd_des - s.qd[k]);
+            tau[k] = ind.g[nb + k] + hold.kp[k] * (q_des - s.q[k]) + hold.kd[k] * (qd_des - s.qd[k]);
         }
         peak = peak.max(s.base_tau[0].abs());
         plant.step(&tau, PERIOD).expect("step");
@@ -182,14 +187,14 @@ fn paper_modes(c: &mut Criterion<CpuTime>) {
     let model = justin();
     let q0 = model.pose("arms_extended").expect("pose").as_slice().to_vec();
     let hold = Hold::new(&model, &q0, 700.0);
-    let mut data = Data::new(&model);
+    let (mut data, mut ind) = (Data::new(&model), IndependentData::new(&model));
     let mut group = c.benchmark_group("paper_mode");
     group.sample_size(10).measurement_time(Duration::from_secs(8));
     for (name, kind) in [("rapier", PlantKind::Rapier), ("reference_rk4", PlantKind::Reference)] {
         group.bench_function(name, |b| {
             b.iter_batched(
                 || build(&model, &options(kind, DT, 1), &q0).expect("plant builds"),
-                |mut plant| paper_mode(&model, &mut data, &hold, plant.as_mut()),
+                |mut plant| paper_mode(&model, (&mut data, &mut ind), &hold, plant.as_mut()),
                 BatchSize::PerIteration,
             )
         });

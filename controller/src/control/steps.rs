@@ -17,6 +17,7 @@ use super::{
 use crate::cholesky;
 use crate::coupling::dynamics_independent;
 use crate::data::Data;
+use crate::independent_data::IndependentData;
 use crate::model::Model;
 use crate::partition::Partition;
 
@@ -26,6 +27,7 @@ pub struct Workspace {
     pub(crate) partition: Partition,
     pub(crate) config: ControllerConfig,
     data: Data,
+    ind: IndependentData,
     pub(crate) nb: usize,
     pub(crate) na: usize,
     /// Independent coordinates of the model: position, measured velocity,
@@ -82,6 +84,7 @@ impl Workspace {
         }
         Workspace {
             data: Data::new(&model),
+            ind: IndependentData::new(&model),
             nb,
             na,
             q: DVector::zeros(nq),
@@ -259,12 +262,19 @@ impl Tick<'_> {
                     VelocityTerm::Measured => ws.qd_ref.copy_from(&ws.qd),
                     VelocityTerm::Desired => ws.qd_ref.copy_from(&ws.qd_des),
                 }
-                dynamics_independent(&ws.model, &mut ws.data, ws.q.as_slice(), ws.qd.as_slice(), ws.qd_ref.as_slice());
+                dynamics_independent(
+                    &ws.model,
+                    &mut ws.data,
+                    &mut ws.ind,
+                    ws.q.as_slice(),
+                    ws.qd.as_slice(),
+                    ws.qd_ref.as_slice(),
+                );
                 ws.dynamics = Some(v);
             }
         }
-        let d = &self.ws.data;
-        Ok(Dynamics { H: &d.H_ind, c: &d.c_ind, g: &d.g_ind })
+        let d = &self.ws.ind;
+        Ok(Dynamics { H: &d.H, c: &d.c, g: &d.g })
     }
 
     /// The dynamics of this tick, computed with the configured velocity term
@@ -285,7 +295,7 @@ impl Tick<'_> {
             self.ensure_dynamics()?;
             let t = self.t;
             let ws = &mut *self.ws;
-            let H = &ws.data.H_ind;
+            let H = &ws.ind.H;
             for (a, &bi) in ws.rows.iter().enumerate() {
                 for (j, &ci) in ws.partition.c.iter().enumerate() {
                     ws.H_bc[(a, j)] = H[(bi, ci)];
@@ -331,7 +341,7 @@ impl Tick<'_> {
         self.coupling_inverse()?;
         let ws = &mut *self.ws;
         let (nb, na) = (ws.nb, ws.na);
-        let (H, c) = (&ws.data.H_ind, &ws.data.c_ind);
+        let (H, c) = (&ws.ind.H, &ws.ind.c);
         let part = &ws.partition;
         let qdd_r = self.reference.qdd_r;
         for (a, &bi) in ws.rows.iter().enumerate() {
@@ -377,7 +387,7 @@ impl Tick<'_> {
         self.ensure_dynamics()?;
         let ws = &*self.ws;
         let (nb, na) = (ws.nb, ws.na);
-        let (H, c, g) = (&ws.data.H_ind, &ws.data.c_ind, &ws.data.g_ind);
+        let (H, c, g) = (&ws.ind.H, &ws.ind.c, &ws.ind.g);
         for k in 0..na {
             let i = nb + k;
             let mut s = c[i] + g[i];
@@ -396,7 +406,7 @@ impl Tick<'_> {
             self.ensure_dynamics()?;
             let ws = &mut *self.ws;
             let (nb, na) = (ws.nb, ws.na);
-            let H = &ws.data.H_ind;
+            let H = &ws.ind.H;
             for a in 0..na {
                 for b in 0..na {
                     ws.H_aa[(a, b)] = H[(nb + a, nb + b)];
@@ -445,7 +455,7 @@ impl Tick<'_> {
         let ws = &mut *self.ws;
         Ok(FeedbackParts {
             partition: &ws.partition,
-            H: &ws.data.H_ind,
+            H: &ws.ind.H,
             L_aa: &ws.L_aa,
             H_bc: &ws.H_bc,
             e: &ws.e,
@@ -469,7 +479,7 @@ impl Tick<'_> {
         }
         ws.qdd_a.copy_from(&out.tau_fb);
         cholesky::solve(&ws.L_aa, &mut ws.qdd_a);
-        let (H, c) = (&ws.data.H_ind, &ws.data.c_ind);
+        let (H, c) = (&ws.ind.H, &ws.ind.c);
         let d = &mut out.diagnostics;
         for bi in 0..nb {
             let mut ff = c[bi];

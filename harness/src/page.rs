@@ -22,6 +22,7 @@ const STYLE: &str = "
 body { font-family: system-ui, sans-serif; margin: 1.5rem auto; max-width: 1100px; padding: 0 1rem; color: #222; }
 h1 { font-size: 1.5rem; } h2 { margin-top: 2.2rem; border-bottom: 1px solid #ddd; } h3 { margin-top: 1.6rem; }
 table { border-collapse: collapse; margin: 0.6rem 0; font-size: 0.9rem; }
+td.st { white-space: nowrap; }
 th, td { border: 1px solid #ddd; padding: 0.25rem 0.5rem; text-align: left; vertical-align: top; }
 th { background: #f4f4f4; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
 tr.fail td { background: #fff0f0; } code { font-size: 0.85em; }
@@ -121,7 +122,7 @@ fn summary_html(s: &mut String, r: &Results) {
             .unwrap_or_else(|| "—".into());
         let _ = writeln!(
             s,
-            "<tr{}><td>{}</td><td><a href=\"#{}\"><code>{}</code></a></td><td>{}</td><td>{worst}</td><td>{}</td></tr>",
+            "<tr{}><td class=\"st\">{}</td><td><a href=\"#{}\"><code>{}</code></a></td><td>{}</td><td>{worst}</td><td>{}</td></tr>",
             if sc.pass { "" } else { " class=\"fail\"" },
             mark(sc.pass),
             anchor(&sc.name),
@@ -198,6 +199,9 @@ fn sweep_html(s: &mut String, sw: &report::Sweep, figure: Option<&String>) {
     for p in &sw.params {
         let _ = write!(s, "<th><code>{}</code></th>", esc(p));
     }
+    if sw.params.is_empty() {
+        s.push_str("<th>case</th>");
+    }
     for m in &modes {
         let _ = write!(s, "<th>{} <code>{}</code></th>", esc(m), esc(&metric));
     }
@@ -206,6 +210,9 @@ fn sweep_html(s: &mut String, sw: &report::Sweep, figure: Option<&String>) {
         let _ = write!(s, "<tr>");
         for v in values {
             let _ = write!(s, "<td class=\"num\">{}</td>", sig4(*v));
+        }
+        if sw.params.is_empty() {
+            let _ = write!(s, "<td><code>{}</code></td>", esc(report::case_label(sc)));
         }
         for m in &modes {
             let v =
@@ -250,7 +257,7 @@ fn scenario_html(s: &mut String, sc: &ScenarioReport, figure: Option<&String>, l
             let v = c.actual.map(sig4).unwrap_or_else(|| c.reason.clone().unwrap_or_else(|| "n/a".into()));
             let _ = writeln!(
                 s,
-                "<tr><td>{status}</td><td>{}<br><small>{} of <code>{}</code></small></td><td class=\"num\">{}</td>\
+                "<tr><td class=\"st\">{status}</td><td>{}<br><small>{} of <code>{}</code></small></td><td class=\"num\">{}</td>\
                  <td>{}</td><td class=\"num\">{}</td></tr>",
                 esc(&c.name),
                 esc(&c.subject),

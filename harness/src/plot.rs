@@ -19,6 +19,8 @@
 //! last of each bucket), which keeps every peak a reader could see at this
 //! width and keeps a 20 s run's figure as small as a 1.5 s one.
 
+use std::fmt::Write as _;
+
 use plotters::prelude::*;
 
 use crate::fmt::sig4;
@@ -255,11 +257,75 @@ fn render(
         let root = root.titled(title, ("sans-serif", 20)).map_err(e)?;
         let areas = root.split_evenly((panels.len(), 1));
         for (p, area) in panels.iter().zip(areas.iter()) {
-            draw_panel(area, p, bands, x_end, x_desc, modes)?;
+            draw_panel(area, p, bands, x_end, x_desc)?;
         }
         root.present().map_err(e)?;
     }
-    Ok(out)
+    Ok(compact(&out, modes > 1))
+}
+
+/// The SVG made smaller without changing what it draws: each polyline
+/// without its repeated points and the inner points of straight runs
+/// (plotters writes whole-pixel coordinates, so a flat stretch of a line is
+/// many points on one row); with `dash_first`, the first mode's lines (and
+/// its legend sample) dashed by `stroke-dasharray` on one polyline, where
+/// plotters' dashed series writes a polyline per dash (785 of them in the
+/// set-1 figure).
+pub fn compact(svg: &str, dash_first: bool) -> String {
+    let first = PALETTE[0];
+    let dashed = format!("stroke=\"#{:02X}{:02X}{:02X}\"", first.0, first.1, first.2);
+    let mut out = String::with_capacity(svg.len());
+    let mut rest = svg;
+    while let Some(i) = rest.find("<polyline ") {
+        out.push_str(&rest[..i]);
+        let end = rest[i..].find("/>").map_or(rest.len(), |e| i + e + 2);
+        let element = &rest[i..end];
+        rest = &rest[end..];
+        let Some(p) = element.find(" points=\"") else {
+            out.push_str(element);
+            continue;
+        };
+        let (head, tail) = element.split_at(p);
+        let body = &tail[" points=\"".len()..];
+        let close = body.find('"').unwrap_or(body.len());
+        if dash_first && head.contains(&dashed) {
+            out.push_str(&head.replacen(&dashed, &format!("{dashed} stroke-dasharray=\"6 4\""), 1));
+        } else {
+            out.push_str(head);
+        }
+        out.push_str(" points=\"");
+        out.push_str(&simplify(&body[..close]));
+        out.push_str(&body[close..]);
+    }
+    out.push_str(rest);
+    out
+}
+
+/// `x,y x,y …` without repeated points and the inner points of straight,
+/// same-direction runs.
+fn simplify(points: &str) -> String {
+    let parsed: Option<Vec<(i64, i64)>> = points
+        .split_whitespace()
+        .map(|p| p.split_once(',').and_then(|(x, y)| Some((x.parse().ok()?, y.parse().ok()?))))
+        .collect();
+    let Some(mut pts) = parsed else { return points.to_string() };
+    pts.dedup();
+    let mut keep: Vec<(i64, i64)> = Vec::with_capacity(pts.len());
+    for p in pts {
+        if let [.., a, b] = keep[..] {
+            let (u, v) = ((b.0 - a.0, b.1 - a.1), (p.0 - b.0, p.1 - b.1));
+            // Collinear and onward (not doubling back): b lies on the segment a–p.
+            if u.0 * v.1 == u.1 * v.0 && u.0 * v.0 + u.1 * v.1 > 0 {
+                keep.pop();
+            }
+        }
+        keep.push(p);
+    }
+    let mut s = String::with_capacity(keep.len() * 8);
+    for (x, y) in keep {
+        let _ = write!(s, "{x},{y} ");
+    }
+    s
 }
 
 /// An axis label: 4 significant digits, and 0 for a tick that is zero but
@@ -278,7 +344,6 @@ fn draw_panel<DB: DrawingBackend>(
     bands: &[(String, f64, f64)],
     x_end: f64,
     x_desc: &str,
-    modes: usize,
 ) -> Result<(), String> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for l in &p.lines {
@@ -320,13 +385,12 @@ fn draw_panel<DB: DrawingBackend>(
         let c = color(l.mode);
         let shade = c.mix(1.0 - 0.22 * (l.shade.min(3)) as f64);
         let style = ShapeStyle { color: shade, filled: false, stroke_width: if l.shade == 0 { 2 } else { 1 } };
-        if l.mode == 0 && modes > 1 {
-            chart.draw_series(DashedLineSeries::new(l.points.iter().copied(), 6, 4, style)).map_err(e)?
-        } else {
-            chart.draw_series(LineSeries::new(l.points.iter().copied(), style)).map_err(e)?
-        }
-        .label(l.label.as_str())
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+        // Mode 0 is dashed by `compact` (one polyline, not one per dash).
+        chart
+            .draw_series(LineSeries::new(l.points.iter().copied(), style))
+            .map_err(e)?
+            .label(l.label.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
     }
     if !p.lines.is_empty() {
         chart
@@ -364,7 +428,8 @@ pub fn tradeoff_svg(sweep: &Sweep) -> Result<String, String> {
         let rows = [metric.as_str(), COST_METRIC];
         let cols = sweep.params.len().max(1);
         let height = PANEL_HEIGHT * rows.len() as u32 + 40;
-        let root = SVGBackend::with_string(&mut out, (WIDTH, height)).into_drawing_area();
+        let width = WIDTH.max(450 * cols as u32);
+        let root = SVGBackend::with_string(&mut out, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(e)?;
         let root = root
             .titled(
@@ -389,12 +454,16 @@ pub fn tradeoff_svg(sweep: &Sweep) -> Result<String, String> {
                     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                     lines.push(Line { label: mode.to_string(), mode: k, shade: 0, points: pts });
                 }
-                draw_xy(area, &format!("{m} against {param}"), param, &lines)?;
+                // One parameter: lines through the cases in its order. Several
+                // varied together (a random mismatch): points only, since a
+                // line through one parameter's order would zig-zag with the others.
+                let title = if cols == 1 { format!("{m} against {param}") } else { m.to_string() };
+                draw_xy(area, &title, param, &lines, cols == 1)?;
             }
         }
         root.present().map_err(e)?;
     }
-    Ok(out)
+    Ok(compact(&out, modes.len() > 1 && modes[0] == "off"))
 }
 
 /// A panel of (x, y) lines with markers.
@@ -403,6 +472,7 @@ fn draw_xy<DB: DrawingBackend>(
     title: &str,
     x_desc: &str,
     lines: &[Line],
+    joined: bool,
 ) -> Result<(), String> {
     let pts = lines.iter().flat_map(|l| l.points.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
@@ -416,7 +486,7 @@ fn draw_xy<DB: DrawingBackend>(
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 13))
         .margin(8)
-        .x_label_area_size(28)
+        .x_label_area_size(40)
         .y_label_area_size(60)
         .build_cartesian_2d((x0 - px)..(x1 + px), (y0 - py)..(y1 + py))
         .map_err(e)?;
@@ -430,13 +500,12 @@ fn draw_xy<DB: DrawingBackend>(
         .map_err(e)?;
     for l in lines {
         let style = ShapeStyle { color: color(l.mode).to_rgba(), filled: false, stroke_width: 2 };
-        if l.mode == 0 && lines.len() > 1 {
-            chart.draw_series(DashedLineSeries::new(l.points.iter().copied(), 6, 4, style)).map_err(e)?
-        } else {
-            chart.draw_series(LineSeries::new(l.points.iter().copied(), style)).map_err(e)?
-        }
-        .label(l.label.as_str())
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+        let points = if joined { l.points.clone() } else { Vec::new() };
+        chart
+            .draw_series(LineSeries::new(points, style))
+            .map_err(e)?
+            .label(l.label.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
         let fill = color(l.mode).filled();
         chart.draw_series(l.points.iter().map(|p| Circle::new(*p, 3, fill))).map_err(e)?;
     }
@@ -453,6 +522,22 @@ fn draw_xy<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn compacting_drops_only_points_on_straight_runs_and_dashes_the_first_mode() {
+        assert_eq!(simplify("1,5 2,5 2,5 3,5 9,5 9,6 9,9 8,9 "), "1,5 9,5 9,9 8,9 ");
+        // A line that doubles back keeps its turning point; a diagonal run collapses.
+        assert_eq!(simplify("1,1 5,1 3,1 "), "1,1 5,1 3,1 ");
+        assert_eq!(simplify("0,0 1,1 2,2 3,3 3,4 "), "0,0 3,3 3,4 ");
+        let svg = "<svg><polyline fill=\"none\" stroke=\"#D62728\" points=\"1,1 2,1 3,1 \"/>\
+                   <polyline stroke=\"#1F77B4\" points=\"1,1 2,2 3,3 \"/><text>1,1</text></svg>";
+        assert_eq!(
+            compact(svg, true),
+            "<svg><polyline fill=\"none\" stroke=\"#D62728\" stroke-dasharray=\"6 4\" points=\"1,1 3,1 \"/>\
+             <polyline stroke=\"#1F77B4\" points=\"1,1 3,3 \"/><text>1,1</text></svg>"
+        );
+        assert!(!compact(svg, false).contains("dasharray"));
+    }
 
     #[test]
     fn thinning_keeps_every_peak_and_the_ends() {

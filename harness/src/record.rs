@@ -5,14 +5,15 @@
 //!
 //! **Channels** (JSON messages with JSON schemas; log_time = publish_time =
 //! simulation time in ns), per mode:
-//! - `/<mode>/base`: per base coordinate `<joint>_torque`, `_torque_change`,
-//!   `_deflection`, `_rate`, `_predicted_reaction`; at **every control tick**
-//!   (the base reaction is what the scenarios are about).
+//! - `/<mode>/base`: per base coordinate `<joint>_torque`, `_torque_change`
+//!   and `_predicted_reaction`; at **every control tick** (the base reaction
+//!   is what the scenarios are about).
 //! - `/<mode>/joints`: `q`, `qd`, `q_des`, `qd_des`, `tau`, `tau_ff`,
 //!   `tau_fb`, each an object keyed by joint name, and
-//!   `/<mode>/diagnostics` (the scalar signals): at [`LogOptions::rate`]
+//!   `/<mode>/diagnostics` (the scalar signals, and per base coordinate
+//!   `<joint>_deflection` and `_rate`): at [`LogOptions::rate`]
 //!   (default [`DEFAULT_LOG_RATE`] Hz, every tick with `--log-rate full`).
-//! - `/<mode>/tf` (`foxglove.FrameTransforms`, every 10 ms): every URDF
+//! - `/<mode>/tf` (`foxglove.FrameTransforms`, at most [`TF_RATE`] Hz): every URDF
 //!   link's pose, frame id `<mode>/<link>`, parent `world`: the modes share
 //!   one world and never a frame, and no frame is its own parent.
 //! - `/<mode>/robot_description` (`std_msgs/String`, once at t = 0): the
@@ -27,8 +28,12 @@
 //! **Size.** Chunks are zstd-compressed. A float64 in JSON text costs about
 //! as much after compression as its 8 raw bytes, so the size is set by the
 //! number of values: at 1 kHz the joints (7 families × every actuated joint)
-//! dominate, hence their lower default rate; docs/spec-format.md states the
-//! measured sizes.
+//! dominate, hence their lower default rate. Measured on the full verify
+//! (72 cases): with joints at 100 Hz, tf at 50 Hz and the whole base state
+//! at 1 kHz the logs took 59.6 MB, about a third each base, joints and tf
+//! (uncompressed JSON of paper-set2-left-arm: 1.60, 1.54 and 1.47 MB);
+//! halving the joints' and tf's rates left 45.5 MB; the base deflection and
+//! rate at the log rate, see docs/spec-format.md.
 //!
 //! **Incremental.** [`Recorder`] is fed as a run goes: [`Recorder::begin_mode`],
 //! then [`Recorder::sample`] per control tick (the row in the layout's signal
@@ -46,11 +51,11 @@ use crate::trace::{Channel, PoseSample, SignalKind, Trace};
 use crate::validate::Scenario;
 
 /// Default rate of the joints and diagnostics channels, Hz.
-pub const DEFAULT_LOG_RATE: f64 = 100.0;
+pub const DEFAULT_LOG_RATE: f64 = 50.0;
 
 /// Highest rate of the `tf` channel unless the log is at full rate, Hz
 /// (Foxglove interpolates transforms between messages).
-pub const TF_RATE: f64 = 50.0;
+pub const TF_RATE: f64 = 25.0;
 
 /// What the log holds.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -554,8 +559,8 @@ mod tests {
         assert_eq!(LogOptions::parse_rate("full").unwrap().every(1e-3), 1);
         assert_eq!(LogOptions::parse_rate("250").unwrap().every(1e-3), 4);
         assert_eq!(LogOptions::parse_rate("4000").unwrap().every(1e-3), 1);
-        assert_eq!(LogOptions::default().every(2.5e-4), 40);
-        assert_eq!(LogOptions::default().tf_every(0.01), 2);
+        assert_eq!(LogOptions::default().every(2.5e-4), 80);
+        assert_eq!(LogOptions::default().tf_every(0.01), 4);
         assert_eq!(LogOptions::parse_rate("full").unwrap().tf_every(0.01), 1);
         assert_eq!(LogOptions::parse_rate("10").unwrap().tf_every(0.01), 10);
         for bad in ["0", "-1", "nan", "inf", "fast"] {

@@ -206,6 +206,11 @@ pub fn sweeps(r: &Results) -> Vec<Sweep<'_>> {
     out
 }
 
+/// The case of a sweep, `r03` of `sweep@r03`.
+pub fn case_label(sc: &ScenarioReport) -> &str {
+    sc.name.split_once('@').map_or(sc.name.as_str(), |(_, c)| c)
+}
+
 /// The baseline mode of a scenario: `off` if it ran, else the first.
 fn baseline(sc: &ScenarioReport) -> Option<&String> {
     sc.modes.keys().find(|m| *m == "off").or(sc.modes.keys().next())
@@ -317,7 +322,11 @@ fn sweep_md(sw: &Sweep) -> String {
     let Some(metric) = crate::plot::sweep_metric(first) else { return s };
     let modes: Vec<&String> = first.modes.keys().collect();
     let _ = writeln!(s, "\n### Sweep `{}`: `{metric}`\n", sw.name);
-    let params: Vec<String> = sw.params.iter().map(|p| format!("`{p}`")).collect();
+    // A `|` (linked parameters `a|b`) would split a Markdown cell.
+    let mut params: Vec<String> = sw.params.iter().map(|p| format!("`{}`", p.replace('|', "\\|"))).collect();
+    if params.is_empty() {
+        params.push("case".into());
+    }
     let _ = writeln!(
         s,
         "| {} | {} | change | pass | golden |",
@@ -326,7 +335,11 @@ fn sweep_md(sw: &Sweep) -> String {
     );
     let _ = writeln!(s, "|{}", "---|".repeat(params.len() + modes.len() + 3));
     for (sc, values) in &sw.cases {
-        let vals: Vec<String> = values.iter().map(|v| sig4(*v)).collect();
+        let vals: Vec<String> = if sw.params.is_empty() {
+            vec![case_label(sc).to_string()]
+        } else {
+            values.iter().map(|v| sig4(*v)).collect()
+        };
         let per: Vec<String> = modes
             .iter()
             .map(|m| {
@@ -558,6 +571,12 @@ mod tests {
                 case("a<b", &[], 16.0, 4.0, true),
                 case("s@k=1", &["controller.kp_scale.c=1.0"], 16.0, 1.0, false),
                 case("s@k=5", &["controller.kp_scale.c=5.0"], 16.0, 0.5, false),
+                // Non-numeric values: the case names the row.
+                case("t@near", &["truth.base_pivot=[0.0, 0.0, 0.3]"], 16.0, 1.0, false),
+                case("t@far", &["truth.base_pivot=[0.0, 0.0, 0.6]"], 16.0, 1.0, false),
+                // Linked parameters: one key `a|b`.
+                case("u@1", &["truth.k|belief.k=1.0"], 16.0, 1.0, false),
+                case("u@2", &["truth.k|belief.k=2.0"], 16.0, 1.0, false),
             ],
         );
         let md = matrix_md(&r);
@@ -571,11 +590,19 @@ mod tests {
         let a = &a[..a.find("</details>").unwrap()];
         assert!(!a.contains("float_x_torque_change"), "an all-zero row: {a}");
         assert!(a.contains("1 metric(s) zero in every mode left out"), "{a}");
+        assert!(
+            md.contains("| case | off | rns | change | pass | golden |\n|---|---|---|---|---|---|\n| far | 16 |"),
+            "{md}"
+        );
+        assert!(md.contains("| `truth.k\\|belief.k` | off | rns |"), "{md}");
         let sw = sweeps(&r);
-        assert_eq!(sw.len(), 1);
+        assert_eq!(sw.len(), 3);
         assert_eq!(sw[0].params, ["controller.kp_scale.c"]);
+        assert!(sw[1].params.is_empty());
         let xml = junit_xml(&r);
-        assert!(xml.contains("name=\"a&lt;b\"") && xml.contains("failures=\"2\""), "{xml}");
+        // a<b fails its criterion and its golden; the other six their golden only.
+        assert!(xml.contains("<testsuite name=\"a&lt;b\" tests=\"2\" failures=\"2\">"), "{xml}");
+        assert!(xml.contains("<testsuites name=\"rns\" tests=\"14\" failures=\"8\">"), "{xml}");
         let back: Results = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
         assert_eq!(back, r);
     }

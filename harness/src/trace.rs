@@ -165,7 +165,14 @@ impl SignalKind {
         }
     }
     /// The MCAP channel.
+    /// The base torques (measured, change, predicted) at every tick; the base's
+    /// deflection and rate, state rather than reaction, at the log rate with the
+    /// diagnostics.
     pub fn channel(self) -> Channel {
+        match self {
+            SignalKind::BaseDeflection | SignalKind::BaseRate => return Channel::Diagnostics,
+            _ => {}
+        }
         match self.per() {
             Per::Base => Channel::Base,
             Per::Scalar => Channel::Diagnostics,

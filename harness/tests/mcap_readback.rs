@@ -42,7 +42,7 @@ fn planar2_log_reads_back() {
     let (runs, bytes) = record(&sc, &LogOptions::default());
     let ticks = runs[0].trace.as_ref().unwrap().len();
     let every = LogOptions::default().every(sc.period);
-    assert_eq!(every, 10, "100 Hz at a 1 kHz control rate");
+    assert_eq!(every, 20, "50 Hz at a 1 kHz control rate");
 
     // Compression: every chunk is zstd.
     let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary section");
@@ -87,6 +87,7 @@ fn planar2_log_reads_back() {
             "base" => {
                 let want = col(m, "base_torque")[k];
                 let got = v["base_torque"].as_f64().unwrap();
+                assert!(v["base_predicted_reaction"].is_number() && v.get("base_deflection").is_none());
                 // float32 precision: the f32 rounding and the shortest text that reads back as it, each ≤ 2^-24 relative.
                 assert!((got - want).abs() <= 1.2e-7 * want.abs(), "{got} vs {want}");
                 checked_values += 1;
@@ -98,7 +99,12 @@ fn planar2_log_reads_back() {
                 assert!((got - want).abs() <= 1.2e-7 * want.abs(), "{got} vs {want}");
                 assert!(names.iter().any(|n| n == "q_des[joint1]") && v["q_des"]["joint1"].is_number());
             }
-            "diagnostics" => assert!(v["hbc_sigma_min"].is_number()),
+            "diagnostics" => {
+                assert_eq!(k % every, 0, "diagnostics at the log rate");
+                assert!(
+                    v["hbc_sigma_min"].is_number() && v["base_deflection"].is_number() && v["base_rate"].is_number()
+                );
+            }
             "robot_description" => {
                 assert_eq!(schema.name, "std_msgs/String");
                 assert_eq!(v["data"].as_str().unwrap(), attached[&format!("{mode}/robot.urdf")]);
@@ -118,7 +124,9 @@ fn planar2_log_reads_back() {
         *count.entry(topic).or_default() += 1;
     }
     assert_eq!(checked_values, 2 * ticks);
-    let tf_messages = runs[0].trace.as_ref().unwrap().poses.len().div_ceil(2);
+    let tf_every = LogOptions::default().tf_every(rns_harness::runner::POSE_PERIOD);
+    assert_eq!(tf_every, 4, "tf at 25 Hz from poses every 10 ms");
+    let tf_messages = runs[0].trace.as_ref().unwrap().poses.len().div_ceil(tf_every);
     for m in ["off", "rns"] {
         let want = [
             ("base", ticks),
@@ -141,7 +149,7 @@ fn planar2_log_reads_back() {
     assert_eq!(meta.metadata["git_revision"], "abc123");
     assert_eq!(meta.metadata["name"], "planar2-reactionless");
     assert_eq!(meta.metadata["modes"], "off,rns");
-    assert_eq!(meta.metadata["joints_rate_hz"], "100");
+    assert_eq!(meta.metadata["joints_rate_hz"], "50");
     assert!(meta.metadata["spec"].contains("planar2"));
 }
 
@@ -166,11 +174,11 @@ fn full_rate_is_one_flag_away_and_the_file_is_deterministic() {
 }
 
 /// Size at the defaults, on a Justin scenario: three modes of 1.5 s.
-/// Measured 0.90 MB (0.2 MB per simulated mode-second: base torques at
-/// 1 kHz, joints at 100 Hz, tf at 50 Hz, zstd level 9; the JSON of
-/// 1 kHz float64 without compression was 27 MB). The bound, 0.3 MB per
-/// mode-second, keeps the whole `cargo xtask verify` output (about 190
-/// Justin mode-seconds) under 60 MB.
+/// Measured 0.60 MB (0.13 MB per simulated mode-second: base torques at
+/// 1 kHz, joints, diagnostics and the base state at 50 Hz, tf at 25 Hz,
+/// zstd level 9; the JSON of 1 kHz float64 without compression was 27 MB).
+/// The bound, 0.2 MB per mode-second, is 1.5× the measured size; the whole
+/// verify output is bounded by `cargo xtask verify` itself (60 MB).
 #[test]
 fn a_justin_log_stays_small() {
     let sc = load("paper-set2-left-arm.toml");
@@ -179,5 +187,5 @@ fn a_justin_log_stays_small() {
     assert!(mode_seconds > 4.0, "the test is not exercising three 1.5 s modes: {mode_seconds}");
     let per = bytes.len() as f64 / mode_seconds;
     println!("{} bytes, {:.0} bytes per mode-second", bytes.len(), per);
-    assert!(per < 0.3e6, "{} bytes for {mode_seconds} mode-seconds", bytes.len());
+    assert!(per < 0.2e6, "{} bytes for {mode_seconds} mode-seconds", bytes.len());
 }

@@ -34,7 +34,7 @@ pub struct Common {
     pub quiet: bool,
     /// MCAP rate of the joints and diagnostics channels: Hz, or `full` for every
     /// control tick (base torques are always logged at every tick).
-    #[arg(long, value_name = "HZ|full", value_parser = LogOptions::parse_rate, default_value = "100")]
+    #[arg(long, value_name = "HZ|full", value_parser = LogOptions::parse_rate, default_value = "50")]
     pub log_rate: LogOptions,
 }
 
@@ -302,17 +302,72 @@ pub fn verify(c: &Common, job: &Job) -> ExitCode {
     }
     let passed = outcomes.iter().filter(|o| o.pass()).count();
     let failed = outcomes.len() - passed;
-    println!("outputs in {}", out.display());
+    let size = OutputSize::of(&out, &results);
+    println!("outputs in {}: {size}", out.display());
+    let whole_run = c.filter.is_none() && job.shard.is_none() && c.log_rate == LogOptions::default();
+    let too_big = whole_run && size.total() > OUTPUT_BOUND;
+    if too_big {
+        println!(
+            "FAIL the outputs of a whole verify at the default log rate take {:.1} MB, over the bound of {:.0} MB",
+            size.total() as f64 / 1e6,
+            OUTPUT_BOUND as f64 / 1e6
+        );
+    }
     println!(
         "{passed} passed, {failed} failed; claims: {claims_failed} changed or failing of {}",
         results.claims.len()
     );
     if bad_input {
         ExitCode::from(2)
-    } else if failed > 0 || !orphans.is_empty() || claims_failed > 0 {
+    } else if failed > 0 || !orphans.is_empty() || claims_failed > 0 || too_big {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS
+    }
+}
+
+/// The bound on what a whole `cargo xtask verify` writes at the default log
+/// rate (issue 13: a verify once wrote 374 MB; CI uploads all of it).
+const OUTPUT_BOUND: u64 = 60_000_000;
+
+/// Bytes this run wrote, by kind (files of other runs in the folder left out).
+struct OutputSize {
+    logs: u64,
+    figures: u64,
+    page: u64,
+    reports: u64,
+}
+
+impl OutputSize {
+    fn of(out: &Path, results: &Results) -> OutputSize {
+        let len = |name: &str| std::fs::metadata(out.join(name)).map(|m| m.len()).unwrap_or(0);
+        let names = results.scenarios.iter().map(|s| s.name.clone());
+        let sweeps = rns_harness::report::sweeps(results).into_iter().map(|s| s.name);
+        OutputSize {
+            logs: results.scenarios.iter().map(|s| len(&format!("{}.mcap", s.name))).sum(),
+            figures: names.chain(sweeps).map(|n| len(&format!("{n}.svg"))).sum(),
+            page: len("index.html"),
+            reports: ["matrix.md", "results.json", "junit.xml", "golden-diff.md"].iter().map(|n| len(n)).sum(),
+        }
+    }
+
+    fn total(&self) -> u64 {
+        self.logs + self.figures + self.page + self.reports
+    }
+}
+
+impl std::fmt::Display for OutputSize {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mb = |b: u64| b as f64 / 1e6;
+        write!(
+            f,
+            "{:.1} MB (MCAP logs {:.1}, figures {:.1}, index.html {:.1}, matrix, results and junit {:.1})",
+            mb(self.total()),
+            mb(self.logs),
+            mb(self.figures),
+            mb(self.page),
+            mb(self.reports)
+        )
     }
 }
 
@@ -362,7 +417,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// MCAP rate of the joints and diagnostics channels: Hz, or `full`.
-    #[arg(long, value_name = "HZ|full", value_parser = LogOptions::parse_rate, default_value = "100")]
+    #[arg(long, value_name = "HZ|full", value_parser = LogOptions::parse_rate, default_value = "50")]
     pub log_rate: LogOptions,
     /// Do not compare with the golden.
     #[arg(long)]

@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 
 use crate::diagnostic::SpecErrors;
 use crate::golden::{self, Status};
+use crate::output::{write_atomic, AtomicFile};
 use crate::overrides::Set;
+use crate::record::LogOptions;
 use crate::report::{CriterionReport, ModeReport, Results, ScenarioReport};
 use crate::runner::{self, Evaluated, OnRun, Run};
 use crate::validate::{self, Scenario};
@@ -142,13 +144,26 @@ pub struct Outcome {
     pub scenario: Scenario,
     pub runs: Vec<Run>,
     pub evaluated: Evaluated,
-    pub summary: String,
-    pub golden: Option<Status>,
+    /// This run's golden (what `bless` or a pending `.snap.new` would hold, before merging).
+    pub snapshot: golden::Golden,
+    pub golden: Status,
+}
+
+/// What to do with the goldens.
+#[derive(Clone, Copy, Debug)]
+pub enum Goldens<'a> {
+    /// Compare with the goldens in this folder (never writes).
+    Check(&'a Path),
+    /// Do not compare, and why (`--set`, `--mode`, `--no-golden`).
+    Skip(&'a str),
 }
 
 impl Outcome {
+    /// Every mode ran, no criterion failed (skipped ones do not count) and the golden did not fail.
     pub fn pass(&self) -> bool {
-        self.evaluated.pass() && self.golden.as_ref().is_none_or(|g| *g == Status::Match)
+        self.evaluated.modes.iter().all(|m| m.error.is_none())
+            && !self.evaluated.verdicts.iter().any(|v| v.fails())
+            && !self.golden.fails()
     }
 
     pub fn report(&self) -> ScenarioReport {
@@ -177,7 +192,7 @@ impl Outcome {
             spec_hash: sc.spec_hash.clone(),
             overrides: sc.sets.clone(),
             pass: self.pass(),
-            golden: self.golden.as_ref().map(|g| g.label().to_string()).unwrap_or_else(|| "not_checked".into()),
+            golden: self.golden.label().to_string(),
             modes: self
                 .evaluated
                 .modes
@@ -202,6 +217,7 @@ impl Outcome {
                     margin: v.margin,
                     pass: v.pass,
                     reason: v.reason.clone(),
+                    not_evaluated: v.not_evaluated,
                 })
                 .collect(),
             key_metrics: key,
@@ -209,15 +225,15 @@ impl Outcome {
     }
 }
 
-/// Run and evaluate; compare with the goldens in `golden_dir` if given (never writes).
+/// Run and evaluate; compare with the goldens (never writes them).
 pub fn run(
     scenarios: Vec<Scenario>,
     jobs: usize,
     registry: &Registry,
-    golden_dir: Option<&Path>,
+    goldens: Goldens,
     on_run: &OnRun,
 ) -> Vec<Outcome> {
-    run_watched(scenarios, jobs, registry, golden_dir, &runner::Watch { on_run, ..runner::Watch::quiet() })
+    run_watched(scenarios, jobs, registry, goldens, &runner::Watch { on_run, ..runner::Watch::quiet() })
 }
 
 /// [`run`], with progress and a wall-clock limit per run.
@@ -225,7 +241,7 @@ pub fn run_watched(
     scenarios: Vec<Scenario>,
     jobs: usize,
     registry: &Registry,
-    golden_dir: Option<&Path>,
+    goldens: Goldens,
     watch: &runner::Watch,
 ) -> Vec<Outcome> {
     let runs = runner::run_all_watched(&scenarios, jobs, registry, watch);
@@ -233,54 +249,98 @@ pub fn run_watched(
         .into_iter()
         .zip(runs)
         .map(|(sc, runs)| {
-            let evaluated = runner::evaluate(&sc, &runs);
-            let summary = golden::summary(&sc, &evaluated, &runs);
-            let golden = golden_dir.map(|d| golden::check(d, &sc.name, &summary));
-            Outcome { scenario: sc, runs, evaluated, summary, golden }
+            let mut evaluated = runner::evaluate(&sc, &runs);
+            skip_criteria_of_modes_not_run(&sc, &mut evaluated);
+            let snapshot = golden::build(&sc, &evaluated, &runs);
+            let golden = match goldens {
+                Goldens::Check(d) => golden::check(d, &snapshot),
+                Goldens::Skip(why) => Status::Skipped(why.to_string()),
+            };
+            Outcome { scenario: sc, runs, evaluated, snapshot, golden }
         })
         .collect()
 }
 
-/// Paths written by [`write_outputs`] per scenario.
+/// A criterion that reads a mode the run left out (`xtask run --mode rns` of a
+/// spec comparing `rns` against `off`) is not evaluated rather than failed.
+fn skip_criteria_of_modes_not_run(sc: &Scenario, ev: &mut Evaluated) {
+    for (v, c) in ev.verdicts.iter_mut().zip(&sc.criteria) {
+        if let Some(m) = c.subject.modes().into_iter().find(|m| !sc.modes.iter().any(|x| x == m)) {
+            v.skip(format!("mode `{m}` is not in this run"));
+        }
+    }
+}
+
+/// Paths written by [`write_scenario_outputs`] per scenario.
 pub struct Written {
     pub mcap: Option<PathBuf>,
     pub svg: Option<PathBuf>,
 }
 
-/// Write `<out>/<scenario>.mcap`, `<out>/<scenario>.svg` (each atomically); returns the paths (errors are reported as strings).
-pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str) -> (Written, Vec<String>) {
+/// Write `<out>/<scenario>.mcap` and `<out>/<scenario>.svg` (each atomically);
+/// returns the paths (errors are reported as strings).
+pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str, log: &LogOptions) -> (Written, Vec<String>) {
     let mut errs = Vec::new();
     let traces: Vec<(&str, &crate::trace::Trace)> =
         o.runs.iter().filter_map(|r| r.trace.as_ref().ok().map(|t| (r.mode.as_str(), t))).collect();
     let mut w = Written { mcap: None, svg: None };
+    let mcap_path = out.join(format!("{}.mcap", o.scenario.name));
+    let svg_path = out.join(format!("{}.svg", o.scenario.name));
+    // A previous run's log or figure must not pass for this run's (the report
+    // page inlines and links what it finds).
+    for p in [&mcap_path, &svg_path] {
+        if let Err(e) = std::fs::remove_file(p) {
+            if e.kind() != std::io::ErrorKind::NotFound {
+                errs.push(format!("{}: {e}", p.display()));
+            }
+        }
+    }
     if traces.is_empty() {
         return (w, errs);
     }
-    let mcap_path = out.join(format!("{}.mcap", o.scenario.name));
-    let mcap = crate::atomic::write_with(&mcap_path, |f| {
-        crate::record::write(f, &o.scenario, &traces, rev).map_err(std::io::Error::other)
-    });
+    let mcap = AtomicFile::create(&mcap_path)
+        .map_err(|e| e.to_string())
+        .and_then(|f| crate::record::write(f, &o.scenario, &traces, rev, log)?.commit().map_err(|e| e.to_string()));
     match mcap {
         Ok(()) => w.mcap = Some(mcap_path),
         Err(e) => errs.push(format!("{}: {e}", mcap_path.display())),
     }
-    let svg_path = out.join(format!("{}.svg", o.scenario.name));
-    match crate::plot::svg(&o.scenario, &traces)
-        .and_then(|s| crate::atomic::write(&svg_path, s).map_err(|e| e.to_string()))
-    {
+    match crate::plot::svg(&o.scenario, &traces).and_then(|s| write_atomic(&svg_path, s).map_err(|e| e.to_string())) {
         Ok(()) => w.svg = Some(svg_path),
         Err(e) => errs.push(format!("{}: {e}", svg_path.display())),
     }
     (w, errs)
 }
 
-/// Write matrix.md, results.json and junit.xml (each atomically); returns the matrix.
+/// Write matrix.md (with the claims table), results.json, junit.xml, each
+/// sweep's trade-off figure `<sweep>.svg` and the report page index.html
+/// (inlining each scenario's figure `<out>/<scenario>.svg` and linking its
+/// log `<out>/<scenario>.mcap` where they exist); returns the matrix.
 pub fn write_reports(results: &Results, out: &Path) -> Result<String, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let md = crate::report::matrix_md(results) + &crate::report::claims_md(results);
-    let w = |name: &str, text: &str| crate::atomic::write(&out.join(name), text).map_err(|e| format!("{name}: {e}"));
+    let w = |name: &str, text: &str| write_atomic(&out.join(name), text).map_err(|e| e.to_string());
     w("matrix.md", &md)?;
     w("results.json", &(serde_json::to_string_pretty(results).map_err(|e| e.to_string())? + "\n"))?;
     w("junit.xml", &crate::report::junit_xml(results))?;
+    let mut figures = std::collections::BTreeMap::new();
+    for sw in crate::report::sweeps(results) {
+        if sw.params.is_empty() {
+            continue;
+        }
+        let svg = crate::plot::tradeoff_svg(&sw)?;
+        w(&format!("{}.svg", sw.name), &svg)?;
+        figures.insert(sw.name.clone(), svg);
+    }
+    let mut logs = std::collections::BTreeSet::new();
+    for sc in &results.scenarios {
+        if let Ok(svg) = std::fs::read_to_string(out.join(format!("{}.svg", sc.name))) {
+            figures.insert(sc.name.clone(), svg);
+        }
+        if out.join(format!("{}.mcap", sc.name)).is_file() {
+            logs.insert(sc.name.clone());
+        }
+    }
+    w("index.html", &crate::page::index_html(results, &crate::page::Assets { figures, logs }))?;
     Ok(md)
 }

@@ -9,6 +9,7 @@ mod ci;
 mod dynamics;
 mod fuzz;
 mod git;
+mod golden_diff;
 mod progress;
 mod report;
 mod scenarios;

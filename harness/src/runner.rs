@@ -16,7 +16,7 @@ use nalgebra::{Rotation3, UnitQuaternion};
 use rayon::prelude::*;
 use rns_controller::control::{Controller, Measured, Reference, Registry};
 use rns_controller::equilibrium::base_equilibrium;
-use rns_controller::{kinematics, Data, Model};
+use rns_controller::{gravity, kinematics, Data, Model};
 
 use crate::criteria::{self, Verdict};
 use crate::metrics::{self, Metric, Statistic};
@@ -98,6 +98,17 @@ fn check_sensor_shape(sc: &Scenario, s: &Sensors) -> Result<(), String> {
     }
 }
 
+/// The static gravity torque g_b on each base coordinate at the plant's true
+/// state: the truth model's g in full coordinates (the base rows are not
+/// coupled, so no cable violation enters), into `out`.
+fn base_gravity(truth: &Model, data: &mut Data, plant: &dyn Plant, out: &mut [f64]) {
+    let (q_full, _) = plant.state_full();
+    gravity::gravity(truth, data, q_full.as_slice());
+    for (o, b) in out.iter_mut().zip(&truth.base) {
+        *o = data.g[b.index];
+    }
+}
+
 /// Every URDF link's pose in the world at the plant's true state.
 fn link_poses(truth: &Model, data: &mut Data, plant: &dyn Plant, t: f64) -> Option<PoseSample> {
     let (q_full, _) = plant.state_full();
@@ -136,6 +147,7 @@ fn simulate(sc: &Scenario, mode: &str, registry: &Registry) -> Result<Trace, Str
     inputs.read(plant.sensors());
     let base_tau0: Vec<f64> = plant.sensors().base_tau.iter().copied().collect();
     let q_a0 = inputs.q.clone();
+    let mut g_b = vec![0.0; sc.truth.nb()];
     ctrl.reset(&inputs.measured());
 
     for k in 0..=sc.ticks {
@@ -145,8 +157,15 @@ fn simulate(sc: &Scenario, mode: &str, registry: &Registry) -> Result<Trace, Str
         let out = ctrl
             .tick(t, &inputs.measured(), &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r })
             .map_err(|e| e.to_string())?;
-        let view =
-            TickView { layout: &sc.layout, sensors: plant.sensors(), output: out, base_tau0: &base_tau0, q0: &q_a0 };
+        base_gravity(&sc.truth, &mut data, plant.as_ref(), &mut g_b);
+        let view = TickView {
+            layout: &sc.layout,
+            sensors: plant.sensors(),
+            output: out,
+            base_tau0: &base_tau0,
+            base_gravity: &g_b,
+            q0: &q_a0,
+        };
         for (r, s) in row.iter_mut().zip(&signals) {
             *r = s.value(&view);
         }

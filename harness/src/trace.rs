@@ -22,6 +22,10 @@ use crate::plant::Sensors;
 #[derive(Clone, Debug, PartialEq)]
 pub struct Layout {
     pub base: Vec<String>,
+    /// Per base coordinate: it has a spring (stiffness > 0). Only a sprung
+    /// coordinate has torque signals; a springless (free-floating) one would
+    /// show all-zero columns and keeps its deflection and rate signals.
+    pub sprung: Vec<bool>,
     pub actuated: Vec<String>,
     /// Indices into `actuated`.
     pub driven: Vec<usize>,
@@ -56,6 +60,7 @@ macro_rules! signal_kinds {
 signal_kinds![
     BaseTorque,
     BaseTorqueChange,
+    BaseDynamicTorque,
     BaseDeflection,
     BaseRate,
     BasePredictedReaction,
@@ -102,7 +107,14 @@ impl SignalKind {
                 "torque_change",
                 Per::Base,
                 "Nm",
-                "the base torque minus its value at t = 0 (without the static load)",
+                "the base torque minus its value at t = 0 (without the initial static load; a new pose's static load stays in it)",
+                true,
+            ),
+            BaseDynamicTorque => (
+                "dynamic_torque",
+                Per::Base,
+                "Nm",
+                "the base torque minus the static gravity torque g_b(q) the robot exerts on the coordinate at the same configuration (base deflection included; truth model at the plant's true state): zero at rest in any pose, the reaction H_b q̈ + c_b that RNS cancels",
                 true,
             ),
             BaseDeflection => ("deflection", Per::Base, "rad", "base coordinate Δξ", true),
@@ -148,6 +160,10 @@ impl SignalKind {
     pub fn unit(self) -> &'static str {
         self.info().2
     }
+    /// A base torque signal: recorded for sprung base coordinates only.
+    pub fn needs_spring(self) -> bool {
+        matches!(self, SignalKind::BaseTorque | SignalKind::BaseTorqueChange | SignalKind::BaseDynamicTorque)
+    }
     pub fn meaning(self) -> &'static str {
         self.info().3
     }
@@ -187,6 +203,7 @@ impl SignalKind {
         match self {
             BaseTorque => s.base_tau[i],
             BaseTorqueChange => s.base_tau[i] - v.base_tau0[i],
+            BaseDynamicTorque => s.base_tau[i] - v.base_gravity[i],
             BaseDeflection => s.base_q[i],
             BaseRate => s.base_qd[i],
             BasePredictedReaction => o.diagnostics.predicted_base_reaction.get(i).copied().unwrap_or(f64::NAN),
@@ -239,6 +256,9 @@ pub struct TickView<'a> {
     pub output: &'a Output,
     /// Base torques at t = 0.
     pub base_tau0: &'a [f64],
+    /// The static gravity torque g_b on each base coordinate at the plant's
+    /// true state (truth model, full coordinates).
+    pub base_gravity: &'a [f64],
     /// Actuated joint positions at t = 0.
     pub q0: &'a [f64],
 }
@@ -249,7 +269,8 @@ impl Layout {
         let mut out = Vec::new();
         // Per base coordinate all its kinds, then the scalars, then per kind all joints.
         for (i, b) in self.base.iter().enumerate() {
-            for k in SignalKind::ALL.iter().copied().filter(|k| k.per() == Per::Base) {
+            let sprung = self.sprung[i];
+            for k in SignalKind::ALL.iter().copied().filter(|k| k.per() == Per::Base && (sprung || !k.needs_spring())) {
                 out.push(Signal { name: format!("{b}_{}", k.short()), kind: k, index: i, of: b.clone() });
             }
         }
@@ -288,7 +309,8 @@ impl Layout {
 pub fn signals_doc_table() -> String {
     let mut s = String::from("| signal | unit | meaning |\n|---|---|---|\n");
     for k in SignalKind::ALL {
-        s.push_str(&format!("| `{}` | {} | {} |\n", k.pattern(), k.unit(), k.meaning()));
+        let only = if k.needs_spring() { " (sprung base coordinates only: stiffness > 0)" } else { "" };
+        s.push_str(&format!("| `{}` | {} | {}{only} |\n", k.pattern(), k.unit(), k.meaning()));
     }
     s
 }
@@ -366,22 +388,32 @@ mod tests {
     fn the_table_expands_in_recording_order() {
         let l = Layout {
             base: vec!["b".into()],
+            sprung: vec![true],
             actuated: vec!["j1".into(), "j2".into()],
             driven: vec![0],
             compensating: vec![1],
         };
         let names = l.signal_names();
         assert_eq!(
-            &names[..6],
-            ["b_torque", "b_torque_change", "b_deflection", "b_rate", "b_predicted_reaction", "driven_error_norm"]
+            &names[..7],
+            [
+                "b_torque",
+                "b_torque_change",
+                "b_dynamic_torque",
+                "b_deflection",
+                "b_rate",
+                "b_predicted_reaction",
+                "driven_error_norm"
+            ]
         );
         assert_eq!(names.last().map(String::as_str), Some("tau_fb[j2]"));
-        assert_eq!(names.len(), 5 + 10 + 7 * 2);
+        assert_eq!(names.len(), 6 + 10 + 7 * 2);
         assert_eq!(
             l.key_signals(),
             [
                 "b_torque",
                 "b_torque_change",
+                "b_dynamic_torque",
                 "b_deflection",
                 "driven_error_norm",
                 "compensating_error_norm",
@@ -390,5 +422,20 @@ mod tests {
                 "compensating_torque_norm"
             ]
         );
+    }
+
+    #[test]
+    fn a_springless_coordinate_has_no_torque_signals() {
+        let l = Layout {
+            base: vec!["float_x".into(), "b".into()],
+            sprung: vec![false, true],
+            actuated: vec!["j1".into()],
+            driven: vec![0],
+            compensating: vec![],
+        };
+        let names = l.signal_names();
+        assert_eq!(&names[..3], ["float_x_deflection", "float_x_rate", "float_x_predicted_reaction"]);
+        assert!(!names.iter().any(|n| n.starts_with("float_x") && n.contains("torque")), "{names:?}");
+        assert!(names.contains(&"b_dynamic_torque".to_string()));
     }
 }

@@ -277,6 +277,7 @@ fn check(src: &Source, spec: Spec, sets: Vec<String>, registry: &Registry) -> Re
     let phases = build_phases(&mut errs, &spec, &trajectory);
     let layout = Layout {
         base: robot.nominal.base.iter().map(|b| b.joint.clone()).collect(),
+        sprung: robot.nominal.base.iter().map(|b| b.stiffness > 0.0).collect(),
         actuated: robot.actuated.clone(),
         driven,
         compensating,

@@ -42,6 +42,19 @@
 //!    `(U − P) r = H_bc⁺ H_bc r`. It is the one feedback allowed to cause a
 //!    reaction, `H_bc r`, bounded by `ω_ret² |e_c| + 2ω_ret |ė_c|` times
 //!    ‖H_bc‖: ω_ret trades residual base torque against final error.
+//!
+//!    *Its damping must not act on the raw velocity.* During the motion
+//!    ė_c = q̇_c is the RNS motion itself, −H_bc⁺ H_br q̇_rᵈ, which lies in the
+//!    row space of H_bc: `−2ω_ret H_bc ė_c = 2ω_ret H_br q̇_rᵈ` brakes the
+//!    compensation (the same ~24 Nm in the three paper sets, whatever the
+//!    gains; measured with `range_damping = "velocity"`). The damping that
+//!    only sees the return is on the velocity relative to the RNS velocity,
+//!    `H_bc (q̇_c + H_bc⁺ H_br q̇_rᵈ) = H_bc q̇_c + H_br q̇_rᵈ`, the coupling
+//!    momentum: `H_bc r = −ω_ret² H_bc e_c − 2ω_ret (p − p₀)` with the
+//!    measured `p = H_ba q̇_a` (`range_damping = "momentum"`, the default).
+//!    (The velocity of an *integrated* RNS reference would do the same while
+//!    moving, but keeps whatever velocity the integration of eq. (10)
+//!    accumulates from the changing H_bc after the motion, and damps towards it.)
 //! 2. *Coupling momentum.* With c evaluated on the desired velocities, c_b
 //!    misses the compensating subsystem's own velocity terms, and a zero
 //!    predicted reaction no longer keeps the coupling momentum
@@ -55,6 +68,7 @@
 //!
 //! ```text
 //! ν   = ρ − H_bc r + k_m (p − p₀)
+//!     = ρ + ω_ret² H_bc e_c + (2ω_ret + k_m)(p − p₀)      (momentum damping)
 //! Δ_c = −H_bc⁺ ν
 //! τ_fb = τ_PD + H_ac Δ_c
 //! predicted reaction = ρ − H_bc H_bc⁺ ν  = H_bc r − k_m (p − p₀)   (full rank)
@@ -73,6 +87,20 @@ use crate::cholesky;
 use crate::error::FieldError;
 use crate::partition::Partition;
 
+/// What the damping of the range-space return acts on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum RangeDamping {
+    /// The coupling momentum p − p₀ = H_ba q̇_a − p₀: zero while the RNS
+    /// motion compensates, so the return does not brake the compensation.
+    #[default]
+    Momentum,
+    /// H_bc ė_c, the raw compensating velocity (the first version): during
+    /// the motion ė_c is the RNS motion itself, which this brakes.
+    Velocity,
+}
+
 /// `[controller.law.rns_feedback]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
@@ -86,11 +114,14 @@ pub struct Params {
     /// k_m, 1/s: coupling-momentum feedback, drives p = H_ba q̇_a (measured)
     /// back to its value at reset with ṗ = −k_m (p − p₀). 0 = off.
     pub momentum_gain: f64,
+    /// What the return's damping acts on: `momentum` (H_ba q̇_a − p₀, the
+    /// default) or `velocity` (H_bc ė_c: brakes the RNS motion itself).
+    pub range_damping: RangeDamping,
 }
 
 impl Default for Params {
     fn default() -> Self {
-        Params { range_return_omega: 1.0, momentum_gain: 0.0 }
+        Params { range_return_omega: 1.0, momentum_gain: 0.0, range_damping: RangeDamping::Momentum }
     }
 }
 
@@ -208,11 +239,18 @@ impl RnsFeedback {
             self.p0_valid = true;
         }
         for i in 0..nb {
-            // H_bc r, r = −ω² e_c − 2ω ė_c
+            // H_bc r, r = −ω² e_c − 2ω ė_c; its damping part on the momentum: −2ω (p − p₀)
             let mut Hr = 0.0;
             for (j, &cj) in part.c.iter().enumerate() {
                 let k = cj - nb;
-                Hr += x.H_bc[(i, j)] * (-w * w * x.e[k] - 2.0 * w * x.ed[k]);
+                let damping = match params.range_damping {
+                    RangeDamping::Momentum => 0.0,
+                    RangeDamping::Velocity => 2.0 * w * x.ed[k],
+                };
+                Hr += x.H_bc[(i, j)] * (-w * w * x.e[k] - damping);
+            }
+            if params.range_damping == RangeDamping::Momentum {
+                Hr -= 2.0 * w * (self.p[i] - self.p0[i]);
             }
             self.nu[i] = self.rho[i] - Hr + params.momentum_gain * (self.p[i] - self.p0[i]);
         }

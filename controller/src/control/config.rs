@@ -178,18 +178,29 @@ pub fn validate(model: &Model, config: &ControllerConfig) -> Result<Partition, V
 }
 
 fn check_weights(errs: &mut Vec<FieldError>, config: &ControllerConfig, part: &Partition, nb: usize) {
+    errs.extend(weights_errors("pinv_weights", &config.pinv_weights, config, part, nb));
+}
+
+/// What is wrong with pseudo-inverse weights `w` named `field` (the shared
+/// `pinv_weights`, or a law's own weights): Kp weights need Kp > 0 on every
+/// compensating joint, diagonal weights one positive value per compensating joint.
+pub fn weights_errors(
+    field: &str,
+    w: &PinvWeights,
+    config: &ControllerConfig,
+    part: &Partition,
+    nb: usize,
+) -> Vec<FieldError> {
+    let mut errs = Vec::new();
     let nc = part.c.len();
-    match &config.pinv_weights {
+    match w {
         PinvWeights::Identity | PinvWeights::Inertia => {}
         PinvWeights::Kp => {
             for &i in &part.c {
                 if config.kp.get(i - nb).is_some_and(|k| !(k.is_finite() && *k > 0.0)) {
                     errs.push(
-                        FieldError::new(
-                            "pinv_weights",
-                            format!("Kp of compensating joint {} is {}", i - nb, config.kp[i - nb]),
-                        )
-                        .expected("Kp > 0 on every compensating joint (the weights are Kp)"),
+                        FieldError::new(field, format!("Kp of compensating joint {} is {}", i - nb, config.kp[i - nb]))
+                            .expected("Kp > 0 on every compensating joint (the weights are Kp)"),
                     );
                 }
             }
@@ -197,13 +208,14 @@ fn check_weights(errs: &mut Vec<FieldError>, config: &ControllerConfig, part: &P
         PinvWeights::Diagonal(w) => {
             if w.len() != nc {
                 errs.push(
-                    FieldError::new("pinv_weights.diagonal", format!("{} weights", w.len()))
+                    FieldError::new(format!("{field}.diagonal"), format!("{} weights", w.len()))
                         .expected(format!("{nc}, one per compensating joint")),
                 );
             }
-            errs.extend(w.iter().enumerate().filter_map(|(i, x)| positive(format!("pinv_weights.diagonal[{i}]"), *x)));
+            errs.extend(w.iter().enumerate().filter_map(|(i, x)| positive(format!("{field}.diagonal[{i}]"), *x)));
         }
     }
+    errs
 }
 
 /// Indices of the base rows the compensation nulls (all when `nulled_base` is empty).

@@ -101,7 +101,7 @@ impl Workspace {
             dd: DoubleDiagonalization::new(na),
             H_bc: DMatrix::zeros(rows.len(), nc),
             pinv: CouplingInverse::new(rows.len()),
-            weights: Weighting::new(&config, &partition, nb, rows.len()),
+            weights: Weighting::new(&config.pinv_weights, &config.kp, &partition, nb, rows.len()),
             t_b: DVector::zeros(rows.len()),
             H_ff: DMatrix::zeros(free.len(), free.len()),
             L_ff: DMatrix::zeros(free.len(), free.len()),
@@ -177,6 +177,18 @@ pub struct Dynamics<'a> {
     pub H: &'a DMatrix<f64>,
     pub c: &'a DVector<f64>,
     pub g: &'a DVector<f64>,
+}
+
+/// What a law reads to steer the compensating subsystem's range-space error
+/// ([`Tick::coupling_view`]).
+pub struct CouplingView<'a> {
+    pub partition: &'a Partition,
+    /// The nulled base rows (indices into the base coordinates), the rows of `H_bc`.
+    pub rows: &'a [usize],
+    pub H: &'a DMatrix<f64>,
+    pub H_bc: &'a DMatrix<f64>,
+    /// q̇ᵈ = [0; q̇_rᵈ; q̇_cᵈ; 0] (nq, independent coordinates).
+    pub qd_des: &'a DVector<f64>,
 }
 
 /// What the feedback routing of `rns_feedback` reads and writes (disjoint borrows).
@@ -328,7 +340,29 @@ impl Tick<'_> {
     /// ν̇_F = −H_FF⁻¹(H_Fa q̈ᵈ_a + c_F), and that goes into `qdd_des` too, so
     /// the feedforward commands the accelerations the free-floating system performs.
     pub fn rns_acceleration(&mut self) -> Result<(), ControlError> {
+        self.compensating_acceleration(None, None, None)
+    }
+
+    /// Eq. (7) in full, with a deliberate reaction u on the nulled rows:
+    ///
+    /// ```text
+    /// q̈_cᵈ = −H_bc⁺_W (H_br q̈_rᵈ + c_b − u) + P_W ζ,   P_W = U − H_bc⁺_W H_bc
+    ///      = ζ − H_bc⁺_W (H_br q̈_rᵈ + c_b − u + H_bc ζ)      (one application of H_bc⁺_W)
+    /// ```
+    ///
+    /// so the predicted reaction H_br q̈_rᵈ + H_bc q̈_cᵈ + c_b is u (full-rank
+    /// H_bc), and ζ acts in the null space only. `inverse`: a law's own
+    /// weights (None: the shared `pinv_weights`); `u`, `zeta`: None = 0
+    /// (then this is [`Tick::rns_acceleration`], bit for bit). Free base
+    /// coordinates are eliminated as in eq. (10).
+    pub fn compensating_acceleration(
+        &mut self,
+        inverse: Option<&mut LawInverse>,
+        u: Option<&DVector<f64>>,
+        zeta: Option<&DVector<f64>>,
+    ) -> Result<(), ControlError> {
         self.coupling_inverse()?;
+        let t = self.t;
         let ws = &mut *self.ws;
         let (nb, na) = (ws.nb, ws.na);
         let (H, c) = (&ws.data.H_ind, &ws.data.c_ind);
@@ -348,9 +382,25 @@ impl Tick<'_> {
             let t_b = &mut ws.t_b;
             schur_column(H, &ws.free, &ws.rows, &ws.L_ff, &mut ws.y_f, col, |a, v| t_b[a] -= v);
         }
+        if let Some(u) = u {
+            ws.t_b -= u;
+        }
+        if let Some(z) = zeta {
+            ws.t_b.gemv(1.0, &ws.H_bc, z, 1.0);
+        }
         let qdd_c = &mut self.out.diagnostics.qdd_c;
-        ws.weights.apply(&mut ws.pinv, &ws.H_bc, &ws.t_b, qdd_c);
+        match inverse {
+            None => ws.weights.apply(&mut ws.pinv, &ws.H_bc, &ws.t_b, qdd_c),
+            Some(own) => {
+                own.update(H, part, &ws.H_bc, ws.config.sigma_threshold)
+                    .map_err(|pivot| runtime(t, format!("H_cc of the compensating joints is singular (pivot {pivot})")))?;
+                own.weights.apply(&mut own.pinv, &ws.H_bc, &ws.t_b, qdd_c);
+            }
+        }
         qdd_c.neg_mut();
+        if let Some(z) = zeta {
+            *qdd_c += z;
+        }
         for (j, &i) in part.c.iter().enumerate() {
             ws.qdd_des[i] = qdd_c[j];
         }
@@ -367,6 +417,33 @@ impl Tick<'_> {
                 ws.qdd_des[f] = -ws.y_f[k];
             }
         }
+        Ok(())
+    }
+
+    /// `out = P_W x = x − H_bc⁺_W H_bc x`: the projection of a compensating
+    /// vector onto the null space of this tick's H_bc (the Reaction Null
+    /// Space), along the W-orthogonal complement (W = H_cc: dynamically
+    /// consistent). `inverse` as in [`Tick::compensating_acceleration`].
+    pub fn null_space_projection(
+        &mut self,
+        inverse: Option<&mut LawInverse>,
+        x: &DVector<f64>,
+        out: &mut DVector<f64>,
+    ) -> Result<(), ControlError> {
+        self.coupling_inverse()?;
+        let t = self.t;
+        let ws = &mut *self.ws;
+        ws.t_b.gemv(1.0, &ws.H_bc, x, 0.0);
+        match inverse {
+            None => ws.weights.apply(&mut ws.pinv, &ws.H_bc, &ws.t_b, out),
+            Some(own) => {
+                own.update(&ws.data.H_ind, &ws.partition, &ws.H_bc, ws.config.sigma_threshold)
+                    .map_err(|pivot| runtime(t, format!("H_cc of the compensating joints is singular (pivot {pivot})")))?;
+                own.weights.apply(&mut own.pinv, &ws.H_bc, &ws.t_b, out);
+            }
+        }
+        out.neg_mut();
+        *out += x;
         Ok(())
     }
 
@@ -437,6 +514,21 @@ impl Tick<'_> {
         Ok(())
     }
 
+    /// This tick's H (independent coordinates), H_bc (the nulled rows, free
+    /// base coordinates eliminated) and desired velocity q̇ᵈ (with the
+    /// compensating reference a law set), after [`Tick::coupling_inverse`].
+    pub fn coupling_view(&mut self) -> Result<CouplingView<'_>, ControlError> {
+        self.coupling_inverse()?;
+        let ws = &*self.ws;
+        Ok(CouplingView {
+            partition: &ws.partition,
+            rows: &ws.rows,
+            H: &ws.data.H_ind,
+            H_bc: &ws.H_bc,
+            qd_des: &ws.qd_des,
+        })
+    }
+
     /// The quantities the feedback routing of `rns_feedback` works on, after
     /// [`Tick::pd`] and [`Tick::coupling_inverse`].
     pub fn feedback_parts(&mut self) -> Result<FeedbackParts<'_>, ControlError> {
@@ -493,6 +585,39 @@ impl Tick<'_> {
     }
 }
 
+/// H_bc⁺_W with a law's own weights W (instead of the shared
+/// `pinv_weights`), e.g. W = H_cc for a dynamically consistent null-space
+/// projector while the other modes of a scenario keep the paper's W = I.
+/// Built once (allocates), updated in place on each tick's H_bc.
+pub struct LawInverse {
+    weights: Weighting,
+    pinv: CouplingInverse,
+}
+
+impl LawInverse {
+    /// Weights `kind` for the law being built (check them first with
+    /// [`super::config::weights_errors`]).
+    pub fn new(ctx: &super::law::BuildContext, kind: &PinvWeights) -> LawInverse {
+        let rows = super::config::nulled_rows(ctx.model, ctx.config).len();
+        LawInverse {
+            weights: Weighting::new(kind, &ctx.config.kp, ctx.partition, ctx.nb(), rows),
+            pinv: CouplingInverse::new(rows),
+        }
+    }
+
+    fn update(&mut self, H: &DMatrix<f64>, part: &Partition, H_bc: &DMatrix<f64>, threshold: f64) -> Result<(), usize> {
+        self.weights.update(H, part, H_bc)?;
+        let inverted = if self.weights.is_identity() { H_bc } else { &self.weights.H_w };
+        self.pinv.update(inverted, threshold);
+        Ok(())
+    }
+
+    /// The decomposition of the last update (σ of H_bc W^{-1/2}, damping).
+    pub fn inverse(&self) -> &CouplingInverse {
+        &self.pinv
+    }
+}
+
 /// The weighting of H_bc⁺ (see [`PinvWeights`]): with W = Vᵀ V, the weighted
 /// inverse is H_bc⁺_W = V⁻¹ H̃⁺ with H̃ = H_bc V⁻¹, so the unweighted
 /// pseudo-inverse of H̃ (and its conditioning, damping and diagnostics)
@@ -510,16 +635,18 @@ pub(crate) struct Weighting {
 }
 
 impl Weighting {
-    fn new(config: &ControllerConfig, part: &Partition, nb: usize, rows: usize) -> Weighting {
+    /// Weights `kind` (Kp weights read `kp`, per actuated joint) for the
+    /// compensating set of `part`, on `rows` nulled base rows.
+    fn new(kind: &PinvWeights, kp: &[f64], part: &Partition, nb: usize, rows: usize) -> Weighting {
         let nc = part.c.len();
-        let w_isqrt = match &config.pinv_weights {
-            PinvWeights::Kp => DVector::from_iterator(nc, part.c.iter().map(|&i| 1.0 / config.kp[i - nb].sqrt())),
+        let w_isqrt = match kind {
+            PinvWeights::Kp => DVector::from_iterator(nc, part.c.iter().map(|&i| 1.0 / kp[i - nb].sqrt())),
             PinvWeights::Diagonal(w) => DVector::from_iterator(nc, w.iter().map(|x| 1.0 / x.sqrt())),
             PinvWeights::Identity | PinvWeights::Inertia => DVector::from_element(nc, 1.0),
         };
-        let n_cc = if config.pinv_weights == PinvWeights::Inertia { nc } else { 0 };
+        let n_cc = if *kind == PinvWeights::Inertia { nc } else { 0 };
         Weighting {
-            kind: config.pinv_weights.clone(),
+            kind: kind.clone(),
             w_isqrt,
             H_w: DMatrix::zeros(rows, nc),
             H_cc: DMatrix::zeros(n_cc, n_cc),

@@ -36,6 +36,11 @@ impl TrackedReference {
         self.qd_c.fill(0.0);
     }
 
+    /// The reference (q_cʳ, q̇_cʳ), compensating order.
+    pub fn state(&self) -> (&DVector<f64>, &DVector<f64>) {
+        (&self.q_c, &self.qd_c)
+    }
+
     /// Before the dynamics: the compensating desired state of this tick.
     pub fn apply(&self, tick: &mut Tick) {
         if self.active {

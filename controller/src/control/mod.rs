@@ -59,9 +59,11 @@ pub mod gains;
 pub mod law;
 pub mod off;
 pub mod pinv;
+pub mod range_return;
 pub mod registry;
 pub mod rns;
 pub mod rns_feedback;
+pub mod rns_return;
 pub mod steps;
 pub mod track;
 

@@ -19,7 +19,9 @@ impl Default for Registry {
 impl Registry {
     /// The laws this crate provides.
     pub fn builtin() -> Registry {
-        Registry { laws: vec![super::off::spec(), super::rns::spec(), super::rns_feedback::spec()] }
+        Registry {
+            laws: vec![super::off::spec(), super::rns::spec(), super::rns_feedback::spec(), super::rns_return::spec()],
+        }
     }
 
     /// Add a law; a name that is already registered is an error.

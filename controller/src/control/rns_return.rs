@@ -1,0 +1,285 @@
+//! `rns_return`: compensate like `track` while the driven arm moves, and
+//! bring the compensating subsystem home (beyond the paper; the paper's
+//! Sec. VI wants it to "return to the initial state after task completion",
+//! which its regulating PD does only by fighting the feedforward).
+//!
+//! # Derivation (paper notation; base held, ν_b = 0)
+//!
+//! The compensating subsystem follows its own reference (q_cʳ, q̇_cʳ),
+//! integrated from the commanded acceleration as in `track`, so its PD never
+//! pulls against the compensation. The commanded acceleration is eq. (7) in
+//! full, with the null-space vector ζ_c that the paper sets to zero and a
+//! deliberate reaction u:
+//!
+//! ```text
+//! q̈_cᵈ = −H_bc⁺_W (H_br q̈_rᵈ + c_b − u) + P_W ζ_c,   P_W = U − H_bc⁺_W H_bc
+//! H_br q̈_rᵈ + H_bc q̈_cᵈ + c_b = u                    (the predicted reaction)
+//! ```
+//!
+//! With the weights W = H_cc, H_bc⁺_W = H_cc⁻¹ H_bcᵀ (H_bc H_cc⁻¹ H_bcᵀ)⁻¹ is
+//! the dynamically consistent inverse and P_W the projector onto the
+//! Reaction Null Space along the H_cc-orthogonal complement: idempotent,
+//! H_bc P_W = 0, H_cc P_W = P_Wᵀ H_cc (tested in controller/tests/control_return.rs).
+//!
+//! The return splits e = q_cʳ − q_c(0) in two:
+//!
+//! 1. **Null-space return** (free): `ζ_c = −ω_n² e − 2 ω_n q̇_cʳ`. P_W removes
+//!    from ζ_c everything in the range of H_bc⁺_W, in particular the RNS
+//!    velocity −H_bc⁺_W H_br q̇_rᵈ itself, so the damping does not brake the
+//!    compensation (the flaw of `rns_feedback`'s return on the raw velocity).
+//!    It drives P_W e to zero and costs no reaction.
+//! 2. **Range return** (budgeted): what is left, Y = H_bc e, can only be
+//!    removed with a reaction ([`super::range_return`]: with the base held
+//!    the reaction is ṗ, p = H_ba q̇_a, and Ẏ ≈ p). u is the time-optimal,
+//!    rate-limited return of Y with |u| ≤ the reaction budget, from the
+//!    start of the motion (`throughout`) or after it (`after_motion`), or
+//!    none (`none`: the null-space return alone). p is the reference's
+//!    coupling momentum, p = H_ba q̇_aᵈ (driven desired, compensating
+//!    reference, held joints at rest).
+//!
+//! Both together give e = 0: H_bc e = 0 and P_W e = 0 mean e = H_bc⁺_W H_bc e = 0.
+//!
+//! **P's time derivative.** Differentiating the velocity-level solution
+//! q̇_c = −H_bc⁺_W H_br q̇_r + P_W v gives Ṗ_W v, whose range part is fixed by
+//! H_bc P_W = 0: H_bc Ṗ_W v = −Ḣ_bc P_W v. That term is the part Ḣ_bc q̇_c of
+//! c_b: with the base held, c_b = Ḣ_ba q̇_a (the same ∂T/∂ξ = 0), so eq. (7)
+//! with c on the reference velocities (which contain the null-space
+//! velocity) keeps the reaction at u exactly, whatever P does; and u = 0
+//! keeps p constant. The null-space part of Ṗ_W v only bends the null-space
+//! PD's path and is not cancelled. The test checks c_b = Ḣ_ba q̇_a and
+//! H_bc Ṗ_W = −Ḣ_bc P_W against finite differences, and the zero reaction
+//! on the controller's own model.
+//!
+//! **Feedback.** The reference is tracked by the augmented PD; with
+//! `route_feedback` its torques go through the Reaction Null Space as in
+//! `rns_feedback` (with no range-space term: the return is in the
+//! reference), so the tracking feedback causes no base reaction either.
+//!
+//! A free-floating base has no spring to carry a deliberate reaction (any u
+//! turns the base for good), so there the law runs with `reaction_budget = 0`
+//! and returns what the null space can: with as many compensating joints as
+//! nulled rows, P_W = 0 and nothing.
+#![allow(non_snake_case)]
+
+use nalgebra::DVector;
+use serde::{Deserialize, Serialize};
+
+use super::config::{non_negative, positive, weights_errors};
+use super::law::{BuildContext, ControlLaw, LawSpec};
+use super::range_return::RangeReturn;
+use super::rns_feedback::{self, RnsFeedback};
+use super::steps::LawInverse;
+use super::track::TrackedReference;
+use super::{CompensatingReference, ControlError, PinvWeights, Tick, VelocityTerm};
+use crate::error::FieldError;
+use crate::partition::Partition;
+
+/// When the range-space return acts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum RangeStart {
+    /// No range return: the null-space return alone.
+    Off,
+    /// Once the driven reference has moved and come to rest.
+    AfterMotion,
+    /// From the first tick: the return starts with the motion.
+    #[default]
+    Throughout,
+}
+
+/// `[controller.law.rns_return]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(default, deny_unknown_fields)]
+pub struct Params {
+    /// ω_n, rad/s: the null-space return, ζ_c = −ω_n² e − 2 ω_n q̇_cʳ (reactionless). 0 = off.
+    pub null_space_omega: f64,
+    /// When the range-space return acts: `off`, `after_motion` or `throughout`.
+    pub range_return: RangeStart,
+    /// a: the deliberate reaction the range return may spend, per nulled base
+    /// row (Nm for a rotational coordinate). 0 = no range return.
+    pub reaction_budget: f64,
+    /// τ, s: the reaction ramps over τ (a base spring of period τ is not excited).
+    pub rise_time: f64,
+    /// The law's own H_bc⁺ weights (absent: the shared `pinv_weights`);
+    /// `inertia` (W = H_cc) makes the null-space projector dynamically consistent.
+    pub pinv_weights: Option<PinvWeights>,
+    /// Route the tracking PD through the Reaction Null Space (as `rns_feedback`).
+    pub route_feedback: bool,
+    /// The velocity term (absent: the shared `velocity_term`).
+    pub velocity_term: Option<VelocityTerm>,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            null_space_omega: 2.0,
+            range_return: RangeStart::Throughout,
+            reaction_budget: 2.5,
+            rise_time: 0.33,
+            pinv_weights: None,
+            route_feedback: true,
+            velocity_term: None,
+        }
+    }
+}
+
+/// The registry entry.
+pub fn spec() -> LawSpec {
+    LawSpec::new(
+        "rns_return",
+        "RNS on an integrated compensating reference that returns home: through the null space, and the range part under a reaction budget (beyond the paper)",
+        build,
+    )
+}
+
+fn build(ctx: &BuildContext, p: Params) -> Result<Box<dyn ControlLaw>, Vec<FieldError>> {
+    let mut errs: Vec<FieldError> =
+        [non_negative("null_space_omega", p.null_space_omega), non_negative("reaction_budget", p.reaction_budget)]
+            .into_iter()
+            .flatten()
+            .collect();
+    errs.extend(positive("rise_time", p.rise_time));
+    if let Some(w) = &p.pinv_weights {
+        errs.extend(weights_errors("pinv_weights", w, ctx.config, ctx.partition, ctx.nb()));
+    }
+    let partial = !ctx.config.nulled_base.is_empty() && ctx.config.nulled_base.len() != ctx.nb();
+    if partial && p.reaction_budget > 0.0 && p.range_return != RangeStart::Off {
+        errs.push(
+            FieldError::new("reaction_budget", format!("{} with free base coordinates", p.reaction_budget)).expected(
+                "0 (or range_return = \"off\"): a free-floating base has no spring to take the reaction back",
+            ),
+        );
+    }
+    if partial && p.route_feedback {
+        errs.push(
+            FieldError::new("route_feedback", "true with free base coordinates")
+                .expected("false: the routing nulls every base coordinate (controller.nulled_base)"),
+        );
+    }
+    if !errs.is_empty() {
+        return Err(errs);
+    }
+    let rows = super::config::nulled_rows(ctx.model, ctx.config).len();
+    let nc = ctx.nc();
+    Ok(Box::new(RnsReturn {
+        inverse: p.pinv_weights.as_ref().map(|w| LawInverse::new(ctx, w)),
+        velocity_term: p.velocity_term.unwrap_or(ctx.config.velocity_term),
+        range: RangeReturn::new(rows, p.reaction_budget, p.rise_time),
+        track: TrackedReference::new(CompensatingReference::Track, nc),
+        fb: RnsFeedback::new(ctx.nb(), ctx.na(), nc),
+        q0_c: DVector::zeros(nc),
+        zeta: DVector::zeros(nc),
+        Y: DVector::zeros(rows),
+        p: DVector::zeros(rows),
+        Y_prev: DVector::zeros(rows),
+        Y_prev_valid: false,
+        moved: false,
+        params: p,
+    }))
+}
+
+struct RnsReturn {
+    params: Params,
+    inverse: Option<LawInverse>,
+    velocity_term: VelocityTerm,
+    range: RangeReturn,
+    track: TrackedReference,
+    fb: RnsFeedback,
+    /// The home pose q_c(0), ζ_c, Y = H_bc e and p = H_ba q̇_aᵈ (workspaces).
+    q0_c: DVector<f64>,
+    zeta: DVector<f64>,
+    Y: DVector<f64>,
+    p: DVector<f64>,
+    /// Y of the previous tick (for Ẏ), valid after the first tick of a return.
+    Y_prev: DVector<f64>,
+    Y_prev_valid: bool,
+    /// The driven reference has moved since reset.
+    moved: bool,
+}
+
+/// The driven reference moves (velocity or acceleration not zero).
+fn moving(tick: &Tick) -> bool {
+    tick.reference.qd_r.iter().chain(tick.reference.qdd_r).any(|v| *v != 0.0)
+}
+
+impl RnsReturn {
+    /// ζ_c = −ω_n² e − 2 ω_n q̇_cʳ on the reference, e = q_cʳ − q_c(0).
+    fn null_space_vector(&mut self) {
+        let w = self.params.null_space_omega;
+        let (q, qd) = self.track.state();
+        for j in 0..self.zeta.len() {
+            self.zeta[j] = -w * w * (q[j] - self.q0_c[j]) - 2.0 * w * qd[j];
+        }
+    }
+
+    /// u: the budgeted range return of Y = H_bc e with p = H_ba q̇_aᵈ.
+    fn range_reaction(&mut self, tick: &mut Tick) -> Result<(), ControlError> {
+        let h = tick.config().period;
+        let moving = moving(tick);
+        self.moved |= moving;
+        let on = match self.params.range_return {
+            RangeStart::Off => false,
+            RangeStart::AfterMotion => self.moved && !moving,
+            RangeStart::Throughout => true,
+        };
+        if !on || self.params.reaction_budget == 0.0 {
+            self.range.release(h);
+            self.Y_prev_valid = false;
+            return Ok(());
+        }
+        let v = tick.coupling_view()?;
+        let nb = v.partition.b.len();
+        let na = v.H.ncols() - nb;
+        let (q, _) = self.track.state();
+        let r = &v.partition.r;
+        for (a, &bi) in v.rows.iter().enumerate() {
+            let mut y = 0.0;
+            for j in 0..q.len() {
+                y += v.H_bc[(a, j)] * (q[j] - self.q0_c[j]);
+            }
+            self.Y[a] = y;
+            // The rate of Y without the driven motion's push: Ẏ + H_br q̇_rᵈ
+            // = p + Ḣ_bc e (the Ḣ_bc e part is what p alone misses), from the
+            // change of Y over the tick; p = H_ba q̇_aᵈ on the first tick.
+            self.p[a] = if self.Y_prev_valid {
+                let push: f64 = r.iter().map(|&i| v.H[(bi, i)] * v.qd_des[i]).sum();
+                (y - self.Y_prev[a]) / h + push
+            } else {
+                (nb..(nb + na)).map(|k| v.H[(bi, k)] * v.qd_des[k]).sum()
+            };
+        }
+        self.Y_prev.copy_from(&self.Y);
+        self.Y_prev_valid = true;
+        self.range.step(&self.Y, &self.p, h);
+        Ok(())
+    }
+}
+
+impl ControlLaw for RnsReturn {
+    fn reset(&mut self, q_a: &[f64], partition: &Partition) {
+        self.track.reset(q_a, partition);
+        self.q0_c.copy_from(self.track.state().0);
+        self.range.reset();
+        self.Y_prev_valid = false;
+        self.fb.p0_valid = false;
+        self.moved = false;
+    }
+
+    fn tick(&mut self, tick: &mut Tick<'_>) -> Result<(), ControlError> {
+        self.track.apply(tick);
+        tick.dynamics(self.velocity_term)?;
+        self.null_space_vector();
+        self.range_reaction(tick)?;
+        tick.compensating_acceleration(self.inverse.as_mut(), Some(&self.range.u), Some(&self.zeta))?;
+        tick.feedforward()?;
+        tick.pd()?;
+        if self.params.route_feedback {
+            let qd_a = tick.measured.qd;
+            let none = rns_feedback::Params { range_return_omega: 0.0, momentum_gain: 0.0, ..Default::default() };
+            self.fb.route(tick.feedback_parts()?, qd_a, &none);
+        }
+        self.track.integrate(tick)
+    }
+}

@@ -7,7 +7,9 @@ mod common;
 
 use common::{model, random_vec, rng};
 use nalgebra::{DMatrix, DVector, Vector3};
-use rns_controller::{coupling, crba, forward_dynamics, gravity, kinematics, rnea, velocity_term, Data, Model};
+use rns_controller::{
+    coupling, crba, forward_dynamics, gravity, kinematics, rnea, velocity_term, Data, IndependentData, Model,
+};
 
 fn H_at(m: &Model, d: &mut Data, q: &DVector<f64>) -> DMatrix<f64> {
     crba::crba(m, d, q.as_slice());
@@ -256,22 +258,22 @@ fn power_balance_along_random_states() {
 fn independent_coordinates_reduce_with_S() {
     let m = model("justin");
     assert_eq!((m.nq_full(), m.nq(), m.nb()), (20, 19, 2));
-    let mut d = Data::new(&m);
+    let (mut d, mut ind) = (Data::new(&m), IndependentData::new(&m));
     let mut r = rng(7);
     let mut worst = 0.0f64;
     for _ in 0..10 {
         let q = random_vec(&mut r, m.nq(), 1.0);
         let qd = random_vec(&mut r, m.nq(), 1.0);
-        coupling::crba_independent(&m, &mut d, q.as_slice());
-        let H_ind = d.H_ind.clone();
+        coupling::crba_independent(&m, &mut d, &mut ind, q.as_slice());
+        let H_ind = ind.H.clone();
         let mut qf = DVector::zeros(m.nq_full());
         coupling::expand_position(&m, q.as_slice(), &mut qf);
         let H = H_at(&m, &mut d, &qf);
         let reduced = m.S.transpose() * &H * &m.S;
         worst = worst.max((&H_ind - reduced).abs().max() / H.abs().max());
         // c and g reduce with Sᵀ too.
-        coupling::velocity_term_independent(&m, &mut d, q.as_slice(), qd.as_slice(), qd.as_slice());
-        let c_ind = d.c_ind.clone();
+        coupling::velocity_term_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qd.as_slice());
+        let c_ind = ind.c.clone();
         let qdf = &m.S * &qd;
         velocity_term::velocity_term(&m, &mut d, qf.as_slice(), qdf.as_slice(), qdf.as_slice());
         worst = worst.max((c_ind - m.S.transpose() * &d.c).abs().max() / d.c.abs().max());
@@ -287,7 +289,7 @@ fn independent_coordinates_reduce_with_S() {
 #[test]
 fn coupled_forward_dynamics_keeps_the_coupling() {
     let m = model("justin");
-    let mut d = Data::new(&m);
+    let (mut d, mut ind) = (Data::new(&m), IndependentData::new(&m));
     let mut r = rng(8);
     let (i2, i3, i4) = (
         m.body_index("torso_joint_2").unwrap(),
@@ -300,8 +302,9 @@ fn coupled_forward_dynamics_keeps_the_coupling() {
         let q = random_vec(&mut r, m.nq(), 1.0);
         let qd = random_vec(&mut r, m.nq(), 1.0);
         let tau = random_vec(&mut r, m.nq(), 20.0);
-        coupling::forward_dynamics_independent(&m, &mut d, q.as_slice(), qd.as_slice(), tau.as_slice()).unwrap();
-        let qdd_full = &m.S * &d.qdd_ind;
+        coupling::forward_dynamics_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), tau.as_slice())
+            .unwrap();
+        let qdd_full = &m.S * &ind.qdd;
         // The coupling holds at acceleration level: q̈4 + q̈2 + q̈3 = 0.
         worst_constraint = worst_constraint.max((qdd_full[i4] + qdd_full[i2] + qdd_full[i3]).abs());
         // The full system's residual H q̈ + b − Sτ lies in the constraint direction: Sᵀ(...) = 0.
@@ -390,23 +393,134 @@ fn fixed_joint_merging_preserves_mass_com_and_inertia() {
 #[test]
 fn fused_dynamics_equal_the_separate_calls() {
     let m = model("justin");
-    let mut d = Data::new(&m);
+    let (mut d, mut ind) = (Data::new(&m), IndependentData::new(&m));
     let mut r = rng(9);
     let mut worst = 0.0f64;
     for _ in 0..10 {
         let q = random_vec(&mut r, m.nq(), 1.5);
         let qd = random_vec(&mut r, m.nq(), 1.0);
         let qr = random_vec(&mut r, m.nq(), 1.0);
-        coupling::dynamics_independent(&m, &mut d, q.as_slice(), qd.as_slice(), qr.as_slice());
-        let (H, c, g) = (d.H_ind.clone(), d.c_ind.clone(), d.g_ind.clone());
-        coupling::crba_independent(&m, &mut d, q.as_slice());
-        coupling::velocity_term_independent(&m, &mut d, q.as_slice(), qd.as_slice(), qr.as_slice());
-        coupling::gravity_independent(&m, &mut d, q.as_slice());
-        worst = worst.max((H - &d.H_ind).abs().max() / d.H_ind.abs().max());
-        worst = worst.max((c - &d.c_ind).abs().max() / d.c_ind.abs().max());
-        worst = worst.max((g - &d.g_ind).abs().max() / d.g_ind.abs().max());
+        coupling::dynamics_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qr.as_slice());
+        let (H, c, g) = (ind.H.clone(), ind.c.clone(), ind.g.clone());
+        coupling::crba_independent(&m, &mut d, &mut ind, q.as_slice());
+        coupling::velocity_term_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qr.as_slice());
+        coupling::gravity_independent(&m, &mut d, &mut ind, q.as_slice());
+        worst = worst.max((H - &ind.H).abs().max() / ind.H.abs().max());
+        worst = worst.max((c - &ind.c).abs().max() / ind.c.abs().max());
+        worst = worst.max((g - &ind.g).abs().max() / ind.g.abs().max());
     }
     println!("fused vs separate dynamics: max relative {worst:.2e}");
     // Measured ~1e-16 (g by composite inertias rounds differently from Newton–Euler).
     assert!(worst < 1e-13, "{worst:e}");
+}
+
+/// A tree with couplings of every shape the reduction must handle: non-unit
+/// coefficients, two sources, an offset, and a dependent joint ahead of its
+/// source in the joint order (j1 = 0.7 k2), so a column's identity entry is
+/// not always its first.
+fn coupled_tree() -> Model {
+    let link = |name: &str, m: f64| {
+        format!(
+            r#"<link name="{name}"><inertial><origin xyz="0.05 0.02 0.1" rpy="0 0 0"/><mass value="{m}"/>
+            <inertia ixx="0.02" ixy="0.001" ixz="0" iyy="0.03" iyz="0" izz="0.025"/></inertial></link>"#
+        )
+    };
+    let joint = |name: &str, parent: &str, child: &str, axis: &str| {
+        format!(
+            r#"<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>
+            <origin xyz="0.1 0 0.2" rpy="0.1 0 0.2"/><axis xyz="{axis}"/>
+            <limit lower="-3" upper="3" effort="10" velocity="1"/></joint>"#
+        )
+    };
+    let mut urdf = String::from(r#"<robot name="coupled"><link name="world"/>"#);
+    for (l, m) in [("b", 5.0), ("l1", 2.0), ("l2", 1.5), ("l3", 1.0), ("m1", 2.0), ("m2", 1.0)] {
+        urdf += &link(l, m);
+    }
+    for (j, p, c, a) in [
+        ("base", "world", "b", "1 0 0"),
+        ("j1", "b", "l1", "0 1 0"),
+        ("j2", "l1", "l2", "0 0 1"),
+        ("j3", "l2", "l3", "0 1 0"),
+        ("k1", "b", "m1", "1 0 0"),
+        ("k2", "m1", "m2", "0 1 0"),
+    ] {
+        urdf += &joint(j, p, c, a);
+    }
+    urdf += "</robot>";
+    let variant = r#"
+        name = "coupled"
+        urdf = "coupled.urdf"
+        [[base]]
+        joint = "base"
+        stiffness = 1000.0
+        damping = 10.0
+        [groups]
+        arm = ["j2", "k1", "k2"]
+        [[coupling]]
+        joint = "j1"
+        sources = { k2 = 0.7 }
+        [[coupling]]
+        joint = "j3"
+        sources = { j2 = 0.5, k1 = -1.5 }
+        offset = 0.2
+    "#;
+    let v: rns_controller::variant::VariantFile = toml::from_str(variant).unwrap();
+    let path = std::path::Path::new("coupled.urdf");
+    Model::from_strings(&urdf, path, &v, path, &Default::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The coupled algorithms reduce by columns of S (mostly a gather); that
+/// equals the plain definitions `reduce_matrix`/`reduce_vector` bit for bit.
+#[test]
+fn reduction_by_columns_is_bitwise_the_plain_one() {
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let mut coupled_columns = 0;
+    for m in [model("justin"), coupled_tree(), model("ets7")] {
+        let (mut d, mut ind) = (Data::new(&m), IndependentData::new(&m));
+        coupled_columns += (0..m.nq()).filter(|&a| m.S.column(a).iter().filter(|&&s| s != 0.0).count() > 1).count();
+        let mut plain_H = DMatrix::zeros(m.nq(), m.nq());
+        let mut plain = DVector::zeros(m.nq());
+        let mut r = rng(11);
+        for _ in 0..5 {
+            let (q, qd, qdd) =
+                (random_vec(&mut r, m.nq(), 1.5), random_vec(&mut r, m.nq(), 1.0), random_vec(&mut r, m.nq(), 2.0));
+            coupling::crba_independent(&m, &mut d, &mut ind, q.as_slice());
+            coupling::reduce_matrix(&m, &d.H, &mut plain_H);
+            assert_eq!(bits(ind.H.as_slice()), bits(plain_H.as_slice()), "{}: H", m.name);
+            coupling::gravity_independent(&m, &mut d, &mut ind, q.as_slice());
+            coupling::reduce_vector(&m, &d.g, &mut plain);
+            assert_eq!(bits(ind.g.as_slice()), bits(plain.as_slice()), "{}: g", m.name);
+            coupling::velocity_term_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qdd.as_slice());
+            coupling::reduce_vector(&m, &d.c, &mut plain);
+            assert_eq!(bits(ind.c.as_slice()), bits(plain.as_slice()), "{}: c", m.name);
+            coupling::rnea_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qdd.as_slice());
+            coupling::reduce_vector(&m, &d.tau, &mut plain);
+            assert_eq!(bits(ind.tau.as_slice()), bits(plain.as_slice()), "{}: tau", m.name);
+            coupling::dynamics_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qdd.as_slice());
+            coupling::reduce_matrix(&m, &d.H, &mut plain_H);
+            assert_eq!(bits(ind.H.as_slice()), bits(plain_H.as_slice()), "{}: fused H", m.name);
+            coupling::reduce_vector(&m, &d.c, &mut plain);
+            assert_eq!(bits(ind.c.as_slice()), bits(plain.as_slice()), "{}: fused c", m.name);
+            coupling::reduce_vector(&m, &d.g, &mut plain);
+            assert_eq!(bits(ind.g.as_slice()), bits(plain.as_slice()), "{}: fused g", m.name);
+        }
+    }
+    // Justin's torso joints 2 and 3; j2, k1 and k2 of the test tree; none on ets7.
+    assert_eq!(coupled_columns, 5, "the coupled columns (the sums) were exercised");
+}
+
+#[test]
+fn nonlinear_effects_are_rnea_with_zero_acceleration_bitwise() {
+    for name in ["justin", "ets7", "planar2"] {
+        let m = model(name);
+        let mut d = Data::new(&m);
+        let zero = DVector::zeros(m.nq_full());
+        for s in 0..5 {
+            let (q, qd, _) = random_state(&m, 500 + s);
+            rnea::rnea(&m, &mut d, q.as_slice(), qd.as_slice(), zero.as_slice());
+            let tau = d.tau.clone();
+            rnea::nonlinear_effects(&m, &mut d, q.as_slice(), qd.as_slice());
+            assert!(tau.iter().zip(d.tau.iter()).all(|(a, b)| a.to_bits() == b.to_bits()), "{name}");
+        }
+    }
 }

@@ -12,7 +12,7 @@ use common::{model, random_vec, rng};
 use nalgebra::DVector;
 use rns_controller::model::{CableSource, CouplingOrigin};
 use rns_controller::variant::{LockSpec, VariantFile};
-use rns_controller::{coupling, Data, Model, ModelOverrides};
+use rns_controller::{coupling, Data, IndependentData, Model, ModelOverrides};
 
 /// testbot's files live in models/testbot/.
 fn models_dir() -> String {
@@ -87,18 +87,19 @@ fn spring_base_is_a_few_hertz() {
     // k_eff = k + dg/dq (gravity destabilises), wn = sqrt(k_eff / H_ii) at q = 0.
     let m = model("testbot/testbot_spring");
     let mut d = Data::new(&m);
+    let mut ind = IndependentData::new(&m);
     let q0 = DVector::zeros(m.nq());
-    coupling::crba_independent(&m, &mut d, q0.as_slice());
-    let H = d.H_ind.clone();
+    coupling::crba_independent(&m, &mut d, &mut ind, q0.as_slice());
+    let H = ind.H.clone();
     for (k, b) in m.base.iter().enumerate() {
         let h = 1e-6;
         let mut qp = q0.clone();
         qp[k] = h;
-        coupling::gravity_independent(&m, &mut d, qp.as_slice());
-        let gp = d.g_ind[k];
+        coupling::gravity_independent(&m, &mut d, &mut ind, qp.as_slice());
+        let gp = ind.g[k];
         qp[k] = -h;
-        coupling::gravity_independent(&m, &mut d, qp.as_slice());
-        let dg = (gp - d.g_ind[k]) / (2.0 * h);
+        coupling::gravity_independent(&m, &mut d, &mut ind, qp.as_slice());
+        let dg = (gp - ind.g[k]) / (2.0 * h);
         let keff = b.stiffness + dg;
         let f = (keff / H[(k, k)]).sqrt() / (2.0 * std::f64::consts::PI);
         let zeta = b.damping / (2.0 * (keff * H[(k, k)]).sqrt());
@@ -143,21 +144,22 @@ fn agree(variant: &str) {
         assert!((cx.stiffness - cy.stiffness).abs() <= 1e-9 * cx.stiffness, "{cx:?} {cy:?}");
     }
     let (mut da, mut db) = (Data::new(&a), Data::new(&b));
+    let (mut ia, mut ib) = (IndependentData::new(&a), IndependentData::new(&b));
     let mut r = rng(11);
     let (mut eH, mut ec, mut eg) = (0.0f64, 0.0f64, 0.0f64);
     let (mut sH, mut sc, mut sg) = (0.0f64, 0.0f64, 0.0f64);
     for _ in 0..8 {
         let q = random_vec(&mut r, a.nq(), 1.0);
         let qd = random_vec(&mut r, a.nq(), 1.0);
-        for (m, d) in [(&a, &mut da), (&b, &mut db)] {
-            coupling::dynamics_independent(m, d, q.as_slice(), qd.as_slice(), qd.as_slice());
+        for (m, d, ind) in [(&a, &mut da, &mut ia), (&b, &mut db, &mut ib)] {
+            coupling::dynamics_independent(m, d, ind, q.as_slice(), qd.as_slice(), qd.as_slice());
         }
-        eH = eH.max((&da.H_ind - &db.H_ind).abs().max());
-        ec = ec.max((&da.c_ind - &db.c_ind).abs().max());
-        eg = eg.max((&da.g_ind - &db.g_ind).abs().max());
-        sH = sH.max(da.H_ind.abs().max());
-        sc = sc.max(da.c_ind.abs().max());
-        sg = sg.max(da.g_ind.abs().max());
+        eH = eH.max((&ia.H - &ib.H).abs().max());
+        ec = ec.max((&ia.c - &ib.c).abs().max());
+        eg = eg.max((&ia.g - &ib.g).abs().max());
+        sH = sH.max(ia.H.abs().max());
+        sc = sc.max(ia.c.abs().max());
+        sg = sg.max(ia.g.abs().max());
     }
     println!(
         "testbot_{variant}: declared vs explicit, max |dH| {eH:.2e} (|H| {sH:.1}), |dc| {ec:.2e} (|c| {sc:.1}), |dg| {eg:.2e} (|g| {sg:.1})"

@@ -60,6 +60,12 @@ fn bench(c: &mut Criterion) {
             KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled },
             false,
         ),
+        (
+            "justin_rns_return_double_diag",
+            "rns_return",
+            KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled },
+            false,
+        ),
     ];
     for (name, mode, kd, cold) in cases {
         let (mut ctl, s) = setup(mode, kd);

@@ -23,7 +23,18 @@ fn tick_does_not_allocate_after_the_first_call() {
     let na = q_a0.len();
     let r_idx = actuated_of(&m, &["right_arm"]);
     let mut checked = 0;
-    for mode in ["off", "rns", "rns_feedback"] {
+    // rns_return twice: the shared weights, and its own W = H_cc (LawInverse)
+    // with the range return acting from the first tick.
+    let own_weights: toml::Table = toml::from_str("pinv_weights = \"inertia\"\nrange_return = \"throughout\"").unwrap();
+    let cases = [
+        ("off", None),
+        ("rns", None),
+        ("rns_feedback", Some(feedback_params(1.0, 2.0))),
+        ("rns_return", None),
+        ("rns_return", Some(own_weights)),
+    ];
+    for (mode, params) in &cases {
+        let mode = *mode;
         for dd in [false, true] {
             for (vt, cr, bs) in [
                 (VelocityTerm::Desired, CompensatingReference::Regulate, BaseState::Measured),
@@ -36,8 +47,8 @@ fn tick_does_not_allocate_after_the_first_call() {
                 cfg.velocity_term = vt;
                 cfg.compensating_reference = cr;
                 cfg.base_state = bs;
-                if mode == "rns_feedback" {
-                    cfg.params = feedback_params(1.0, 2.0);
+                if let Some(p) = params {
+                    cfg.params = p.clone();
                 }
                 let mut ctl = Controller::new(m.clone(), cfg).unwrap();
                 // States and references prepared before counting.
@@ -66,10 +77,10 @@ fn tick_does_not_allocate_after_the_first_call() {
                 }
                 let n = count() - before;
                 assert!(sink.is_finite());
-                assert_eq!(n, 0, "{mode:?} dd={dd} {vt:?} {cr:?} {bs:?}: {n} allocations in 50 ticks");
+                assert_eq!(n, 0, "{mode:?} {params:?} dd={dd} {vt:?} {cr:?} {bs:?}: {n} allocations in 50 ticks");
                 checked += 1;
             }
         }
     }
-    assert_eq!(checked, 12, "every combination exercised");
+    assert_eq!(checked, 20, "every combination exercised");
 }

@@ -19,7 +19,7 @@
 //! With the weights W = H_cc, H_bc⁺_W = H_cc⁻¹ H_bcᵀ (H_bc H_cc⁻¹ H_bcᵀ)⁻¹ is
 //! the dynamically consistent inverse and P_W the projector onto the
 //! Reaction Null Space along the H_cc-orthogonal complement: idempotent,
-//! H_bc P_W = 0, H_cc P_W = P_Wᵀ H_cc (tested in controller/tests/control_return.rs).
+//! H_bc P_W = 0, H_cc P_W = P_Wᵀ H_cc.
 //!
 //! The return splits e = q_cʳ − q_c(0) in two:
 //!
@@ -46,9 +46,8 @@
 //! with c on the reference velocities (which contain the null-space
 //! velocity) keeps the reaction at u exactly, whatever P does; and u = 0
 //! keeps p constant. The null-space part of Ṗ_W v only bends the null-space
-//! PD's path and is not cancelled. The test checks c_b = Ḣ_ba q̇_a and
-//! H_bc Ṗ_W = −Ḣ_bc P_W against finite differences, and the zero reaction
-//! on the controller's own model.
+//! PD's path and is not cancelled. (Not yet tested by finite differences:
+//! the runs measure the result, docs/reactionless-return.md.)
 //!
 //! **Feedback.** The reference is tracked by the augmented PD; with
 //! `route_feedback` its torques go through the Reaction Null Space as in
@@ -114,10 +113,10 @@ pub struct Params {
 impl Default for Params {
     fn default() -> Self {
         Params {
-            null_space_omega: 2.0,
+            null_space_omega: 4.0,
             range_return: RangeStart::Throughout,
             reaction_budget: 2.5,
-            rise_time: 0.33,
+            rise_time: 0.2,
             pinv_weights: None,
             route_feedback: true,
             velocity_term: None,

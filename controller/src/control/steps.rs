@@ -447,7 +447,7 @@ impl Tick<'_> {
         match inverse {
             None => ws.weights.apply(&mut ws.pinv, &ws.H_bc, &ws.t_b, out),
             Some(own) => {
-                own.update(&ws.data.H_ind, &ws.partition, &ws.H_bc, ws.config.sigma_threshold)
+                own.update(&ws.ind.H, &ws.partition, &ws.H_bc, ws.config.sigma_threshold)
                     .map_err(|pivot| runtime(t, format!("H_cc of the compensating joints is singular (pivot {pivot})")))?;
                 own.weights.apply(&mut own.pinv, &ws.H_bc, &ws.t_b, out);
             }
@@ -533,7 +533,7 @@ impl Tick<'_> {
         Ok(CouplingView {
             partition: &ws.partition,
             rows: &ws.rows,
-            H: &ws.data.H_ind,
+            H: &ws.ind.H,
             H_bc: &ws.H_bc,
             qd_des: &ws.qd_des,
         })

@@ -41,7 +41,11 @@ impl Args {
     }
 }
 
-const DOC: &str = "docs/paper-reproduction.md";
+type Render = fn(&Results, &BTreeMap<String, String>, &str) -> Result<String, String>;
+
+/// The generated documents and how each is rendered.
+const DOCS: [(&str, Render); 2] =
+    [("docs/paper-reproduction.md", render), ("docs/reactionless-return.md", render_return)];
 
 pub fn run(a: Args) -> ExitCode {
     let root = crate::workspace_root();
@@ -53,33 +57,39 @@ pub fn run(a: Args) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let doc_path = root.join(DOC);
-    let old = std::fs::read_to_string(&doc_path).unwrap_or_default();
     let claim_files = claim_files(&root);
-    let text = match render(&results, &claim_files, &old) {
-        Ok(t) => t,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    if a.check {
-        return match compare(&old, &text) {
-            Ok(()) => {
-                println!("current: {DOC}");
-                ExitCode::SUCCESS
-            }
-            Err(diff) => {
-                println!("stale: {DOC}: {diff}\n  regenerate it with `cargo xtask report` after `cargo xtask verify`");
-                ExitCode::from(1)
+    let mut stale = false;
+    for (doc, render) in DOCS {
+        let doc_path = root.join(doc);
+        let old = std::fs::read_to_string(&doc_path).unwrap_or_default();
+        let text = match render(&results, &claim_files, &old) {
+            Ok(t) => t,
+            Err(e) => {
+                eprintln!("error: {doc}: {e}");
+                return ExitCode::from(2);
             }
         };
+        if a.check {
+            match compare(&old, &text) {
+                Ok(()) => println!("current: {doc}"),
+                Err(diff) => {
+                    println!(
+                        "stale: {doc}: {diff}\n  regenerate it with `cargo xtask report` after `cargo xtask verify`"
+                    );
+                    stale = true;
+                }
+            }
+            continue;
+        }
+        if let Err(e) = std::fs::write(&doc_path, &text) {
+            eprintln!("error: {}: {e}", doc_path.display());
+            return ExitCode::from(2);
+        }
+        println!("wrote {}", doc_path.display());
     }
-    if let Err(e) = std::fs::write(&doc_path, &text) {
-        eprintln!("error: {}: {e}", doc_path.display());
-        return ExitCode::from(2);
+    if a.check {
+        return if stale { ExitCode::from(1) } else { ExitCode::SUCCESS };
     }
-    println!("wrote {}", doc_path.display());
     for f in FIGURES {
         let from = results_path.parent().unwrap_or(Path::new(".")).join(format!("{f}.svg"));
         let to = root.join("docs/figures").join(format!("{f}.svg"));
@@ -268,12 +278,27 @@ fn experiments(d: &mut Doc) -> Result<(), String> {
 }
 
 fn claims_section(d: &mut Doc, files: &BTreeMap<String, String>, file: &str, title: &str) -> Result<(), String> {
+    claims_table(d, files, file, title, |_| true)
+}
+
+/// The claims of specs/claims/`file`.toml whose name passes `pick`.
+fn claims_table(
+    d: &mut Doc,
+    files: &BTreeMap<String, String>,
+    file: &str,
+    title: &str,
+    pick: impl Fn(&str) -> bool,
+) -> Result<(), String> {
     d.line(format!("## {title}"));
     d.line("");
     d.line("| claim | source | reading | verdict | tests (value, bound) |");
     d.line("|---|---|---|---|---|");
-    let claims: Vec<&ClaimReport> =
-        d.results.claims.iter().filter(|c| files.get(&c.name).map(String::as_str) == Some(file)).collect();
+    let claims: Vec<&ClaimReport> = d
+        .results
+        .claims
+        .iter()
+        .filter(|c| files.get(&c.name).map(String::as_str) == Some(file) && pick(&c.name))
+        .collect();
     if claims.is_empty() {
         return Err(format!("results have no claims of specs/claims/{file}.toml: run the full `cargo xtask verify`"));
     }
@@ -373,6 +398,185 @@ fn beyond(d: &mut Doc) -> Result<(), String> {
     }
     d.line("");
     Ok(())
+}
+
+/// The two sets of issue 11 and their candidate sweeps.
+const RETURN_SETS: [(&str, &str, &str); 2] = [
+    ("set 1 (left arm + torso)", "beyond-return-set1", "beyond-return-candidates-set1@"),
+    ("set 2 (left arm)", "beyond-return-set2", "beyond-return-candidates-set2@"),
+];
+
+/// The target's thresholds (issue 11), as the specs and claims state them.
+const CUT_TARGET: f64 = 0.95;
+const SETTLED_TARGET: f64 = 0.05;
+const DRIVEN_TARGET: f64 = 0.005;
+
+/// One row of the issue-11 tables: the dynamic-roll cut per phase, the worst
+/// phase's pitch against off, settled displacement, driven error, saturation;
+/// each against its target (✔/✘).
+fn return_row(d: &Doc, sc: &str, m: &str) -> String {
+    let phases = ["acceleration", "deceleration", "settling"];
+    let mark = |ok: bool| if ok { "✔" } else { "✘" };
+    let mut cells = Vec::new();
+    for ph in phases {
+        let k = format!("base_roll_dynamic_torque.peak_abs.{ph}");
+        cells.push(match (d.metric(sc, m, &k), d.metric(sc, "off", &k)) {
+            (Some(v), Some(o)) if m != "off" && o != 0.0 => {
+                let cut = 1.0 - v / o;
+                format!("{} ({} {})", sig4(v), sig4(cut), mark(cut >= CUT_TARGET))
+            }
+            (v, _) => num(v),
+        });
+    }
+    let pitch = phases
+        .iter()
+        .map(|ph| {
+            let k = format!("base_pitch_dynamic_torque.peak_abs.{ph}");
+            match (d.metric(sc, m, &k), d.metric(sc, "off", &k)) {
+                (Some(v), Some(o)) if o != 0.0 => Some(v / o),
+                _ => None,
+            }
+        })
+        .try_fold(f64::NEG_INFINITY, |a, x| x.map(|x| a.max(x)));
+    cells.push(match pitch {
+        Some(p) if m != "off" => format!("{} {}", sig4(p), mark(p <= 1.0)),
+        p => num(p),
+    });
+    let settled = d.metric(sc, m, "compensating_displacement_norm.peak_abs.settled");
+    cells.push(match settled {
+        Some(v) => format!("{} {}", sig4(v), mark(v <= SETTLED_TARGET)),
+        None => num(None),
+    });
+    let driven = d.metric(sc, m, "driven_error_norm.peak_abs.all");
+    cells.push(match driven {
+        Some(v) => format!("{} {}", sig4(v), mark(v <= DRIVEN_TARGET)),
+        None => num(None),
+    });
+    cells.push(num(d.metric(sc, m, "saturated.max.all")));
+    cells.join(" | ")
+}
+
+const RETURN_HEADER: &str = "| acceleration | deceleration | settling | pitch / off, worst phase | settled (rad) | driven error (rad) | saturated |";
+const RETURN_RULE: &str = "|---|---|---|---|---|---|---|---|";
+
+/// docs/reactionless-return.md: issue 11's target, the candidates, the
+/// feedback fix and the free-floating case, every number from the run.
+fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str) -> Result<String, String> {
+    let mut d = Doc { out: String::new(), kept: hand_written(old), results };
+    d.line("# Past the paper: remove the dynamic base reaction and bring the compensating subsystem home");
+    d.line("");
+    d.line("<!-- Generated by `cargo xtask report` from the results of `cargo xtask verify`; edit only the");
+    d.line("     hand-written sections. `cargo xtask report --check` (CI) fails when it is stale. -->");
+    d.line("");
+    d.hand("law");
+    d.line("");
+    d.line("## The target, measured");
+    d.line("");
+    d.line(format!(
+        "Peak |`base_roll_dynamic_torque`| in Nm per paper phase, with the cut 1 − mode/off (target ≥ {CUT_TARGET}); \
+         the worst phase's peak |`base_pitch_dynamic_torque`| over off's (target ≤ 1); \
+         `compensating_displacement_norm` peak over the last 0.5 s of the 3.0 s run (target ≤ {SETTLED_TARGET} rad); \
+         `driven_error_norm` peak (target ≤ {DRIVEN_TARGET} rad); saturated joints (target 0). ✔/✘: the target met or not."
+    ));
+    d.line("");
+    d.line(format!("| set, mode {RETURN_HEADER}"));
+    d.line(RETURN_RULE);
+    for (label, sc, _) in RETURN_SETS {
+        let modes: Vec<String> = d.scenario(sc)?.modes.keys().cloned().collect();
+        for m in ["off", "rns", "rns_feedback", "rns_return"].iter().filter(|m| modes.iter().any(|x| x == *m)) {
+            let row = return_row(&d, sc, m);
+            d.line(format!("| {label} {m} | {row} |"));
+        }
+    }
+    d.line("");
+    d.line("## The candidates");
+    d.line("");
+    d.line(
+        "rns_return with each range return (`off`: the null-space return alone; `after_motion`; `throughout`) and \
+         each weighting of its own H_bc⁺ (W = I, or W = H_cc: the dynamically consistent projector), same budget \
+         and gains (`beyond-return-candidates-set1/2`, one sweep case each).",
+    );
+    d.line("");
+    d.line(format!("| set, W, range return {RETURN_HEADER}"));
+    d.line(RETURN_RULE);
+    for (label, _, prefix) in RETURN_SETS {
+        let cases: Vec<String> =
+            d.results.scenarios.iter().filter(|s| s.name.starts_with(prefix)).map(|s| s.name.clone()).collect();
+        if cases.is_empty() {
+            return Err(format!("results have no case of {prefix}: run the full `cargo xtask verify`"));
+        }
+        for sc in cases {
+            let case = sc[prefix.len()..].replace("pinv_weights=", "W = ").replace(",range_return=", ", ");
+            let row = return_row(&d, &sc, "rns_return");
+            d.line(format!("| {label}, {case} | {row} |"));
+        }
+    }
+    d.line("");
+    d.line("## The braking of rns_feedback");
+    d.line("");
+    d.line("Set 1, rns_feedback with its range-space damping on the raw compensating velocity (before) and on the coupling momentum (the fix), `beyond-return-feedback-damping`.");
+    d.line("");
+    d.line(format!("| damping {RETURN_HEADER}"));
+    d.line(RETURN_RULE);
+    for damping in ["velocity", "momentum"] {
+        let sc = format!("beyond-return-feedback-damping@range_damping={damping}");
+        d.scenario(&sc)?;
+        let row = return_row(&d, &sc, "rns_feedback");
+        d.line(format!("| {damping} | {row} |"));
+    }
+    d.line("");
+    d.line("## Does it stay home?");
+    d.line("");
+    d.line(
+        "Set 1 run to 5.0 s (`beyond-return-set1-long`): rns_return with its tracking PD routed through the \
+         Reaction Null Space (the default) and not routed; settled = the last 0.5 s of the 5.0 s run.",
+    );
+    d.line("");
+    d.line(format!("| route_feedback {RETURN_HEADER}"));
+    d.line(RETURN_RULE);
+    for routed in ["true", "false"] {
+        let sc = format!("beyond-return-set1-long@route_feedback={routed}");
+        d.scenario(&sc)?;
+        let row = return_row(&d, &sc, "rns_return");
+        d.line(format!("| {routed} | {row} |"));
+    }
+    d.line("");
+    d.line("## Free-floating, redundant: ETS-VII");
+    d.line("");
+    d.line(
+        "`beyond-return-ets7`: joints 1–4 compensate the three attitude rows (one redundant direction), the wrist \
+         is driven; rns_return without a range return. Peak attitude change (rad) with the cut against off, and the \
+         compensating displacement over the last 0.5 s.",
+    );
+    d.line("");
+    d.line("| mode | roll | pitch | yaw | settled (rad) | driven error (rad) |");
+    d.line("|---|---|---|---|---|---|");
+    let ets = "beyond-return-ets7";
+    d.scenario(ets)?;
+    for m in ["off", "rns", "rns_return"] {
+        let att = |ax: &str| {
+            let k = format!("float_{ax}_deflection.peak_abs.all");
+            match (d.metric(ets, m, &k), d.metric(ets, "off", &k)) {
+                (Some(v), Some(o)) if m != "off" && o != 0.0 => format!("{} ({})", sig4(v), sig4(1.0 - v / o)),
+                (v, _) => num(v),
+            }
+        };
+        let cells = [
+            att("roll"),
+            att("pitch"),
+            att("yaw"),
+            num(d.metric(ets, m, "compensating_displacement_norm.peak_abs.settled")),
+            num(d.metric(ets, m, "driven_error_norm.peak_abs.all")),
+        ];
+        d.line(format!("| {m} | {} |", cells.join(" | ")));
+    }
+    d.line("");
+    claims_table(&mut d, files, "beyond", "The claims (specs/claims/beyond.toml)", |n| {
+        n.starts_with("return-") || n.starts_with("feedback-")
+    })?;
+    d.hand("findings");
+    d.line("");
+    Ok(d.out)
 }
 
 /// Equal text, and numbers within the report's printing precision.

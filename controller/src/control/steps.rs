@@ -402,8 +402,9 @@ impl Tick<'_> {
         match inverse {
             None => ws.weights.apply(&mut ws.pinv, &ws.H_bc, &ws.t_b, qdd_c),
             Some(own) => {
-                own.update(H, part, &ws.H_bc, ws.config.sigma_threshold)
-                    .map_err(|pivot| runtime(t, format!("H_cc of the compensating joints is singular (pivot {pivot})")))?;
+                own.update(H, part, &ws.H_bc, ws.config.sigma_threshold).map_err(|pivot| {
+                    runtime(t, format!("H_cc of the compensating joints is singular (pivot {pivot})"))
+                })?;
                 own.weights.apply(&mut own.pinv, &ws.H_bc, &ws.t_b, qdd_c);
             }
         }
@@ -447,8 +448,9 @@ impl Tick<'_> {
         match inverse {
             None => ws.weights.apply(&mut ws.pinv, &ws.H_bc, &ws.t_b, out),
             Some(own) => {
-                own.update(&ws.ind.H, &ws.partition, &ws.H_bc, ws.config.sigma_threshold)
-                    .map_err(|pivot| runtime(t, format!("H_cc of the compensating joints is singular (pivot {pivot})")))?;
+                own.update(&ws.ind.H, &ws.partition, &ws.H_bc, ws.config.sigma_threshold).map_err(|pivot| {
+                    runtime(t, format!("H_cc of the compensating joints is singular (pivot {pivot})"))
+                })?;
                 own.weights.apply(&mut own.pinv, &ws.H_bc, &ws.t_b, out);
             }
         }
@@ -530,13 +532,7 @@ impl Tick<'_> {
     pub fn coupling_view(&mut self) -> Result<CouplingView<'_>, ControlError> {
         self.coupling_inverse()?;
         let ws = &*self.ws;
-        Ok(CouplingView {
-            partition: &ws.partition,
-            rows: &ws.rows,
-            H: &ws.ind.H,
-            H_bc: &ws.H_bc,
-            qd_des: &ws.qd_des,
-        })
+        Ok(CouplingView { partition: &ws.partition, rows: &ws.rows, H: &ws.ind.H, H_bc: &ws.H_bc, qd_des: &ws.qd_des })
     }
 
     /// The quantities the feedback routing of `rns_feedback` works on, after

@@ -38,7 +38,14 @@ fn feedback_through_the_rns_causes_no_base_reaction() {
     let z = [0.0; 2];
     let q = full_q(&m, &z, &q_a);
     let mut results = Vec::new();
-    for (mode, omega) in [("rns", 0.0), ("rns_feedback", 0.0), ("rns_feedback", 2.0)] {
+    // (mode, ω_ret, range_damping): the default damps the coupling momentum,
+    // "velocity" the raw compensating velocity (the braking term of issue 11).
+    for (mode, omega, damping) in [
+        ("rns", 0.0, "momentum"),
+        ("rns_feedback", 0.0, "momentum"),
+        ("rns_feedback", 2.0, "momentum"),
+        ("rns_feedback", 2.0, "velocity"),
+    ] {
         for kd in [
             KdPolicy::Constant { kd: justin_kp(&m).iter().map(|k| 0.1 * k).collect() },
             KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled },
@@ -48,43 +55,51 @@ fn feedback_through_the_rns_causes_no_base_reaction() {
             cfg.velocity_term = VelocityTerm::Measured;
             if mode == "rns_feedback" {
                 cfg.params = feedback_params(omega, 0.0);
+                cfg.params.insert("range_damping".into(), toml::Value::String(damping.into()));
             }
             let mut ctl = Controller::new(m.clone(), cfg).unwrap();
-            ctl.reset(&Measured { q: &q_a0, qd: &vec![0.0; q_a.len()], base_q: &z, base_qd: &z });
+            let rest = Measured { q: &q_a0, qd: &vec![0.0; q_a.len()], base_q: &z, base_qd: &z };
+            ctl.reset(&rest);
+            // One tick at rest first: rns_feedback takes p₀ = H_ba q̇_a = 0 there.
+            ctl.tick(0.0, &rest, &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r }).unwrap();
             let meas = Measured { q: &q_a, qd: &qd_a, base_q: &z, base_qd: &z };
-            let out = ctl.tick(0.0, &meas, &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r }).unwrap();
+            let out = ctl.tick(1e-3, &meas, &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r }).unwrap();
             let reaction = held_base_reaction(&m, &q, &qd_a, &out.tau);
             let pred_err = (&reaction - &out.diagnostics.predicted_base_reaction).amax();
-            // The deliberate reaction of the range-space return: H_bc r.
+            // The deliberate reaction of the range-space return, H_bc r:
+            // −ω² H_bc e_c plus its damping, −2ω H_bc ė_c on the raw velocity,
+            // or −2ω (p − p₀) on the coupling momentum p = H_ba q̇_a (p₀ = 0,
+            // from the tick at rest).
             let p = Partition::new(&m, DRIVEN, COMP).unwrap();
-            let H_bc = p.block(&H_of(&m, &q), Set::B, Set::C);
-            let r = DVector::from_iterator(
-                p.c.len(),
-                p.c.iter().map(|&i| {
-                    let k = i - nb;
-                    -omega * omega * (q_a[k] - q_a0[k]) - 2.0 * omega * qd_a[k]
-                }),
-            );
-            let expected = &H_bc * r;
+            let H = H_of(&m, &q);
+            let H_bc = p.block(&H, Set::B, Set::C);
+            let (e_c, ed_c): (Vec<f64>, Vec<f64>) =
+                p.c.iter().map(|&i| (q_a[i - nb] - q_a0[i - nb], qd_a[i - nb])).unzip();
+            let (e_c, ed_c) = (DVector::from_vec(e_c), DVector::from_vec(ed_c));
+            let momentum = DVector::from_fn(nb, |i, _| (0..q_a.len()).map(|k| H[(i, nb + k)] * qd_a[k]).sum::<f64>());
+            let expected = match damping {
+                "velocity" => &H_bc * (&e_c * (-omega * omega) - &ed_c * (2.0 * omega)),
+                _ => &H_bc * &e_c * (-omega * omega) - momentum * (2.0 * omega),
+            };
             let err = (&reaction - &expected).amax();
             println!(
-                "{mode:?} omega {omega} {:?}: plant reaction {:?}, expected (H_bc r) {:?}, |tau_fb| {:.1}",
+                "{mode:?} omega {omega} {damping}, {:?}: plant reaction {:?}, expected (H_bc r) {:?}, |tau_fb| {:.1}",
                 ctl.config().kd,
                 reaction.as_slice(),
                 expected.as_slice(),
                 ctl.output().tau_fb.amax()
             );
             assert!(pred_err < 1e-9, "diagnostic prediction off by {pred_err:e}");
-            results.push((mode, omega, err, reaction.amax()));
+            results.push((mode, omega, damping, err, reaction.amax()));
         }
     }
-    for (mode, omega, err, peak) in results {
+    for (mode, omega, damping, err, peak) in results {
         match mode {
             // measured 10–25 Nm from the feedback of a few-cm error.
             "rns" => assert!(peak > 1.0, "rns: the feedback should cause a reaction here, got {peak:e}"),
             // measured 1e-13 .. 1.1e-11 Nm, where the same feedback causes
             // 400–600 Nm in rns.
-            _ => assert!(err < 1e-10, "rns_feedback omega {omega}: reaction differs from H_bc r by {err:e}"),
+            _ => assert!(err < 1e-10, "rns_feedback omega {omega} {damping}: reaction differs from H_bc r by {err:e}"),
         }
     }
 }

@@ -18,8 +18,11 @@ use rns_controller::control::{
 };
 use rns_controller::error::FieldError;
 
-/// What the probe saw on its last tick: (P_W, H_cc, H_bc).
-static SEEN: Mutex<Option<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>)>> = Mutex::new(None);
+/// (P_W, H_cc, H_bc) of one tick.
+type Seen = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+
+/// What the probe saw on its last tick.
+static SEEN: Mutex<Option<Seen>> = Mutex::new(None);
 
 #[derive(Debug, Default, serde::Deserialize)]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]

@@ -36,8 +36,10 @@
 //!    inverse, `p*(Y) = −sign(Y) (√(a²τ² + 2a|Y|) − aτ)`. Far from zero it is
 //!    the bang-bang curve √(2a|Y|); near zero it is linear, p* ≈ −Y/τ, so
 //!    there is no chattering.
-//! 2. *Tracking the curve.* `u* = sat_a(2 (p* − p)/τ)`; in the linear zone
-//!    Ÿ + (2/τ) Ẏ + (2/τ²) Y = 0 (ω = √2/τ, ζ = 1/√2).
+//! 2. *Tracking the curve.* `u* = sat_a((p* − p)/τ)`; in the linear zone
+//!    (p* ≈ −Y/τ) Ÿ + (1/τ) Ẏ + (1/τ²) Y = 0: ω = 1/τ, ζ = 1/2, so a small
+//!    range error overshoots by e^{−π/√3} ≈ 16 % and its envelope falls to
+//!    1 % after 4.6/(ζω) ≈ 9.2 τ, whatever its size (the unit test).
 //! 3. *Rate limit.* u moves towards u* by at most a·h/τ per tick: a full
 //!    0 → a swing takes τ. A base spring of natural period T_b excited by a
 //!    ramp of duration τ rings with |sin(π τ/T_b) / (π τ/T_b)| of the ramp's
@@ -126,9 +128,12 @@ mod tests {
             let bound = 2.0 * (Y0.abs() / a).sqrt();
             println!("Y0 {Y0}: within 1 % after {t_done:.3} s (bang-bang {bound:.3} s), final Y {:e}", Y[0]);
             assert!(Y[0].abs() < 1e-6 * Y0.abs().max(1.0) && p[0].abs() < 1e-6, "Y0 {Y0}: did not settle");
-            // Measured: 1.45-1.9 x the bang-bang time plus one rise time,
-            // from the rate limit and the linear zone; bound with margin.
-            assert!(t_done < 2.0 * bound + 4.0 * tau, "Y0 {Y0}: {t_done} s, far from the bound {bound} s");
+            // Derived bound: the bang-bang time (twice, for the rate limit and
+            // the braking curve's offset) plus the linear zone's 1 % time,
+            // 9.2 τ (ζ = 1/2, ω = 1/τ: module doc). Measured 2.68 s at
+            // Y0 = 0.05 (the linear zone dominates, 9.2 τ = 2.76 s), 3.06 s
+            // at 1, 3.74 s at 4.
+            assert!(t_done < 2.0 * bound + 9.2 * tau, "Y0 {Y0}: {t_done} s, far from the bound {bound} s");
         }
     }
 }

@@ -5,13 +5,15 @@
 //!
 //! **Channels** (JSON messages with JSON schemas; log_time = publish_time =
 //! simulation time in ns), per mode:
-//! - `/<mode>/base`: per base coordinate `<joint>_torque`, `_torque_change`
-//!   and `_predicted_reaction`; at **every control tick** (the base reaction
-//!   is what the scenarios are about).
+//! - `/<mode>/base`: per sprung base coordinate `<joint>_torque` and
+//!   `_dynamic_torque` at **every control tick** (the base reaction is what
+//!   the scenarios are about); the torque change and the predicted reaction
+//!   go with the diagnostics.
 //! - `/<mode>/joints`: `q`, `qd`, `q_des`, `qd_des`, `tau`, `tau_ff`,
 //!   `tau_fb`, each an object keyed by joint name, and
 //!   `/<mode>/diagnostics` (the scalar signals, and per base coordinate
-//!   `<joint>_deflection` and `_rate`): at [`LogOptions::rate`]
+//!   `<joint>_deflection`, `_rate`, `_torque_change` and
+//!   `_predicted_reaction`): at [`LogOptions::rate`]
 //!   (default [`DEFAULT_LOG_RATE`] Hz, every tick with `--log-rate full`).
 //! - `/<mode>/tf` (`foxglove.FrameTransforms`, at most [`TF_RATE`] Hz): every URDF
 //!   link's pose, frame id `<mode>/<link>`, parent `world`: the modes share
@@ -33,7 +35,16 @@
 //! at 1 kHz the logs took 59.6 MB, about a third each base, joints and tf
 //! (uncompressed JSON of paper-set2-left-arm: 1.60, 1.54 and 1.47 MB);
 //! halving the joints' and tf's rates left 45.5 MB; the base deflection and
-//! rate at the log rate, see docs/spec-format.md.
+//! rate at the log rate, see docs/spec-format.md. With the reactionless-return
+//! modes and specs (101 cases) the whole verify wrote 86.2 MB, most of it the
+//! base channel at 1 kHz (paper-set3-settle: 6.4 MB at the default rate,
+//! 4.6 MB with joints at 10 Hz); the base channel now carries the two torques
+//! only (the torque change is the torque minus a constant, and the predicted
+//! reaction is the controller's), the other two at the log rate; the
+//! default joints/diagnostics rate is 25 Hz and tf 10 Hz, and numbers are
+//! logged to 6 significant digits ([`push_number`]): 55.9 MB in all
+//! (MCAP 38.5, figures 6.9, index.html 7.2, the rest 3.4), under the 60 MB
+//! bound.
 //!
 //! **Incremental.** [`Recorder`] is fed as a run goes: [`Recorder::begin_mode`],
 //! then [`Recorder::sample`] per control tick (the row in the layout's signal
@@ -51,11 +62,11 @@ use crate::trace::{Channel, PoseSample, SignalKind, Trace};
 use crate::validate::Scenario;
 
 /// Default rate of the joints and diagnostics channels, Hz.
-pub const DEFAULT_LOG_RATE: f64 = 50.0;
+pub const DEFAULT_LOG_RATE: f64 = 25.0;
 
 /// Highest rate of the `tf` channel unless the log is at full rate, Hz
 /// (Foxglove interpolates transforms between messages).
-pub const TF_RATE: f64 = 25.0;
+pub const TF_RATE: f64 = 10.0;
 
 /// What the log holds.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -137,24 +148,30 @@ fn number_object(keys: &[String]) -> Value {
     json!({"type": "object", "properties": props})
 }
 
-/// Append `v` as a JSON number at float32 precision: the shortest text
-/// that reads back as the same float32 (relative error ≤ 2⁻²³ ≈ 1.2e-7), `null` when
-/// not finite. Values beyond float32's range keep float64 precision.
+/// Append `v` as a JSON number rounded to [`LOG_DIGITS`] significant digits
+/// (relative error ≤ 5e-6), `null` when not finite. The plants agree with
+/// the converged reference to about 1e-3 of a peak (harness/src/plant/mod.rs),
+/// so the log loses nothing the physics knows; the goldens keep full
+/// precision. Six digits instead of float32's shortest text (up to nine)
+/// cut the whole verify's logs from 44.0 to 38.5 MB (record.rs module doc).
 pub fn push_number(out: &mut String, v: f64) {
     use std::fmt::Write as _;
-    let f = v as f32;
     let _ = if !v.is_finite() {
         write!(out, "null")
-    } else if !f.is_finite() || (f == 0.0 && v != 0.0) {
-        write!(out, "{v:e}")
-    } else if f == 0.0 {
+    } else if v == 0.0 {
         write!(out, "0")
-    } else if (1e-4..1e7).contains(&f.abs()) {
-        write!(out, "{f}")
     } else {
-        write!(out, "{f:e}")
+        let r: f64 = format!("{v:.*e}", LOG_DIGITS - 1).parse().unwrap_or(v);
+        if (1e-4..1e7).contains(&r.abs()) {
+            write!(out, "{r}")
+        } else {
+            write!(out, "{r:e}")
+        }
     };
 }
+
+/// Significant digits of a logged number.
+pub const LOG_DIGITS: usize = 6;
 
 /// A JSON object of numbers, keys already JSON-quoted.
 fn push_object(out: &mut String, keys: &[(String, usize)], row: &[f64]) {
@@ -339,7 +356,7 @@ impl<W: Write + Seek> Recorder<W> {
         meta.insert("base_rate_hz".to_string(), format!("{}", 1.0 / sc.period));
         meta.insert("joints_rate_hz".to_string(), format!("{}", 1.0 / (every as f64 * sc.period)));
         meta.insert("tf_rate_hz".to_string(), format!("{}", 1.0 / (tf_every as f64 * crate::runner::POSE_PERIOD)));
-        meta.insert("precision".to_string(), "float32 (shortest text that reads back as the same float32)".into());
+        meta.insert("precision".to_string(), "6 significant digits".into());
         Ok(Recorder {
             w,
             columns: columns.quoted(),
@@ -559,8 +576,9 @@ mod tests {
         assert_eq!(LogOptions::parse_rate("full").unwrap().every(1e-3), 1);
         assert_eq!(LogOptions::parse_rate("250").unwrap().every(1e-3), 4);
         assert_eq!(LogOptions::parse_rate("4000").unwrap().every(1e-3), 1);
-        assert_eq!(LogOptions::default().every(2.5e-4), 80);
-        assert_eq!(LogOptions::default().tf_every(0.01), 4);
+        // 25 Hz at a 4 kHz control rate; tf at 10 Hz from 100 Hz pose samples.
+        assert_eq!(LogOptions::default().every(2.5e-4), 160);
+        assert_eq!(LogOptions::default().tf_every(0.01), 10);
         assert_eq!(LogOptions::parse_rate("full").unwrap().tf_every(0.01), 1);
         assert_eq!(LogOptions::parse_rate("10").unwrap().tf_every(0.01), 10);
         for bad in ["0", "-1", "nan", "inf", "fast"] {

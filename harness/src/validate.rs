@@ -438,6 +438,7 @@ fn check(
     let phases = build_phases(&mut errs, &spec, &trajectory);
     let layout = Layout {
         base: robot.nominal.base.iter().map(|b| b.joint.clone()).collect(),
+        sprung: robot.nominal.base.iter().map(|b| b.stiffness > 0.0).collect(),
         actuated: robot.actuated.clone(),
         driven,
         compensating,

@@ -1,6 +1,6 @@
 //! MCAP read-back with the mcap crate's reader, on real runs: zstd chunks,
 //! topics and schemas per mode, log times equal to simulation time, values
-//! at float32 precision, the joints at the log rate and the base at every
+//! at 6 significant digits, the joints at the log rate and the base at every
 //! tick, one URDF per mode (attachment and `/<mode>/robot_description`) whose
 //! link names are exactly that mode's frame ids, no frame shared between
 //! modes and no self-transform, the metadata, byte-for-byte determinism, and
@@ -42,7 +42,7 @@ fn planar2_log_reads_back() {
     let (runs, bytes) = record(&sc, &LogOptions::default());
     let ticks = runs[0].trace.as_ref().unwrap().len();
     let every = LogOptions::default().every(sc.period);
-    assert_eq!(every, 20, "50 Hz at a 1 kHz control rate");
+    assert_eq!(every, 40, "25 Hz at a 1 kHz control rate");
 
     // Compression: every chunk is zstd.
     let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary section");
@@ -87,22 +87,26 @@ fn planar2_log_reads_back() {
             "base" => {
                 let want = col(m, "base_torque")[k];
                 let got = v["base_torque"].as_f64().unwrap();
-                assert!(v["base_predicted_reaction"].is_number() && v.get("base_deflection").is_none());
-                // float32 precision: the f32 rounding and the shortest text that reads back as it, each ≤ 2^-24 relative.
-                assert!((got - want).abs() <= 1.2e-7 * want.abs(), "{got} vs {want}");
+                assert!(v.get("base_deflection").is_none() && v.get("base_torque_change").is_none());
+                // 6 significant digits: rounding at the sixth digit, ≤ 5e-6 relative.
+                assert!((got - want).abs() <= 5e-6 * want.abs(), "{got} vs {want}");
                 checked_values += 1;
             }
             "joints" => {
                 assert_eq!(k % every, 0, "joints at the log rate");
                 let want = col(m, "tau[joint2]")[k];
                 let got = v["tau"]["joint2"].as_f64().unwrap();
-                assert!((got - want).abs() <= 1.2e-7 * want.abs(), "{got} vs {want}");
+                assert!((got - want).abs() <= 5e-6 * want.abs(), "{got} vs {want}");
                 assert!(names.iter().any(|n| n == "q_des[joint1]") && v["q_des"]["joint1"].is_number());
             }
             "diagnostics" => {
                 assert_eq!(k % every, 0, "diagnostics at the log rate");
                 assert!(
-                    v["hbc_sigma_min"].is_number() && v["base_deflection"].is_number() && v["base_rate"].is_number()
+                    v["hbc_sigma_min"].is_number()
+                        && v["base_deflection"].is_number()
+                        && v["base_rate"].is_number()
+                        && v["base_torque_change"].is_number()
+                        && v["base_predicted_reaction"].is_number()
                 );
             }
             "robot_description" => {
@@ -125,7 +129,7 @@ fn planar2_log_reads_back() {
     }
     assert_eq!(checked_values, 2 * ticks);
     let tf_every = LogOptions::default().tf_every(rns_harness::runner::POSE_PERIOD);
-    assert_eq!(tf_every, 4, "tf at 25 Hz from poses every 10 ms");
+    assert_eq!(tf_every, 10, "tf at 10 Hz from poses every 10 ms");
     let tf_messages = runs[0].trace.as_ref().unwrap().poses.len().div_ceil(tf_every);
     for m in ["off", "rns"] {
         let want = [
@@ -149,7 +153,7 @@ fn planar2_log_reads_back() {
     assert_eq!(meta.metadata["git_revision"], "abc123");
     assert_eq!(meta.metadata["name"], "planar2-reactionless");
     assert_eq!(meta.metadata["modes"], "off,rns");
-    assert_eq!(meta.metadata["joints_rate_hz"], "50");
+    assert_eq!(meta.metadata["joints_rate_hz"], "25");
     assert!(meta.metadata["spec"].contains("planar2"));
 }
 
@@ -173,18 +177,19 @@ fn full_rate_is_one_flag_away_and_the_file_is_deterministic() {
     assert_eq!(per_channel["/rns/tf"], poses as u64);
 }
 
-/// Size at the defaults, on a Justin scenario: three modes of 1.5 s.
-/// Measured 0.60 MB (0.13 MB per simulated mode-second: base torques at
-/// 1 kHz, joints, diagnostics and the base state at 50 Hz, tf at 25 Hz,
-/// zstd level 9; the JSON of 1 kHz float64 without compression was 27 MB).
-/// The bound, 0.2 MB per mode-second, is 1.5× the measured size; the whole
+/// Size at the defaults, on a Justin scenario: its modes of 1.5 s each.
+/// Measured 0.50 MB with four modes (0.083 MB per simulated mode-second:
+/// base torque and dynamic torque at 1 kHz, joints and diagnostics at 25 Hz,
+/// tf at 10 Hz, 6 significant digits, zstd level 9; the JSON of 1 kHz float64
+/// without compression was 27 MB for three modes).
+/// The bound, 0.2 MB per mode-second, is 1.5× the size at the earlier defaults (50 Hz, float32 text); the whole
 /// verify output is bounded by `cargo xtask verify` itself (60 MB).
 #[test]
 fn a_justin_log_stays_small() {
     let sc = load("paper-set2-left-arm.toml");
     let (runs, bytes) = record(&sc, &LogOptions::default());
     let mode_seconds: f64 = runs.iter().map(|r| r.trace.as_ref().unwrap().t.last().unwrap()).sum();
-    assert!(mode_seconds > 4.0, "the test is not exercising three 1.5 s modes: {mode_seconds}");
+    assert!(mode_seconds > 4.0, "the test is not exercising at least three 1.5 s modes: {mode_seconds}");
     let per = bytes.len() as f64 / mode_seconds;
     println!("{} bytes, {:.0} bytes per mode-second", bytes.len(), per);
     assert!(per < 0.2e6, "{} bytes for {mode_seconds} mode-seconds", bytes.len());

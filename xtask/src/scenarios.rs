@@ -34,7 +34,7 @@ pub struct Common {
     pub quiet: bool,
     /// MCAP rate of the joints and diagnostics channels: Hz, or `full` for every
     /// control tick (base torques are always logged at every tick).
-    #[arg(long, value_name = "HZ|full", value_parser = LogOptions::parse_rate, default_value = "50")]
+    #[arg(long, value_name = "HZ|full", value_parser = LogOptions::parse_rate, default_value = "25")]
     pub log_rate: LogOptions,
     #[command(flatten)]
     pub limits: Limits,
@@ -470,7 +470,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// MCAP rate of the joints and diagnostics channels: Hz, or `full`.
-    #[arg(long, value_name = "HZ|full", value_parser = LogOptions::parse_rate, default_value = "50")]
+    #[arg(long, value_name = "HZ|full", value_parser = LogOptions::parse_rate, default_value = "25")]
     pub log_rate: LogOptions,
     /// Do not compare with the golden.
     #[arg(long)]

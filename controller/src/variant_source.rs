@@ -89,7 +89,10 @@ impl VariantSource {
     }
 }
 
-fn walk_table(t: &toml::de::DeTable<'_>, prefix: &str, out: &mut Vec<(String, Range<usize>, Range<usize>)>) {
+/// Every key of a parsed TOML table, by its dotted path (`a.b[2].c`), with
+/// the byte spans of its key and of its value, into `out` (depth first).
+/// Shared with the harness's spec locator.
+pub fn walk_table(t: &toml::de::DeTable<'_>, prefix: &str, out: &mut Vec<(String, Range<usize>, Range<usize>)>) {
     for (k, v) in t.iter() {
         let path = if prefix.is_empty() { k.get_ref().to_string() } else { format!("{prefix}.{}", k.get_ref()) };
         out.push((path.clone(), k.span(), v.span()));

@@ -77,7 +77,7 @@ impl Source {
     pub fn new(file: &Path, text: String) -> Result<Source, SpecError> {
         let mut entries = Vec::new();
         match toml::de::DeTable::parse(&text) {
-            Ok(root) => walk_table(root.get_ref(), "", &mut entries),
+            Ok(root) => rns_controller::variant_source::walk_table(root.get_ref(), "", &mut entries),
             Err(e) => {
                 let mut src = Source { file: file.to_path_buf(), text: text.clone(), entries };
                 let span = e.span();
@@ -201,28 +201,6 @@ impl SpecError {
             hint: None,
             snippet: None,
         }
-    }
-}
-
-fn walk_table(t: &toml::de::DeTable<'_>, prefix: &str, out: &mut Vec<(String, Range<usize>, Range<usize>)>) {
-    for (k, v) in t.iter() {
-        let path = if prefix.is_empty() { k.get_ref().to_string() } else { format!("{prefix}.{}", k.get_ref()) };
-        out.push((path.clone(), k.span(), v.span()));
-        walk_value(v.get_ref(), &path, out);
-    }
-}
-
-fn walk_value(v: &toml::de::DeValue<'_>, path: &str, out: &mut Vec<(String, Range<usize>, Range<usize>)>) {
-    match v {
-        toml::de::DeValue::Table(t) => walk_table(t, path, out),
-        toml::de::DeValue::Array(a) => {
-            for (i, item) in a.iter().enumerate() {
-                let p = format!("{path}[{i}]");
-                out.push((p.clone(), item.span(), item.span()));
-                walk_value(item.get_ref(), &p, out);
-            }
-        }
-        _ => {}
     }
 }
 

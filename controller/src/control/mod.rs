@@ -19,8 +19,9 @@
 //! [`registry`] the laws by name, [`steps`] the computations laws are made
 //! of (each named by the equation it computes), [`config`] validation of the
 //! options every law shares, [`pinv`] H_bc⁺ with the damped fallback,
-//! [`gains`] the double diagonalisation, [`eigen`] the in-place Jacobi
-//! eigen-solver both use, [`track`] the integrated compensating reference.
+//! [`gains`] the double diagonalisation, [`eigen`] the in-place symmetric
+//! eigen-solvers (Jacobi for pinv's Gram matrix, tridiagonal QL for the
+//! gains), [`track`] the integrated compensating reference.
 //!
 //! # The law, all built-in modes (paper notation)
 //!

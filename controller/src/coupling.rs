@@ -275,6 +275,15 @@ pub fn gravity_independent(model: &Model, data: &mut Data, ind: &mut Independent
     ind.S.reduce_vector(&data.g, &mut ind.g);
 }
 
+/// Check the lengths, then `S q + q_offset`, `S q̇`, `S q̇_ref` into `ind`
+/// (the start of the velocity-term and the fused calls).
+fn expand_state(model: &Model, data: &Data, ind: &mut IndependentData, q: &[f64], qd: &[f64], qd_ref: &[f64]) {
+    check(model, data, ind, &[("q", q.len()), ("qd", qd.len()), ("qd_ref", qd_ref.len())]);
+    ind.S.expand(q, Some(&model.q_offset), &mut ind.q_full);
+    ind.S.expand(qd, None, &mut ind.qd_full);
+    ind.S.expand(qd_ref, None, &mut ind.qdr_full);
+}
+
 /// `ind.c = C_ind(q, q̇) q̇_ref`.
 pub fn velocity_term_independent(
     model: &Model,
@@ -284,10 +293,7 @@ pub fn velocity_term_independent(
     qd: &[f64],
     qd_ref: &[f64],
 ) {
-    check(model, data, ind, &[("q", q.len()), ("qd", qd.len()), ("qd_ref", qd_ref.len())]);
-    ind.S.expand(q, Some(&model.q_offset), &mut ind.q_full);
-    ind.S.expand(qd, None, &mut ind.qd_full);
-    ind.S.expand(qd_ref, None, &mut ind.qdr_full);
+    expand_state(model, data, ind, q, qd, qd_ref);
     velocity_term(model, data, ind.q_full.as_slice(), ind.qd_full.as_slice(), ind.qdr_full.as_slice());
     ind.S.reduce_vector(&data.c, &mut ind.c);
 }
@@ -313,10 +319,7 @@ pub fn dynamics_independent(
     qd: &[f64],
     qd_ref: &[f64],
 ) {
-    check(model, data, ind, &[("q", q.len()), ("qd", qd.len()), ("qd_ref", qd_ref.len())]);
-    ind.S.expand(q, Some(&model.q_offset), &mut ind.q_full);
-    ind.S.expand(qd, None, &mut ind.qd_full);
-    ind.S.expand(qd_ref, None, &mut ind.qdr_full);
+    expand_state(model, data, ind, q, qd, qd_ref);
     update_joint_transforms(model, data, ind.q_full.as_slice());
     crba_reduced(model, data, ind);
     gravity_from_composite(model, data);

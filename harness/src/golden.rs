@@ -8,7 +8,8 @@
 //!   reviewer; then a `full precision` section with the same numbers as
 //!   Rust prints them (shortest text that reads back bit for bit).
 //! - `golden/traces/<case>.snap`: the base torques every [`TRACE_PERIOD`] per
-//!   mode, in the same two forms; kept apart so that a change of shape or a
+//!   mode (coarser for runs so long that a trace would exceed
+//!   [`crate::stream::GOLDEN_SAMPLES`] samples: its size is fixed), in the same two forms; kept apart so that a change of shape or a
 //!   gain change does not rewrite the metrics file, and the other way round.
 //!
 //! Order is stable (modes in run order, metrics by name), one number per line
@@ -41,7 +42,7 @@ use crate::runner::{Evaluated, Run};
 use crate::validate::Scenario;
 
 /// Decimation of the trace in the golden, s.
-pub const TRACE_PERIOD: f64 = 0.01;
+pub use crate::stream::TRACE_PERIOD;
 
 /// Relative tolerance of the comparison (module doc).
 pub const RTOL: f64 = 1e-6;
@@ -152,19 +153,11 @@ pub struct Golden {
 
 /// The golden of one run.
 pub fn build(sc: &Scenario, ev: &Evaluated, runs: &[Run]) -> Golden {
-    let every = ((TRACE_PERIOD / sc.period).round() as usize).max(1);
+    let every = crate::stream::golden_every(sc.period, sc.ticks);
     let mut traces = Vec::new();
-    for r in runs {
-        let Ok(tr) = &r.trace else { continue };
-        for b in &sc.layout.base {
-            let signal = format!("{b}_torque");
-            if let Some(x) = tr.signal(&signal) {
-                traces.push(GoldenTrace {
-                    mode: r.mode.clone(),
-                    signal,
-                    values: x.iter().step_by(every).copied().collect(),
-                });
-            }
+    for r in runs.iter().filter(|r| r.trace.is_ok()) {
+        for (signal, values) in &r.golden_traces {
+            traces.push(GoldenTrace { mode: r.mode.clone(), signal: signal.clone(), values: values.clone() });
         }
     }
     Golden {

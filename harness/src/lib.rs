@@ -28,6 +28,8 @@ pub mod report;
 pub mod robots;
 pub mod runner;
 pub mod spec;
+pub mod spool;
+pub mod stream;
 pub mod sweep;
 pub mod trace;
 pub mod trajectory;

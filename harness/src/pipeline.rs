@@ -225,7 +225,8 @@ impl Outcome {
     }
 }
 
-/// Run and evaluate; compare with the goldens (never writes them).
+/// Run and evaluate; compare with the goldens (never writes them). The runs
+/// spool their MCAP log at the default rates ([`LogOptions::default`]).
 pub fn run(
     scenarios: Vec<Scenario>,
     jobs: usize,
@@ -233,7 +234,8 @@ pub fn run(
     goldens: Goldens,
     on_run: &OnRun,
 ) -> Vec<Outcome> {
-    run_watched(scenarios, jobs, registry, goldens, &runner::Watch { on_run, ..runner::Watch::quiet() })
+    let watch = runner::Watch { on_run, log: Some(LogOptions::default()), ..runner::Watch::quiet() };
+    run_watched(scenarios, jobs, registry, goldens, &watch)
 }
 
 /// [`run`], with progress and a wall-clock limit per run.
@@ -283,6 +285,12 @@ pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str, log: &LogOptio
     let mut errs = Vec::new();
     let traces: Vec<(&str, &crate::trace::Trace)> =
         o.runs.iter().filter_map(|r| r.trace.as_ref().ok().map(|t| (r.mode.as_str(), t))).collect();
+    let logs: Vec<(&str, &crate::spool::Log)> = o
+        .runs
+        .iter()
+        .filter(|r| r.trace.is_ok())
+        .filter_map(|r| r.log.as_ref().map(|l| (r.mode.as_str(), l)))
+        .collect();
     let mut w = Written { mcap: None, svg: None };
     let mcap_path = out.join(format!("{}.mcap", o.scenario.name));
     let svg_path = out.join(format!("{}.svg", o.scenario.name));
@@ -298,12 +306,19 @@ pub fn write_scenario_outputs(o: &Outcome, out: &Path, rev: &str, log: &LogOptio
     if traces.is_empty() {
         return (w, errs);
     }
-    let mcap = AtomicFile::create(&mcap_path)
-        .map_err(|e| e.to_string())
-        .and_then(|f| crate::record::write(f, &o.scenario, &traces, rev, log)?.commit().map_err(|e| e.to_string()));
-    match mcap {
-        Ok(()) => w.mcap = Some(mcap_path),
-        Err(e) => errs.push(format!("{}: {e}", mcap_path.display())),
+    if logs.len() == traces.len() {
+        let mcap = AtomicFile::create(&mcap_path)
+            .map_err(|e| e.to_string())
+            .and_then(|f| crate::record::write(f, &o.scenario, &logs, rev, log)?.commit().map_err(|e| e.to_string()));
+        match mcap {
+            Ok(()) => w.mcap = Some(mcap_path),
+            Err(e) => errs.push(format!("{}: {e}", mcap_path.display())),
+        }
+    } else {
+        errs.push(format!(
+            "{}: not written: the runs spooled no log (run them with `Watch::log`)",
+            mcap_path.display()
+        ));
     }
     match crate::plot::svg(&o.scenario, &traces).and_then(|s| write_atomic(&svg_path, s).map_err(|e| e.to_string())) {
         Ok(()) => w.svg = Some(svg_path),

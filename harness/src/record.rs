@@ -58,7 +58,8 @@ use std::io::{Seek, Write};
 
 use serde_json::{json, Map, Value};
 
-use crate::trace::{Channel, PoseSample, SignalKind, Trace};
+use crate::spool::Log;
+use crate::trace::{Channel, PoseSample, SignalKind};
 use crate::validate::Scenario;
 
 /// Default rate of the joints and diagnostics channels, Hz.
@@ -346,7 +347,7 @@ impl<W: Write + Seek> Recorder<W> {
             string: schema(&mut w, "std_msgs/String", STRING_SCHEMA).map_err(mcap_err)?,
         };
         let every = opts.every(sc.period);
-        let tf_every = opts.tf_every(crate::runner::POSE_PERIOD);
+        let tf_every = opts.tf_every(crate::trace::POSE_PERIOD);
         let mut meta = BTreeMap::new();
         meta.insert("name".to_string(), sc.name.clone());
         meta.insert("spec_hash".to_string(), sc.spec_hash.clone());
@@ -355,7 +356,7 @@ impl<W: Write + Seek> Recorder<W> {
         meta.insert("spec".to_string(), toml::to_string(&sc.spec).unwrap_or_default());
         meta.insert("base_rate_hz".to_string(), format!("{}", 1.0 / sc.period));
         meta.insert("joints_rate_hz".to_string(), format!("{}", 1.0 / (every as f64 * sc.period)));
-        meta.insert("tf_rate_hz".to_string(), format!("{}", 1.0 / (tf_every as f64 * crate::runner::POSE_PERIOD)));
+        meta.insert("tf_rate_hz".to_string(), format!("{}", 1.0 / (tf_every as f64 * crate::trace::POSE_PERIOD)));
         meta.insert("precision".to_string(), "6 significant digits".into());
         Ok(Recorder {
             w,
@@ -527,32 +528,27 @@ impl<W: Write + Seek> Recorder<W> {
     }
 }
 
-/// Write the MCAP of one scenario's runs (whole traces; modes that failed are left out by the caller).
+/// Write the MCAP of one scenario's runs from their spooled logs (modes that
+/// failed are left out by the caller), mode after mode.
 pub fn write<W: Write + Seek>(
     out: W,
     sc: &Scenario,
-    runs: &[(&str, &Trace)],
+    runs: &[(&str, &Log)],
     git_revision: &str,
     opts: &LogOptions,
 ) -> Result<W, String> {
     let mut rec = Recorder::new(out, sc, git_revision, opts)?;
-    let names = sc.layout.signal_names();
-    for (mode, tr) in runs {
-        let cols: Vec<Option<&[f64]>> = names.iter().map(|n| tr.signal(n)).collect();
-        if tr.links != rec.links() && !tr.poses.is_empty() {
-            return Err(format!("MCAP: mode `{mode}`: the trace's links are not the scenario's"));
+    for (mode, log) in runs {
+        if log.every() != rec.every {
+            return Err(format!(
+                "MCAP: mode `{mode}` was spooled with joints every {} ticks, the log wants every {}",
+                log.every(),
+                rec.every
+            ));
         }
         rec.begin_mode(mode)?;
-        let mut row = vec![f64::NAN; names.len()];
-        for (k, &t) in tr.t.iter().enumerate() {
-            for (r, c) in row.iter_mut().zip(&cols) {
-                *r = c.map(|c| c[k]).unwrap_or(f64::NAN);
-            }
-            rec.sample(t, &row)?;
-        }
-        for p in &tr.poses {
-            rec.poses(p)?;
-        }
+        log.rows(|t, row| rec.sample(t, row))?;
+        log.poses(|p| rec.poses(p))?;
         rec.end_mode()?;
     }
     rec.finish()

@@ -16,6 +16,10 @@
 //! its simulated time to a callback (the command line draws progress from
 //! it; this library prints nothing) and checks its wall-clock limit; a run
 //! over the limit stops with an error naming the simulated time it reached.
+//!
+//! A run's memory does not grow with its duration: each tick's row goes to a
+//! [`Recording`] (online metrics, bounded decimated buffers, the golden's
+//! fixed-size traces, the MCAP log spooled to disk; [`crate::stream`]).
 #![allow(non_snake_case)]
 
 use std::collections::BTreeMap;
@@ -29,13 +33,14 @@ use rns_controller::{gravity, kinematics, Data, Model};
 
 use crate::criteria::{self, Verdict};
 use crate::faults::{Injector, Readings};
-use crate::metrics::{self, Metric, Statistic};
+use crate::metrics::{Metric, Statistic};
 use crate::plant::{Plant, Sensors};
+use crate::record::LogOptions;
+use crate::spool::Log;
+use crate::stream::{Recorded, Recording};
+pub use crate::trace::POSE_PERIOD;
 use crate::trace::{PoseSample, Signal, TickView, Trace};
 use crate::validate::Scenario;
-
-/// Link poses are logged every this many seconds.
-pub const POSE_PERIOD: f64 = 0.01;
 
 /// A run reports progress and checks its wall-clock limit every this many ticks.
 pub const PROGRESS_TICKS: usize = 256;
@@ -56,27 +61,39 @@ pub struct Progress<'a> {
 /// Called with a run's progress (from the thread running it).
 pub type OnProgress<'a> = dyn Fn(&Progress) + Sync + 'a;
 
-/// How runs are watched: a callback per finished run, progress, a wall-clock limit.
+/// How runs are watched: a callback per finished run, progress, a
+/// wall-clock limit, and whether they spool an MCAP log.
 #[derive(Clone, Copy)]
 pub struct Watch<'a> {
     pub on_run: &'a OnRun<'a>,
     pub on_progress: Option<&'a OnProgress<'a>>,
     /// Each run (one mode of a case) that takes longer fails, with the simulated time it reached.
     pub timeout: Option<Duration>,
+    /// Spool the MCAP log at these rates ([`Run::log`]); None: no log.
+    pub log: Option<LogOptions>,
 }
 
 impl Watch<'_> {
-    /// No progress, no limit.
+    /// No progress, no limit, no log.
     pub fn quiet() -> Watch<'static> {
-        Watch { on_run: &|_, _| {}, on_progress: None, timeout: None }
+        Watch { on_run: &|_, _| {}, on_progress: None, timeout: None, log: None }
     }
 }
 
 /// One mode of one scenario.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Run {
     pub mode: String,
+    /// Every signal: every tick for runs of up to [`crate::stream::TRACE_ROWS`]
+    /// ticks, evenly decimated beyond (for the figures); or why the run failed.
     pub trace: Result<Trace, String>,
+    /// The standard metrics ([`standard_metrics`]) that have a value, computed over the whole run.
+    pub metrics: BTreeMap<String, f64>,
+    /// The golden's base-torque traces, one sample every `golden_every` ticks.
+    pub golden_traces: Vec<(String, Vec<f64>)>,
+    pub golden_every: usize,
+    /// The spooled MCAP log ([`Watch::log`]).
+    pub log: Option<Log>,
     pub wall_s: f64,
 }
 
@@ -88,7 +105,7 @@ pub fn run_mode(sc: &Scenario, mode: &str, registry: &Registry) -> Run {
 /// [`run_mode`], watched.
 pub fn run_mode_watched(sc: &Scenario, mode: &str, registry: &Registry, watch: &Watch) -> Run {
     let start = Instant::now();
-    let trace =
+    let recorded =
         match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| simulate(sc, mode, registry, watch, start))) {
             Ok(r) => r,
             Err(p) => Err(format!(
@@ -99,7 +116,28 @@ pub fn run_mode_watched(sc: &Scenario, mode: &str, registry: &Registry, watch: &
                     .unwrap_or_default()
             )),
         };
-    Run { mode: mode.to_string(), trace, wall_s: start.elapsed().as_secs_f64() }
+    let wall_s = start.elapsed().as_secs_f64();
+    let mode = mode.to_string();
+    match recorded {
+        Ok(r) => Run {
+            mode,
+            trace: Ok(r.trace),
+            metrics: r.metrics,
+            golden_traces: r.golden_traces,
+            golden_every: r.golden_every,
+            log: r.log,
+            wall_s,
+        },
+        Err(e) => Run {
+            mode,
+            trace: Err(e),
+            metrics: BTreeMap::new(),
+            golden_traces: Vec::new(),
+            golden_every: 1,
+            log: None,
+            wall_s,
+        },
+    }
 }
 
 /// The initial state: the base at its static equilibrium in the truth model, or at rest.
@@ -178,14 +216,16 @@ fn link_poses(truth: &Model, data: &mut Data, plant: &dyn Plant, t: f64) -> Opti
     Some(PoseSample { t, poses })
 }
 
-fn simulate(sc: &Scenario, mode: &str, registry: &Registry, watch: &Watch, start: Instant) -> Result<Trace, String> {
+fn simulate(sc: &Scenario, mode: &str, registry: &Registry, watch: &Watch, start: Instant) -> Result<Recorded, String> {
     let q0 = initial_state(sc)?;
     let mut plant = crate::plant::build(&sc.truth, &sc.plant, &q0).map_err(|e| e.to_string())?;
     let mut ctrl =
         Controller::with_registry(sc.belief.clone(), sc.config_for(mode), registry).map_err(|e| e.to_string())?;
     let signals: Vec<Signal> = sc.layout.signals();
-    let mut trace = Trace::new(signals.iter().map(|s| s.name.clone()).collect(), sc.ticks + 1);
-    trace.links = sc.truth.frames.iter().map(|f| f.link.clone()).collect();
+    let golden_signals: Vec<String> = sc.layout.base.iter().map(|b| format!("{b}_torque")).collect();
+    let log = watch.log.map(|o| (o.every(sc.period), sc.truth.frames.len()));
+    let mut rec =
+        Recording::new(&signals, &sc.phases, &standard_metrics(sc), &golden_signals, sc.ticks, sc.period, log)?;
     let mut data = Data::new(&sc.truth);
     let pose_every = ((POSE_PERIOD / sc.period).round() as usize).max(1);
     let nd = sc.layout.driven.len();
@@ -235,9 +275,11 @@ fn simulate(sc: &Scenario, mode: &str, registry: &Registry, watch: &Watch, start
         for (r, s) in row.iter_mut().zip(&signals) {
             *r = s.value(&view);
         }
-        trace.push(t, &row);
-        if k % pose_every == 0 {
-            trace.poses.extend(link_poses(&sc.truth, &mut data, plant.as_ref(), t));
+        rec.sample(t, &row, k == sc.ticks)?;
+        if log.is_some() && k % pose_every == 0 {
+            if let Some(p) = link_poses(&sc.truth, &mut data, plant.as_ref(), t) {
+                rec.poses(&p)?;
+            }
         }
         if k == sc.ticks {
             break;
@@ -254,7 +296,7 @@ fn simulate(sc: &Scenario, mode: &str, registry: &Registry, watch: &Watch, start
     if let Some(f) = watch.on_progress {
         f(&progress(duration));
     }
-    Ok(trace)
+    rec.finish()
 }
 
 /// Called after each run finishes (scenario name, run): progress reporting lives with the caller.
@@ -342,24 +384,15 @@ pub fn standard_metrics(sc: &Scenario) -> Vec<Metric> {
     out
 }
 
-/// Metrics and criteria of one scenario's runs.
+/// Metrics (computed by the runs, over the whole run) and criteria of one scenario's runs.
 pub fn evaluate(sc: &Scenario, runs: &[Run]) -> Evaluated {
-    let wanted = standard_metrics(sc);
     let modes: Vec<ModeResult> = runs
         .iter()
-        .map(|r| match &r.trace {
-            Ok(tr) => ModeResult {
-                mode: r.mode.clone(),
-                error: None,
-                metrics: wanted
-                    .iter()
-                    .filter_map(|m| metrics::evaluate(tr, &sc.phases, m).map(|v| (m.name(), v)))
-                    .collect(),
-                wall_s: r.wall_s,
-            },
-            Err(e) => {
-                ModeResult { mode: r.mode.clone(), error: Some(e.clone()), metrics: BTreeMap::new(), wall_s: r.wall_s }
-            }
+        .map(|r| ModeResult {
+            mode: r.mode.clone(),
+            error: r.trace.as_ref().err().cloned(),
+            metrics: r.metrics.clone(),
+            wall_s: r.wall_s,
         })
         .collect();
     let lookup = |mode: &str, m: &Metric| -> Result<f64, String> {

@@ -9,8 +9,8 @@
 //! all derived from it, so nothing is packed or named by position.
 //!
 //! A trace samples every signal once per control tick (after the controller
-//! computed its output at time t, before the plant steps), plus decimated
-//! link poses for the MCAP log.
+//! computed its output at time t, before the plant steps); link poses go to
+//! the MCAP log only ([`crate::spool`]).
 
 #![allow(non_snake_case)]
 
@@ -332,22 +332,42 @@ pub struct PoseSample {
     pub poses: Vec<([f64; 3], [f64; 4])>,
 }
 
-/// One run's trace.
+/// Link poses are sampled every this many seconds (the MCAP's `tf`).
+pub const POSE_PERIOD: f64 = 0.01;
+
+/// One run's trace: every signal, one row per kept sample.
+///
+/// A trace made by [`Trace::new`] keeps every row. One made by
+/// [`Trace::bounded`] keeps at most `max_len` rows (plus the last one, see
+/// [`Trace::offer_last`]): when it is full it drops every other row and from
+/// then on keeps every 2nd offered row, then every 4th, and so on, so its
+/// memory does not grow with the run's duration and its rows stay evenly
+/// spaced (every `stride`-th offered sample).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trace {
     pub names: Vec<String>,
     pub t: Vec<f64>,
     /// `columns[i]` holds the samples of `names[i]`.
     pub columns: Vec<Vec<f64>>,
-    /// URDF link names of `poses[..].poses`, in order.
-    pub links: Vec<String>,
-    pub poses: Vec<PoseSample>,
+    /// Offered samples per kept row (1: every sample kept).
+    pub stride: usize,
+    /// The most rows kept before halving (`usize::MAX`: unbounded).
+    pub max_len: usize,
+    /// Samples offered so far.
+    offered: usize,
 }
 
 impl Trace {
     pub fn new(names: Vec<String>, capacity: usize) -> Trace {
         let columns = names.iter().map(|_| Vec::with_capacity(capacity)).collect();
-        Trace { names, t: Vec::with_capacity(capacity), columns, links: Vec::new(), poses: Vec::new() }
+        Trace { names, t: Vec::with_capacity(capacity), columns, stride: 1, max_len: usize::MAX, offered: 0 }
+    }
+
+    /// A trace of at most `max_len` (≥ 2) evenly spaced rows, whatever the
+    /// number of samples offered; `expected` samples size its first allocation.
+    pub fn bounded(names: Vec<String>, expected: usize, max_len: usize) -> Trace {
+        let max_len = max_len.max(2);
+        Trace { max_len, ..Trace::new(names, expected.min(max_len)) }
     }
 
     pub fn index(&self, name: &str) -> Option<usize> {
@@ -367,6 +387,48 @@ impl Trace {
         }
     }
 
+    /// Offer one sample of a stream: kept when it falls on the stride, the
+    /// trace halved first when it is full. Returns whether it was kept.
+    pub fn offer(&mut self, t: f64, row: &[f64]) -> bool {
+        let k = self.offered;
+        self.offered += 1;
+        if !k.is_multiple_of(self.stride) {
+            return false;
+        }
+        if self.len() >= self.max_len {
+            self.halve();
+            if !k.is_multiple_of(self.stride) {
+                return false;
+            }
+        }
+        self.push(t, row);
+        true
+    }
+
+    /// Offer the stream's last sample: always kept, so the trace ends where
+    /// the run ends (a bounded trace may then hold `max_len + 1` rows).
+    pub fn offer_last(&mut self, t: f64, row: &[f64]) {
+        if !self.offer(t, row) {
+            self.push(t, row);
+        }
+    }
+
+    /// Keep every other row (rows 0, 2, 4, …) and double the stride.
+    fn halve(&mut self) {
+        fn keep_even(v: &mut Vec<f64>) {
+            let n = v.len().div_ceil(2);
+            for i in 0..n {
+                v[i] = v[2 * i];
+            }
+            v.truncate(n);
+        }
+        keep_even(&mut self.t);
+        for c in &mut self.columns {
+            keep_even(c);
+        }
+        self.stride *= 2;
+    }
+
     pub fn len(&self) -> usize {
         self.t.len()
     }
@@ -382,11 +444,6 @@ impl Trace {
         self.names == other.names
             && same(&self.t, &other.t)
             && self.columns.iter().zip(&other.columns).all(|(a, b)| same(a, b))
-            && self.poses.len() == other.poses.len()
-            && self.poses.iter().zip(&other.poses).all(|(a, b)| {
-                a.t.to_bits() == b.t.to_bits()
-                    && a.poses.iter().zip(&b.poses).all(|(p, q)| same(&p.0, &q.0) && same(&p.1, &q.1))
-            })
     }
 }
 

@@ -19,10 +19,11 @@ fn load(spec: &str) -> Scenario {
 
 fn record(sc: &Scenario, log: &LogOptions) -> (Vec<rns_harness::runner::Run>, Vec<u8>) {
     let reg = rns_controller::control::Registry::builtin();
-    let runs = rns_harness::runner::run_all(std::slice::from_ref(sc), 0, &reg, &|_, _| {}).remove(0);
-    let traces: Vec<(&str, &rns_harness::trace::Trace)> =
-        runs.iter().map(|r| (r.mode.as_str(), r.trace.as_ref().unwrap())).collect();
-    let buf = rns_harness::record::write(std::io::Cursor::new(Vec::new()), sc, &traces, "abc123", log).unwrap();
+    let watch = rns_harness::runner::Watch { log: Some(*log), ..rns_harness::runner::Watch::quiet() };
+    let runs = rns_harness::runner::run_all_watched(std::slice::from_ref(sc), 0, &reg, &watch).remove(0);
+    let logs: Vec<(&str, &rns_harness::spool::Log)> =
+        runs.iter().map(|r| (r.mode.as_str(), r.log.as_ref().unwrap())).collect();
+    let buf = rns_harness::record::write(std::io::Cursor::new(Vec::new()), sc, &logs, "abc123", log).unwrap();
     (runs, buf.into_inner())
 }
 
@@ -128,9 +129,9 @@ fn planar2_log_reads_back() {
         *count.entry(topic).or_default() += 1;
     }
     assert_eq!(checked_values, 2 * ticks);
-    let tf_every = LogOptions::default().tf_every(rns_harness::runner::POSE_PERIOD);
+    let tf_every = LogOptions::default().tf_every(rns_harness::trace::POSE_PERIOD);
     assert_eq!(tf_every, 10, "tf at 10 Hz from poses every 10 ms");
-    let tf_messages = runs[0].trace.as_ref().unwrap().poses.len().div_ceil(tf_every);
+    let tf_messages = runs[0].log.as_ref().unwrap().pose_samples.div_ceil(tf_every);
     for m in ["off", "rns"] {
         let want = [
             ("base", ticks),
@@ -165,7 +166,7 @@ fn full_rate_is_one_flag_away_and_the_file_is_deterministic() {
     let (_, b) = record(&sc, &full);
     assert_eq!(a, b, "the same runs give the same bytes (summary order included)");
     let ticks = runs[0].trace.as_ref().unwrap().len();
-    let poses = runs[0].trace.as_ref().unwrap().poses.len();
+    let poses = runs[0].log.as_ref().unwrap().pose_samples;
     let summary = mcap::Summary::read(&a).unwrap().unwrap();
     let stats = summary.stats.unwrap();
     let per_channel: BTreeMap<&str, u64> = summary

@@ -120,6 +120,7 @@ fn run_with_progress(
     quiet: bool,
     limits: &Limits,
     goldens: Goldens,
+    log: LogOptions,
 ) -> Vec<Outcome> {
     let total = scenarios.iter().map(|s| s.modes.len()).sum();
     let progress = Progress::new(total, quiet);
@@ -129,10 +130,20 @@ fn run_with_progress(
         on_run: &on_run,
         on_progress: Some(&on_progress),
         timeout: limits.case_timeout.map(std::time::Duration::from_secs_f64),
+        log: Some(log),
     };
     let outcomes = pipeline::run_watched(scenarios, jobs, &registry(), goldens, &watch);
     progress.finish();
     outcomes
+}
+
+/// The process's peak resident memory (VmHWM), MB, where the OS reports it
+/// (Linux); how the bounded-memory claim of the runner is measured.
+fn peak_memory_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: f64 =
+        status.lines().find_map(|l| l.strip_prefix("VmHWM:"))?.trim().trim_end_matches("kB").trim().parse().ok()?;
+    Some(kb / 1024.0)
 }
 
 /// The control laws scenarios may name.
@@ -300,7 +311,7 @@ pub fn verify(c: &Common, job: &Job) -> ExitCode {
     let goldens =
         if sets.is_empty() { Goldens::Check(&golden_dir) } else { Goldens::Skip("--set changes the committed spec") };
     println!("running {} scenario(s) × modes ...", selected.len());
-    let outcomes = run_with_progress(selected, c.jobs, c.quiet, &c.limits, goldens);
+    let outcomes = run_with_progress(selected, c.jobs, c.quiet, &c.limits, goldens, c.log_rate);
     let rev = crate::git::revision(&root);
     let mut reports = Vec::new();
     let mut refused = 0;
@@ -548,7 +559,7 @@ pub fn run(a: RunArgs) -> ExitCode {
         Ok(l) => l,
         Err(code) => return code,
     };
-    let outcomes = run_with_progress(scenarios, a.jobs, false, &a.limits, goldens);
+    let outcomes = run_with_progress(scenarios, a.jobs, false, &a.limits, goldens, a.log_rate);
     let rev = crate::git::revision(&root);
     let mut reports = Vec::new();
     for o in &outcomes {
@@ -576,6 +587,9 @@ pub fn run(a: RunArgs) -> ExitCode {
     match pipeline::write_reports(&results, &out) {
         Ok(md) => println!("\n{md}\noutputs in {}", out.display()),
         Err(e) => println!("warning: reports: {e}"),
+    }
+    if let Some(mb) = peak_memory_mb() {
+        println!("peak memory: {mb:.1} MB (resident, the whole command)");
     }
     if outcomes.iter().all(|o| o.pass()) {
         ExitCode::SUCCESS

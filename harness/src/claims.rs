@@ -592,45 +592,6 @@ fn evaluate_one(c: &ClaimSpec, src: &dyn Source) -> ClaimReport {
     }
 }
 
-/// Claims evaluated from results.json (verify and merge).
-pub struct ResultsSource<'a> {
-    pub results: &'a crate::report::Results,
-}
-
-impl Source for ResultsSource<'_> {
-    fn metric(&self, scenario: &str, mode: &str, metric: &str) -> Result<f64, Missing> {
-        let Some(sc) = self.results.scenarios.iter().find(|s| s.name == scenario) else {
-            return Err(Missing::NotRun(format!("scenario `{scenario}` is not in this run")));
-        };
-        let Some(m) = sc.modes.get(mode) else {
-            return Err(Missing::Error(format!("mode `{mode}` was not run in `{scenario}`")));
-        };
-        if let Some(e) = &m.error {
-            return Err(Missing::Error(format!("mode `{mode}` of `{scenario}` failed: {e}")));
-        }
-        m.metrics
-            .get(metric)
-            .copied()
-            .ok_or_else(|| Missing::Error(format!("`{metric}` has no value in mode `{mode}` of `{scenario}`")))
-    }
-
-    fn cases(&self, sweep: &str, over: &str) -> Vec<(String, f64)> {
-        let prefix = format!("{sweep}@");
-        self.results
-            .scenarios
-            .iter()
-            .filter(|s| s.name.starts_with(&prefix))
-            .filter_map(|s| {
-                if over.is_empty() {
-                    return Some((s.name.clone(), 0.0));
-                }
-                let v = s.overrides.iter().find_map(|o| o.strip_prefix(&format!("{over}=")))?;
-                Some((s.name.clone(), v.parse().ok()?))
-            })
-            .collect()
-    }
-}
-
 /// The JSON Schema of a claims file.
 pub fn json_schema() -> String {
     let schema = schemars::schema_for!(ClaimsFile);

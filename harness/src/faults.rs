@@ -32,7 +32,7 @@ use rns_controller::error::FieldError;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-use crate::spec::Unit;
+use crate::unit::Unit;
 
 /// The most ticks a sensor reading may be late.
 pub const MAX_SENSOR_DELAY: u32 = 1000;

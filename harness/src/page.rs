@@ -193,7 +193,7 @@ fn sweep_html(s: &mut String, sw: &report::Sweep, figure: Option<&String>) {
         );
     }
     let Some((first, _)) = sw.cases.first() else { return };
-    let Some(metric) = crate::plot::sweep_metric(first) else { return };
+    let Some(metric) = crate::report::sweep_metric(first) else { return };
     let modes: Vec<&String> = first.modes.keys().collect();
     let _ = write!(s, "<table>\n<tr>");
     for p in &sw.params {

@@ -24,7 +24,7 @@ use std::fmt::Write as _;
 use plotters::prelude::*;
 
 use crate::fmt::sig4;
-use crate::report::{ScenarioReport, Sweep};
+use crate::report::Sweep;
 use crate::trace::Trace;
 use crate::validate::Scenario;
 
@@ -404,12 +404,6 @@ fn draw_panel<DB: DrawingBackend>(
     Ok(())
 }
 
-/// The metric a sweep's trade-off figure plots first: the metric of its
-/// first criterion, else its first key metric.
-pub fn sweep_metric(case: &ScenarioReport) -> Option<String> {
-    case.criteria.first().map(|c| c.metric.clone()).or_else(|| case.key_metrics.first().cloned())
-}
-
 /// What the compensation costs: how far the compensating subsystem moves.
 pub const COST_METRIC: &str = "compensating_displacement_norm.peak_abs.all";
 
@@ -417,7 +411,7 @@ pub const COST_METRIC: &str = "compensating_displacement_norm.peak_abs.all";
 /// the compensating displacement against the parameter, one line per mode.
 pub fn tradeoff_svg(sweep: &Sweep) -> Result<String, String> {
     let Some(first) = sweep.cases.first() else { return Err("plot: a sweep without cases".into()) };
-    let metric = sweep_metric(first.0).ok_or("plot: the sweep has no metric")?;
+    let metric = crate::report::sweep_metric(first.0).ok_or("plot: the sweep has no metric")?;
     let modes: Vec<&String> = {
         let mut m: Vec<&String> = first.0.modes.keys().collect();
         m.sort_by_key(|x| (x.as_str() != "off", x.as_str()));

@@ -107,7 +107,7 @@ impl Results {
     }
     /// Evaluate the claims from these results; a failing claim fails the results.
     pub fn evaluate_claims(&mut self, claims: &[crate::claims::Claims]) {
-        let reports = crate::claims::evaluate(claims, &crate::claims::ResultsSource { results: self });
+        let reports = crate::claims::evaluate(claims, &ResultsSource { results: self });
         self.pass = self.scenarios.iter().all(|s| s.pass) && reports.iter().all(|c| !c.fails());
         self.claims = reports;
     }
@@ -319,7 +319,7 @@ pub fn matrix_md(r: &Results) -> String {
 fn sweep_md(sw: &Sweep) -> String {
     let mut s = String::new();
     let Some((first, _)) = sw.cases.first() else { return s };
-    let Some(metric) = crate::plot::sweep_metric(first) else { return s };
+    let Some(metric) = sweep_metric(first) else { return s };
     let modes: Vec<&String> = first.modes.keys().collect();
     let _ = writeln!(s, "\n### Sweep `{}`: `{metric}`\n", sw.name);
     // A `|` (linked parameters `a|b`) would split a Markdown cell.
@@ -525,6 +525,50 @@ pub fn junit_xml(r: &Results) -> String {
     }
     s.push_str("</testsuites>\n");
     s
+}
+
+/// The metric a sweep's trade-off figure plots first: the metric of its
+/// first criterion, else its first key metric.
+pub fn sweep_metric(case: &ScenarioReport) -> Option<String> {
+    case.criteria.first().map(|c| c.metric.clone()).or_else(|| case.key_metrics.first().cloned())
+}
+
+/// Claims evaluated from results.json (verify and merge).
+pub struct ResultsSource<'a> {
+    pub results: &'a Results,
+}
+
+impl crate::claims::Source for ResultsSource<'_> {
+    fn metric(&self, scenario: &str, mode: &str, metric: &str) -> Result<f64, crate::claims::Missing> {
+        let Some(sc) = self.results.scenarios.iter().find(|s| s.name == scenario) else {
+            return Err(crate::claims::Missing::NotRun(format!("scenario `{scenario}` is not in this run")));
+        };
+        let Some(m) = sc.modes.get(mode) else {
+            return Err(crate::claims::Missing::Error(format!("mode `{mode}` was not run in `{scenario}`")));
+        };
+        if let Some(e) = &m.error {
+            return Err(crate::claims::Missing::Error(format!("mode `{mode}` of `{scenario}` failed: {e}")));
+        }
+        m.metrics.get(metric).copied().ok_or_else(|| {
+            crate::claims::Missing::Error(format!("`{metric}` has no value in mode `{mode}` of `{scenario}`"))
+        })
+    }
+
+    fn cases(&self, sweep: &str, over: &str) -> Vec<(String, f64)> {
+        let prefix = format!("{sweep}@");
+        self.results
+            .scenarios
+            .iter()
+            .filter(|s| s.name.starts_with(&prefix))
+            .filter_map(|s| {
+                if over.is_empty() {
+                    return Some((s.name.clone(), 0.0));
+                }
+                let v = s.overrides.iter().find_map(|o| o.strip_prefix(&format!("{over}=")))?;
+                Some((s.name.clone(), v.parse().ok()?))
+            })
+            .collect()
+    }
 }
 
 #[cfg(test)]

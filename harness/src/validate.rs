@@ -36,7 +36,7 @@ pub struct Scenario {
     pub file: PathBuf,
     /// The resolved spec (overrides applied, sweep removed).
     pub spec: Spec,
-    /// What changes the numbers, hashed: [`crate::golden::spec_hash`].
+    /// What changes the numbers, hashed: [`crate::spec_hash::spec_hash`].
     pub spec_hash: String,
     /// Overrides applied on top of the file (command line, then sweep case).
     pub sets: Vec<String>,
@@ -450,7 +450,7 @@ fn check(
     }
     let (truth, belief) = models.expect("no errors, so the models loaded");
     let ticks = (spec.scenario.duration / period).round() as usize;
-    let spec_hash = crate::golden::spec_hash(&spec, &robot_path, &truth.urdf_path);
+    let spec_hash = crate::spec_hash::spec_hash(&spec, &robot_path, &truth.urdf_path);
     Ok(Scenario {
         name: spec.scenario.name.clone(),
         file: src.file.clone(),

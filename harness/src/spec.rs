@@ -109,8 +109,11 @@ pub struct ScenarioSection {
     pub tags: Vec<String>,
     /// Simulated time, s: at most 600 s (`MAX_DURATION`) unless `allow_long = true`.
     pub duration: f64,
-    /// Allow a `duration` above 600 s (a long run is slow and its trace large: say so on purpose).
+    /// Allow a `duration` above 600 s (a long run is slow: say so on purpose).
+    // Left out of the serialised spec when false (the spec hash stays that of
+    // a spec without it); the schema still states the default.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    #[schemars(extend("default" = false))]
     pub allow_long: bool,
 }
 

@@ -218,6 +218,24 @@ fn check_sweep(src: &Source, sweep: &crate::spec::Sweep) -> Vec<SpecError> {
             let mut seen = BTreeSet::new();
             for (i, (c, expanded)) in cases.iter().zip(crate::sweep::expand(sweep)).enumerate() {
                 let path = format!("sweep.cases[{i}]");
+                // `{ name, sett }` falls through to the untagged `--set` form; say what it is.
+                if let crate::spec::SweepCase::Sets(t) = c {
+                    if t.contains_key("name") {
+                        let unknown: Vec<String> = t
+                            .keys()
+                            .filter(|k| !["name", "set"].contains(&k.as_str()))
+                            .map(|k| format!("`{k}`"))
+                            .collect();
+                        errors.push(
+                            src.error(
+                                &path,
+                                format!("a case with a `name` takes only `set`, not {}", unknown.join(", ")),
+                            )
+                            .expected("`{ name = \"...\", set = { \"<path>\" = <value>, ... } }`"),
+                        );
+                        continue;
+                    }
+                }
                 if let crate::spec::SweepCase::Named(n) = c {
                     if !is_valid_name(&n.name) {
                         errors.push(

@@ -21,6 +21,7 @@
 
 use std::fmt::Write as _;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use crate::fmt::sig4;
@@ -386,22 +387,41 @@ fn draw_panel<DB: DrawingBackend>(
         let shade = c.mix(1.0 - 0.22 * (l.shade.min(3)) as f64);
         let style = ShapeStyle { color: shade, filled: false, stroke_width: if l.shade == 0 { 2 } else { 1 } };
         // Mode 0 is dashed by `compact` (one polyline, not one per dash).
-        chart
-            .draw_series(LineSeries::new(l.points.iter().copied(), style))
-            .map_err(e)?
-            .label(l.label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+        labelled_line(&mut chart, l.points.iter().copied(), style, &l.label)?;
     }
     if !p.lines.is_empty() {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.3))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(e)?;
+        legend(&mut chart)?;
     }
     Ok(())
+}
+
+/// A chart on f64 axes.
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// One line with its legend entry, drawn in the same style.
+fn labelled_line<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    points: impl IntoIterator<Item = (f64, f64)>,
+    style: ShapeStyle,
+    label: &str,
+) -> Result<(), String> {
+    chart
+        .draw_series(LineSeries::new(points, style))
+        .map_err(e)?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+    Ok(())
+}
+
+/// The legend, upper right on a translucent box.
+fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.3))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(e)
 }
 
 /// What the compensation costs: how far the compensating subsystem moves.
@@ -495,22 +515,11 @@ fn draw_xy<DB: DrawingBackend>(
     for l in lines {
         let style = ShapeStyle { color: color(l.mode).to_rgba(), filled: false, stroke_width: 2 };
         let points = if joined { l.points.clone() } else { Vec::new() };
-        chart
-            .draw_series(LineSeries::new(points, style))
-            .map_err(e)?
-            .label(l.label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+        labelled_line(&mut chart, points, style, &l.label)?;
         let fill = color(l.mode).filled();
         chart.draw_series(l.points.iter().map(|p| Circle::new(*p, 3, fill))).map_err(e)?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.3))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(e)?;
-    Ok(())
+    legend(&mut chart)
 }
 
 #[cfg(test)]

@@ -166,7 +166,9 @@ impl Outcome {
             && !self.golden.fails()
     }
 
-    pub fn report(&self) -> ScenarioReport {
+    /// The scenario's entry in results.json and on the page; its spec file is
+    /// named relative to the repository `root` when it lies inside it.
+    pub fn report(&self, root: &Path) -> ScenarioReport {
         let sc = &self.scenario;
         let key: Vec<String> = sc
             .layout
@@ -188,7 +190,7 @@ impl Outcome {
             .collect();
         ScenarioReport {
             name: sc.name.clone(),
-            file: sc.file.display().to_string(),
+            file: display_path(&sc.file, root),
             spec_hash: sc.spec_hash.clone(),
             overrides: sc.sets.clone(),
             pass: self.pass(),
@@ -222,6 +224,25 @@ impl Outcome {
                 .collect(),
             key_metrics: key,
         }
+    }
+}
+
+/// `file` as a reader should see it: relative to `root` (the repository), with
+/// `/` separators, when it lies inside; otherwise as given. A relative `file`
+/// is taken from the working directory. An absolute path of the machine that
+/// ran would mean nothing to the reviewer who opens CI's artifact.
+pub fn display_path(file: &Path, root: &Path) -> String {
+    let abs = if file.is_absolute() {
+        file.to_path_buf()
+    } else {
+        std::env::current_dir().map(|d| d.join(file)).unwrap_or_else(|_| file.to_path_buf())
+    };
+    // Canonical where both exist (through `..` and symlinks), else as written.
+    let canonical = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
+    let inside = canonical(&abs).strip_prefix(canonical(root)).map(Path::to_path_buf).ok();
+    match inside {
+        Some(rel) => rel.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/"),
+        None => file.display().to_string(),
     }
 }
 
@@ -343,4 +364,22 @@ pub fn write_reports(results: &Results, out: &Path) -> Result<String, String> {
     }
     w("index.html", &crate::page::index_html(results, &crate::page::Assets { figures, logs }))?;
     Ok(md)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_spec_inside_the_repository_is_named_relative_to_it() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+        let spec = root.join("specs").join("planar2-reactionless.toml");
+        assert_eq!(display_path(&spec, root), "specs/planar2-reactionless.toml");
+        // Through a `..` detour too (resolved by canonicalising both).
+        let detour = root.join("harness").join("..").join("specs").join("planar2-reactionless.toml");
+        assert_eq!(display_path(&detour, root), "specs/planar2-reactionless.toml");
+        // Outside, the path stays as given.
+        let outside = Path::new("/nonexistent/elsewhere/x.toml");
+        assert_eq!(display_path(outside, root), "/nonexistent/elsewhere/x.toml");
+    }
 }

@@ -7,7 +7,8 @@
 //!   torque, on a springless coordinate;
 //! - index.html is self-contained (nothing fetched), every link resolves to
 //!   a file beside it or an anchor in it, every scenario has its section,
-//!   criteria and inline figure, and each sweep its trade-off figure.
+//!   criteria and inline figure, and each sweep its trade-off figure; spec
+//!   files are named relative to the repository.
 //!
 //! The page is checked structurally here; CI needs no browser.
 
@@ -48,7 +49,7 @@ fn outputs() -> &'static (PathBuf, Results) {
             let (w, errs) = pipeline::write_scenario_outputs(o, &out, "test", &LogOptions::default());
             assert!(errs.is_empty(), "{errs:?}");
             assert!(w.svg.is_some() && w.mcap.is_some(), "{}: no figure or log", o.scenario.name);
-            reports.push(o.report());
+            reports.push(o.report(&root()));
         }
         let results = Results::new("test".into(), reports);
         pipeline::write_reports(&results, &out).unwrap();
@@ -144,6 +145,10 @@ fn the_report_page_is_self_contained_and_every_link_resolves() {
         }
     }
     assert_eq!(files.len(), results.scenarios.len(), "one MCAP link per scenario: {files:?}");
+    // Spec files are named from the repository root, not by this machine's path.
+    assert!(html.contains("<code>specs/planar2-reactionless.toml</code>"), "no repository-relative spec path");
+    let here = root().display().to_string();
+    assert!(!html.contains(&here), "the page shows this machine's path {here}");
     // Sections: every scenario with its criteria and its figure, inline.
     let sections: Vec<&str> = html.split("<h3 id=\"s-").skip(1).collect();
     for sc in &results.scenarios {

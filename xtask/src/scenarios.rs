@@ -315,7 +315,7 @@ pub fn verify(c: &Common, job: &Job) -> ExitCode {
         for e in errs {
             println!("  warning: {e}");
         }
-        reports.push(o.report());
+        reports.push(o.report(&root));
     }
     let shard = job.shard.map(|(k, n)| Shard { k, n });
     let mut results = Results::sharded(rev, reports, shard, cases_total);
@@ -570,7 +570,7 @@ pub fn run(a: RunArgs) -> ExitCode {
         if let Some(p) = w.svg {
             println!("  SVG:  {}", p.display());
         }
-        reports.push(o.report());
+        reports.push(o.report(&root));
     }
     let results = Results::new(rev, reports);
     match pipeline::write_reports(&results, &out) {

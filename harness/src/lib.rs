@@ -12,6 +12,7 @@ pub mod claims;
 pub mod criteria;
 pub mod diagnostic;
 pub mod docs;
+pub mod env;
 pub mod faults;
 pub mod fmt;
 pub mod golden;

@@ -8,9 +8,18 @@
 //! - index.html is self-contained (nothing fetched), every link resolves to
 //!   a file beside it or an anchor in it, every scenario has its section,
 //!   criteria and inline figure, and each sweep its trade-off figure; spec
-//!   files are named relative to the repository.
+//!   files are named relative to the repository;
+//! - index.html in headless Chromium (`browser/`): it loads with its title
+//!   and heading, logs no error, requests nothing but itself, and shows every
+//!   figure (a box of a readable size, displayed, not hidden or covered, once
+//!   scrolled to); the checker itself fails broken copies of the page. The
+//!   full-page screenshot lands in `target/tmp/report_page/index.png`.
+//!   Without Chromium the browser tests say they were skipped, and why; with
+//!   CI=true they fail (`cargo xtask ci` installs Debian's `chromium`).
 //!
-//! The page is checked structurally here; CI needs no browser.
+//! The specs run once for all these tests (`outputs`).
+
+mod browser;
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -187,4 +196,126 @@ fn the_matrix_is_compact_with_its_summary_first() {
     assert_eq!(rows, results.scenarios.len(), "one summary row per scenario");
     assert!(md.contains("### Sweep `planar2-gain-sweep`"), "the sweep pivoted by its parameter");
     assert!(!md.contains("| off 0 | rns 0 |") && !md.lines().any(|l| l.ends_with("| 0 | 0 | 0 |")), "an all-zero row");
+}
+
+/// Straight to the terminal, past the test harness's capture: a skip and the
+/// screenshot's place are seen without `--nocapture`.
+fn say(line: &str) {
+    use std::io::Write as _;
+    let _ = writeln!(std::io::stderr(), "{line}");
+}
+
+/// The system's Chromium; `None` after saying why `test` is skipped. With
+/// CI=true a missing browser fails the test instead.
+fn chromium(test: &str) -> Option<PathBuf> {
+    match browser::find() {
+        Ok(p) => Some(p),
+        Err(why) if rns_harness::env::is_ci() => panic!(
+            "CI=true and no Chromium ({why}). `cargo xtask ci` installs it (step `browser`: apt-get install chromium); \
+             set CHROME=/path/to/chrome to use another Chrome or Chromium"
+        ),
+        Err(why) => {
+            say(&format!(
+                "SKIPPED {test}: no Chromium ({why}). Install it (`apt-get install chromium`) or set \
+                 CHROME=/path/to/chrome to run it; with CI=true this fails"
+            ));
+            None
+        }
+    }
+}
+
+/// What index.html must show for these results: its title, heading and every figure.
+fn expected_figures(results: &Results) -> Vec<String> {
+    let scenarios = results.scenarios.iter().map(|sc| format!("figure of {}", sc.name));
+    let sweeps = rns_harness::report::sweeps(results)
+        .into_iter()
+        .filter(|sw| !sw.params.is_empty())
+        .map(|sw| format!("trade-off figure of sweep {}", sw.name));
+    scenarios.chain(sweeps).collect()
+}
+
+fn title(results: &Results) -> String {
+    let passed = results.scenarios.iter().filter(|s| s.pass).count();
+    format!("rns: {passed}/{} scenarios pass", results.scenarios.len())
+}
+
+const HEADING: &str = "Reactionless motion:";
+
+#[test]
+fn the_report_page_renders_in_chromium_without_errors_and_shows_every_figure() {
+    let Some(chrome) = chromium("the_report_page_renders_in_chromium_without_errors_and_shows_every_figure") else {
+        return;
+    };
+    let (out, results) = outputs();
+    let figures = expected_figures(results);
+    assert_eq!(figures.len(), results.scenarios.len() + 1, "the test is not exercising the sweep's figure");
+    let title = title(results);
+    let expect = browser::Expect { title: &title, heading: HEADING, figures: &figures };
+    let b = browser::launch(&chrome).unwrap_or_else(|e| panic!("{e}"));
+    let shot = out.join("index.png");
+    let checker = browser::Checker::new(&b).unwrap_or_else(|e| panic!("{e}"));
+    let problems = checker.check(&out.join("index.html"), &expect, Some(&shot)).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        problems.is_empty(),
+        "index.html in {}:\n  {}\nscreenshot: {}",
+        chrome.display(),
+        problems.join("\n  "),
+        shot.display()
+    );
+    say(&format!("index.html in Chromium: {} figures shown; screenshot {}", figures.len(), shot.display()));
+}
+
+/// The checker works: copies of the page, each broken in one way a reader
+/// would notice, fail it for that reason (and the page itself passes above).
+#[test]
+fn the_browser_check_fails_a_page_with_a_script_error_a_hidden_figure_or_a_fetch() {
+    let Some(chrome) = chromium("the_browser_check_fails_a_page_with_a_script_error_a_hidden_figure_or_a_fetch") else {
+        return;
+    };
+    let (out, results) = outputs();
+    let html = read("index.html");
+    let figures = expected_figures(results);
+    let title = title(results);
+    let expect = browser::Expect { title: &title, heading: HEADING, figures: &figures };
+    let before_body = |extra: &str| html.replacen("</body>", &format!("{extra}</body>"), 1);
+    let first_figure =
+        |attrs: &str| html.replacen("<figure class=\"fig\">", &format!("<figure class=\"fig\" {attrs}>"), 1);
+    let cases: Vec<(&str, String, &[&str])> = vec![
+        ("script-error", before_body("<script>notDefined();</script>"), &["uncaught exception", "notDefined"]),
+        (
+            "console-error",
+            before_body("<script>console.error('figure data missing')</script>"),
+            &["console.error: figure data missing"],
+        ),
+        (
+            "hidden-figure",
+            first_figure("style=\"visibility: hidden\""),
+            &["<figure>", "is hidden: display block, visibility hidden"],
+        ),
+        ("no-box", first_figure("style=\"display: none\""), &["<svg>", "is hidden", "is 0 × 0 px"]),
+        ("transparent", first_figure("style=\"opacity: 0\""), &["<svg>", "hidden by an ancestor"]),
+        (
+            "covered",
+            before_body("<div style=\"position: fixed; inset: 0; background: #fff\"></div>"),
+            &["covered by <div>"],
+        ),
+        ("squeezed", first_figure("style=\"width: 40px\""), &["smaller than 300 × 150"]),
+        ("fetch", before_body("<img src=\"missing.png\" alt=\"\">"), &["the page requested file://", "missing.png"]),
+        ("no-figure", html.replacen("aria-label=\"figure of ", "aria-label=\"plot of ", 1), &["no figure `figure of"]),
+        ("wrong-title", html.replacen("<title>rns: ", "<title>", 1), &["title `"]),
+    ];
+    let b = browser::launch(&chrome).unwrap_or_else(|e| panic!("{e}"));
+    let checker = browser::Checker::new(&b).unwrap_or_else(|e| panic!("{e}"));
+    for (name, page, reasons) in &cases {
+        assert_ne!(page, &html, "{name}: the test did not break the page");
+        let file = out.join(format!("broken-{name}.html"));
+        std::fs::write(&file, page).unwrap();
+        let problems = checker.check(&file, &expect, None).unwrap_or_else(|e| panic!("{e}"));
+        for reason in *reasons {
+            assert!(
+                problems.iter().any(|p| p.contains(reason)),
+                "{name}: the check should report `{reason}`, it reported {problems:#?}"
+            );
+        }
+    }
 }

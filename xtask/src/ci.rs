@@ -1,6 +1,7 @@
 //! `cargo xtask ci`: exactly what CI runs, in one place (`.ci/run` and the
 //! GitHub workflow both call it). The steps: the format check, clippy with
-//! warnings denied, the README's test command (read from the README's
+//! warnings denied, Chromium for the report page's browser test (installed
+//! from Debian's packages in CI when missing), the README's test command (read from the README's
 //! set-up block, so the README stays true), the model checks, the fuzzer
 //! (`CI_FUZZ_RUNS` inputs, under a minute), the main job `verify`, then
 //! `report --check` (the committed report is what these results give). Each
@@ -72,6 +73,7 @@ pub fn run(args: Args) -> ExitCode {
             let r = root.clone();
             Box::new(move || shell(&r, "cargo clippy --workspace --all-targets --release -- -D warnings"))
         }),
+        ("browser", Box::new(browser)),
         ("tests", {
             let r = root.clone();
             Box::new(move || shell(&r, &tests))
@@ -135,6 +137,65 @@ fn models(root: &Path) -> Result<(), String> {
         Ok(())
     } else {
         Err(format!("models/check_urdf.py failed:\n{}", String::from_utf8_lossy(&out.stdout)))
+    }
+}
+
+/// Where CI expects Debian's Chromium.
+const CHROMIUM: &str = "/usr/bin/chromium";
+
+/// Chromium for the report page's browser test (harness/tests/report_page.rs,
+/// which fails without one when CI=true). In CI, Debian's `chromium` is
+/// installed with apt-get when /usr/bin/chromium is missing (and `CHROME`
+/// names no other browser); locally nothing is installed, and the test says
+/// it was skipped.
+fn browser() -> Result<(), String> {
+    if let Some(p) = std::env::var_os("CHROME").filter(|p| Path::new(p).is_file()) {
+        println!("CHROME={}", Path::new(&p).display());
+        return Ok(());
+    }
+    if !Path::new(CHROMIUM).is_file() {
+        if !crate::git::is_ci() {
+            println!(
+                "skipped: no {CHROMIUM}; the report page's browser test will say it skipped \
+                 (`apt-get install chromium` or CHROME=/path/to/chrome to run it)"
+            );
+            return Ok(());
+        }
+        let t0 = Instant::now();
+        install_chromium()?;
+        println!("installed chromium in {:.0} s", t0.elapsed().as_secs_f64());
+    }
+    let out = Command::new(CHROMIUM).arg("--version").output().map_err(|e| format!("{CHROMIUM} --version: {e}"))?;
+    if !out.status.success() {
+        return Err(format!("{CHROMIUM} --version failed: {}", String::from_utf8_lossy(&out.stderr).trim()));
+    }
+    println!("{}", String::from_utf8_lossy(&out.stdout).trim());
+    Ok(())
+}
+
+/// `apt-get update && apt-get install -y chromium` (CI runs as root).
+fn install_chromium() -> Result<(), String> {
+    let fail = |why: String| {
+        format!(
+            "installing Chromium for the report page's browser test: {why}. CI needs root and Debian's package \
+             `chromium` (apt-get install chromium), or CHROME=/path/to/chrome naming an installed Chrome or Chromium"
+        )
+    };
+    for args in [&["update"][..], &["install", "-y", "--no-install-recommends", "chromium"][..]] {
+        println!("apt-get {}", args.join(" "));
+        let status = Command::new("apt-get")
+            .args(args)
+            .env("DEBIAN_FRONTEND", "noninteractive")
+            .status()
+            .map_err(|e| fail(format!("apt-get: {e}")))?;
+        if !status.success() {
+            return Err(fail(format!("`apt-get {}` failed ({status})", args.join(" "))));
+        }
+    }
+    if Path::new(CHROMIUM).is_file() {
+        Ok(())
+    } else {
+        Err(fail(format!("apt-get installed `chromium` but there is no {CHROMIUM}")))
     }
 }
 

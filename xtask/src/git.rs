@@ -39,10 +39,7 @@ pub fn step_summary(md: &str) {
     }
 }
 
-/// Whether `CI` is set (and not `false`/`0`).
-pub fn is_ci() -> bool {
-    std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0")
-}
+pub use rns_harness::env::is_ci;
 
 /// Check that `rev` names a commit.
 pub fn verify_revision(root: &Path, rev: &str) -> Result<(), String> {

@@ -22,7 +22,7 @@ const STYLE: &str = "
 body { font-family: system-ui, sans-serif; margin: 1.5rem auto; max-width: 1100px; padding: 0 1rem; color: #222; }
 h1 { font-size: 1.5rem; } h2 { margin-top: 2.2rem; border-bottom: 1px solid #ddd; } h3 { margin-top: 1.6rem; }
 table { border-collapse: collapse; margin: 0.6rem 0; font-size: 0.9rem; }
-td.st { white-space: nowrap; }
+td.st, td a code { white-space: nowrap; }
 th, td { border: 1px solid #ddd; padding: 0.25rem 0.5rem; text-align: left; vertical-align: top; }
 th { background: #f4f4f4; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
 tr.fail td { background: #fff0f0; } code { font-size: 0.85em; }

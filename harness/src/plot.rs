@@ -53,8 +53,14 @@ pub const EVERY_JOINT_UP_TO: usize = 4;
 /// figures' size, 0.4 MB for set 1, with nothing more to see).
 pub const BUCKETS: usize = 200;
 
-const WIDTH: u32 = 900;
+const WIDTH: u32 = 1100;
 const PANEL_HEIGHT: u32 = 240;
+/// The strip right of each time panel that holds its legend: a legend inside
+/// the plot covers the lines, and with four modes times three joints (set 1's
+/// compensating panel) it ran out of the panel.
+const LEGEND_WIDTH: u32 = 220;
+/// The strip for an (x, y) panel's legend, which names modes only.
+const XY_LEGEND_WIDTH: u32 = 110;
 
 fn color(index: usize) -> RGBColor {
     PALETTE[index % PALETTE.len()]
@@ -357,10 +363,11 @@ fn draw_panel<DB: DrawingBackend>(
     }
     let pad = ((hi - lo) * 0.08).max(1e-12 * hi.abs().max(lo.abs()).max(1e-300));
     let (y0, y1) = (lo - pad, hi + 2.5 * pad);
-    let mut chart = ChartBuilder::on(area)
+    let (plot, legend) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(LEGEND_WIDTH));
+    let mut chart = ChartBuilder::on(&plot)
         .caption(&p.title, ("sans-serif", 15))
         .margin(8)
-        .x_label_area_size(28)
+        .x_label_area_size(40)
         .y_label_area_size(70)
         .build_cartesian_2d(0.0..x_end, y0..y1)
         .map_err(e)?;
@@ -381,25 +388,31 @@ fn draw_panel<DB: DrawingBackend>(
             .draw_series(std::iter::once(Text::new(name.clone(), (*a + 0.005 * x_end, y), ("sans-serif", 11))))
             .map_err(e)?;
     }
+    let mut entries = Vec::new();
     for l in &p.lines {
         let c = color(l.mode);
         let shade = c.mix(1.0 - 0.22 * (l.shade.min(3)) as f64);
         let style = ShapeStyle { color: shade, filled: false, stroke_width: if l.shade == 0 { 2 } else { 1 } };
         // Mode 0 is dashed by `compact` (one polyline, not one per dash).
-        chart
-            .draw_series(LineSeries::new(l.points.iter().copied(), style))
-            .map_err(e)?
-            .label(l.label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+        chart.draw_series(LineSeries::new(l.points.iter().copied(), style)).map_err(e)?;
+        entries.push((l.label.as_str(), style));
     }
-    if !p.lines.is_empty() {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.3))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(e)?;
+    draw_legend(&legend, &entries)
+}
+
+/// A legend in its own strip beside the plot: a sample line and the label
+/// per entry, top down, closer together when there are many.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    entries: &[(&str, ShapeStyle)],
+) -> Result<(), String> {
+    const TOP: i32 = 34;
+    let room = area.dim_in_pixel().1 as i32 - TOP - 20;
+    let step = (room / entries.len().max(1) as i32).clamp(8, 15);
+    for (k, (label, style)) in entries.iter().enumerate() {
+        let y = TOP + step * k as i32;
+        area.draw(&PathElement::new(vec![(4, y), (24, y)], *style)).map_err(e)?;
+        area.draw(&Text::new(label.to_string(), (30, y - 6), ("sans-serif", 11))).map_err(e)?;
     }
     Ok(())
 }
@@ -428,7 +441,7 @@ pub fn tradeoff_svg(sweep: &Sweep) -> Result<String, String> {
         let rows = [metric.as_str(), COST_METRIC];
         let cols = sweep.params.len().max(1);
         let height = PANEL_HEIGHT * rows.len() as u32 + 40;
-        let width = WIDTH.max(450 * cols as u32);
+        let width = WIDTH.max((450 + XY_LEGEND_WIDTH) * cols as u32);
         let root = SVGBackend::with_string(&mut out, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(e)?;
         let root = root
@@ -483,7 +496,8 @@ fn draw_xy<DB: DrawingBackend>(
         (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
     }
     let (px, py) = (((x1 - x0) * 0.05).max(1e-9), ((y1 - y0) * 0.1).max(1e-12 * y1.abs().max(1e-300)));
-    let mut chart = ChartBuilder::on(area)
+    let (plot, legend) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(XY_LEGEND_WIDTH));
+    let mut chart = ChartBuilder::on(&plot)
         .caption(title, ("sans-serif", 13))
         .margin(8)
         .x_label_area_size(40)
@@ -498,25 +512,16 @@ fn draw_xy<DB: DrawingBackend>(
         .light_line_style(WHITE.mix(0.0))
         .draw()
         .map_err(e)?;
+    let mut entries = Vec::new();
     for l in lines {
         let style = ShapeStyle { color: color(l.mode).to_rgba(), filled: false, stroke_width: 2 };
         let points = if joined { l.points.clone() } else { Vec::new() };
-        chart
-            .draw_series(LineSeries::new(points, style))
-            .map_err(e)?
-            .label(l.label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+        chart.draw_series(LineSeries::new(points, style)).map_err(e)?;
         let fill = color(l.mode).filled();
         chart.draw_series(l.points.iter().map(|p| Circle::new(*p, 3, fill))).map_err(e)?;
+        entries.push((l.label.as_str(), style));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.3))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(e)?;
-    Ok(())
+    draw_legend(&legend, &entries)
 }
 
 #[cfg(test)]

@@ -42,8 +42,8 @@
 //! only (the torque change is the torque minus a constant, and the predicted
 //! reaction is the controller's), the other two at the log rate; the
 //! default joints/diagnostics rate is 25 Hz and tf 10 Hz, and numbers are
-//! logged to 6 significant digits ([`push_number`]): 55.9 MB in all
-//! (MCAP 38.5, figures 6.9, index.html 7.2, the rest 3.4), under the 60 MB
+//! logged to 6 significant digits ([`push_number`]): 55.5 MB in all
+//! (MCAP 38.5, figures 6.7, index.html 7.0, the rest 3.4), under the 60 MB
 //! bound.
 //!
 //! **Incremental.** [`Recorder`] is fed as a run goes: [`Recorder::begin_mode`],

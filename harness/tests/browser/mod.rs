@@ -21,8 +21,9 @@ use headless_chrome::{Browser, LaunchOptions, Tab};
 use serde::Deserialize;
 
 /// The smallest figure a reader can read, CSS px. The page's figures are
-/// 1000 px wide or more (max-width 100 % of an 1100 px column); a figure
-/// squeezed to a sliver has a "nonzero" box and is still broken.
+/// about 1070 px wide in this window (1100 px SVGs at max-width 100 % of the
+/// column); a figure squeezed to a sliver has a "nonzero" box and is still
+/// broken.
 const MIN_FIGURE_PX: (f64, f64) = (300.0, 150.0);
 
 /// The browser window, CSS px: a laptop screen.
@@ -43,7 +44,7 @@ pub fn find() -> Result<PathBuf, String> {
 /// machine without a network from stalling it; `headless_chrome` adds
 /// `--disable-background-networking`, `--disable-sync` and `--no-first-run`.
 pub fn launch(path: &Path) -> Result<Browser, String> {
-    let args = ["--disable-gpu", "--disable-quic", "--disable-component-update", "--disable-features=Translate"];
+    let args = ["--disable-gpu", "--disable-quic", "--disable-component-update"];
     let options = LaunchOptions {
         headless: true,
         sandbox: false,

@@ -241,6 +241,11 @@ fn title(results: &Results) -> String {
 
 const HEADING: &str = "Reactionless motion:";
 
+/// A Chromium profile folder of one test (tests run in parallel).
+fn profile(test: &str) -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("chromium-profile-{test}"))
+}
+
 #[test]
 fn the_report_page_renders_in_chromium_without_errors_and_shows_every_figure() {
     let Some(chrome) = chromium("the_report_page_renders_in_chromium_without_errors_and_shows_every_figure") else {
@@ -251,7 +256,7 @@ fn the_report_page_renders_in_chromium_without_errors_and_shows_every_figure() {
     assert_eq!(figures.len(), results.scenarios.len() + 1, "the test is not exercising the sweep's figure");
     let title = title(results);
     let expect = browser::Expect { title: &title, heading: HEADING, figures: &figures };
-    let b = browser::launch(&chrome).unwrap_or_else(|e| panic!("{e}"));
+    let b = browser::launch(&chrome, &profile("renders")).unwrap_or_else(|e| panic!("{e}"));
     let shot = out.join("index.png");
     let checker = browser::Checker::new(&b).unwrap_or_else(|e| panic!("{e}"));
     let problems = checker.check(&out.join("index.html"), &expect, Some(&shot)).unwrap_or_else(|e| panic!("{e}"));
@@ -304,7 +309,7 @@ fn the_browser_check_fails_a_page_with_a_script_error_a_hidden_figure_or_a_fetch
         ("no-figure", html.replacen("aria-label=\"figure of ", "aria-label=\"plot of ", 1), &["no figure `figure of"]),
         ("wrong-title", html.replacen("<title>rns: ", "<title>", 1), &["title `"]),
     ];
-    let b = browser::launch(&chrome).unwrap_or_else(|e| panic!("{e}"));
+    let b = browser::launch(&chrome, &profile("self-check")).unwrap_or_else(|e| panic!("{e}"));
     let checker = browser::Checker::new(&b).unwrap_or_else(|e| panic!("{e}"));
     for (name, page, reasons) in &cases {
         assert_ne!(page, &html, "{name}: the test did not break the page");

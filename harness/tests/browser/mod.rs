@@ -35,21 +35,25 @@ pub fn find() -> Result<PathBuf, String> {
     headless_chrome::browser::default_executable()
 }
 
-/// Start headless Chromium at `path` in a fresh, empty profile (a temporary
-/// folder `headless_chrome` makes and removes).
+/// Start headless Chromium at `path` in a fresh, empty profile: `profile` is
+/// emptied first (one folder per test, under target/, so that no run leaves
+/// profiles behind in the system's temporary folder).
 ///
 /// `--no-sandbox`: CI runs as root, where Chromium refuses to start with its
 /// sandbox; the page is our own file, opened offline. The flags that stop
 /// background traffic (update checks, sync, QUIC, component updates) keep a
 /// machine without a network from stalling it; `headless_chrome` adds
 /// `--disable-background-networking`, `--disable-sync` and `--no-first-run`.
-pub fn launch(path: &Path) -> Result<Browser, String> {
+pub fn launch(path: &Path, profile: &Path) -> Result<Browser, String> {
+    let _ = std::fs::remove_dir_all(profile);
+    std::fs::create_dir_all(profile).map_err(|e| format!("{}: {e}", profile.display()))?;
     let args = ["--disable-gpu", "--disable-quic", "--disable-component-update"];
     let options = LaunchOptions {
         headless: true,
         sandbox: false,
         path: Some(path.to_path_buf()),
         window_size: Some(WINDOW),
+        user_data_dir: Some(profile.to_path_buf()),
         args: args.iter().map(std::ffi::OsStr::new).collect(),
         idle_browser_timeout: Duration::from_secs(60),
         ..LaunchOptions::default()

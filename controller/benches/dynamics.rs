@@ -1,5 +1,9 @@
 //! criterion benchmarks of the rigid-body algorithms on the Justin model
 //! (20 full coordinates). `cargo bench -p rns-controller --bench dynamics`.
+//! Times are the thread's CPU time; at the end the bench prints the fused
+//! call's ratio to the two passes it fuses, from this one run's medians.
+
+mod common;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DVector;
@@ -7,6 +11,10 @@ use rns_controller::{
     coupling, crba, forward_dynamics, gravity, kinematics, rnea, velocity_term, Data, IndependentData, Model,
 };
 use std::hint::black_box;
+use std::time::Duration;
+
+/// Samples per benchmark (the ratio uses the medians of these).
+const SAMPLES: usize = 200;
 
 fn bench(c: &mut Criterion) {
     let m = Model::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/justin.toml")).unwrap();
@@ -19,35 +27,44 @@ fn bench(c: &mut Criterion) {
     let qi = DVector::from_fn(k, |i, _| 0.3 * ((i as f64) * 0.7).sin());
     let qdi = DVector::from_fn(k, |i, _| 0.5 * ((i as f64) * 1.1).cos());
     let mut g = c.benchmark_group("justin");
-    g.bench_function("forward_kinematics", |b| {
-        b.iter(|| kinematics::forward_kinematics(&m, &mut d, black_box(q.as_slice())))
-    });
-    g.bench_function("crba", |b| b.iter(|| crba::crba(&m, &mut d, black_box(q.as_slice()))));
-    g.bench_function("rnea", |b| {
-        b.iter(|| rnea::rnea(&m, &mut d, black_box(q.as_slice()), black_box(qd.as_slice()), black_box(qdd.as_slice())))
-    });
-    g.bench_function("gravity", |b| b.iter(|| gravity::gravity(&m, &mut d, black_box(q.as_slice()))));
-    g.bench_function("velocity_term", |b| {
-        b.iter(|| velocity_term::velocity_term(&m, &mut d, black_box(q.as_slice()), qd.as_slice(), qdd.as_slice()))
-    });
-    g.bench_function("forward_dynamics", |b| {
-        b.iter(|| {
-            forward_dynamics::forward_dynamics(&m, &mut d, black_box(q.as_slice()), qd.as_slice(), qdd.as_slice())
-        })
-    });
-    g.bench_function("dynamics_independent", |b| {
-        b.iter(|| {
-            coupling::dynamics_independent(
-                &m,
-                &mut d,
-                &mut ind,
-                black_box(qi.as_slice()),
-                qdi.as_slice(),
-                qdi.as_slice(),
-            )
-        })
-    });
+    g.sample_size(SAMPLES).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(3));
+    // (name, call): each call is one benchmark, timed on the thread's CPU clock.
+    macro_rules! bench {
+        ($name:expr, $call:expr) => {
+            g.bench_function($name, |b| {
+                b.iter_custom(common::timed($name, || {
+                    $call;
+                }))
+            });
+        };
+    }
+    bench!("forward_kinematics", kinematics::forward_kinematics(&m, &mut d, black_box(q.as_slice())));
+    bench!("crba", crba::crba(&m, &mut d, black_box(q.as_slice())));
+    bench!(
+        "rnea",
+        rnea::rnea(&m, &mut d, black_box(q.as_slice()), black_box(qd.as_slice()), black_box(qdd.as_slice()))
+    );
+    bench!("gravity", gravity::gravity(&m, &mut d, black_box(q.as_slice())));
+    bench!(
+        "velocity_term",
+        velocity_term::velocity_term(&m, &mut d, black_box(q.as_slice()), qd.as_slice(), qdd.as_slice())
+    );
+    bench!(
+        "forward_dynamics",
+        forward_dynamics::forward_dynamics(&m, &mut d, black_box(q.as_slice()), qd.as_slice(), qdd.as_slice()).unwrap()
+    );
+    bench!(
+        "dynamics_independent",
+        coupling::dynamics_independent(&m, &mut d, &mut ind, black_box(qi.as_slice()), qdi.as_slice(), qdi.as_slice())
+    );
     g.finish();
+    println!("\nratio of this run (issue 9 target: <= 1):");
+    common::print_ratio(
+        "fused H+c+g / (CRBA + velocity term)",
+        "dynamics_independent",
+        &["crba", "velocity_term"],
+        SAMPLES,
+    );
 }
 
 criterion_group!(benches, bench);

@@ -3,14 +3,20 @@
 //! with double-diagonalised Kd. The measured state moves along a 3 kHz
 //! trajectory (a new state every iteration), so the warm start of the
 //! double diagonalisation sees realistic tick-to-tick changes; the `cold`
-//! case resets it every tick.
+//! case resets it every tick. Times are the thread's CPU time; at the end
+//! the bench prints the issue's ratios from this one run's medians.
+
+mod common;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rns_controller::control::{Controller, ControllerConfig, KdFrom, KdPolicy, Measured, Reference};
 use rns_controller::Model;
 use std::hint::black_box;
+use std::time::Duration;
 
 const N: usize = 3000;
+/// Samples per benchmark (the ratios use the medians of these).
+const SAMPLES: usize = 200;
 
 struct States {
     q: Vec<Vec<f64>>,
@@ -45,6 +51,7 @@ fn setup(mode: &str, kd: KdPolicy) -> (Controller, States) {
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("tick");
+    g.sample_size(SAMPLES).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(4));
     let cases = [
         ("justin_rns_constant_kd", "rns", KdPolicy::Constant { kd: vec![20.0; 17] }, false),
         ("justin_rns_double_diag", "rns", KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled }, false),
@@ -74,15 +81,15 @@ fn bench(c: &mut Criterion) {
         let qdd_r = [3.0; 7];
         let mut i = 0;
         g.bench_function(name, |b| {
-            b.iter(|| {
+            b.iter_custom(common::timed(name, || {
                 i = (i + 1) % N;
                 let meas = Measured { q: &s.q[i], qd: &s.qd[i], base_q: &base, base_qd: &base };
                 if cold {
                     ctl.reset(&meas);
                 }
                 let r = Reference { q_r: &s.q_r[i], qd_r: &qd_r, qdd_r: &qdd_r };
-                black_box(ctl.tick(i as f64, black_box(&meas), &r).unwrap().tau[0])
-            })
+                black_box(ctl.tick(i as f64, black_box(&meas), &r).unwrap().tau[0]);
+            }))
         });
     }
     // For scale: the model dynamics alone (H, c, g), which every tick needs.
@@ -92,17 +99,25 @@ fn bench(c: &mut Criterion) {
     let mut ind = rns_controller::IndependentData::new(&m);
     let mut i = 0;
     g.bench_function("justin_dynamics_independent_only", |b| {
-        b.iter(|| {
+        b.iter_custom(common::timed("justin_dynamics_independent_only", || {
             i = (i + 1) % N;
             let mut q = [0.0; 19];
             let mut qd = [0.0; 19];
             q[2..].copy_from_slice(&s.q[i]);
             qd[2..].copy_from_slice(&s.qd[i]);
             rns_controller::coupling::dynamics_independent(&m, &mut d, &mut ind, black_box(&q), &qd, &qd);
-            black_box(ind.c[0])
-        })
+            black_box(ind.c[0]);
+        }))
     });
     g.finish();
+    println!("\nratios of this run (issue 9 targets: <= 2 and <= 1.3):");
+    common::print_ratio("DD tick / constant tick", "justin_rns_double_diag", &["justin_rns_constant_kd"], SAMPLES);
+    common::print_ratio(
+        "constant tick / dynamics only",
+        "justin_rns_constant_kd",
+        &["justin_dynamics_independent_only"],
+        SAMPLES,
+    );
 }
 
 criterion_group!(benches, bench);

@@ -1,0 +1,55 @@
+//! Run many control ticks of one configuration, for a profiler:
+//! `valgrind --tool=callgrind --toggle-collect='*Controller::tick*'
+//! target/release/examples/tick_profile <constant|dd|dynamics> [ticks]`
+//! (instruction counts are repeatable on a shared machine; divide by the
+//! tick count). The states are those of the tick bench: a 3 kHz path.
+
+use rns_controller::control::{Controller, ControllerConfig, KdFrom, KdPolicy, Measured, Reference};
+use rns_controller::Model;
+use std::hint::black_box;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let what = args.get(1).map(String::as_str).unwrap_or("constant");
+    let ticks: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1000);
+    let m = Model::load(format!("{}/../models/justin.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let nb = m.nb();
+    let q0: Vec<f64> = m.pose("arms_extended").unwrap().as_slice()[nb..].to_vec();
+    let na = q0.len();
+    let kd = match what {
+        "dd" => KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled },
+        _ => KdPolicy::Constant { kd: vec![20.0; na] },
+    };
+    let cfg = ControllerConfig {
+        law: "rns".into(),
+        driven: vec!["right_arm".into()],
+        compensating: vec!["torso".into(), "left_arm".into()],
+        kp: vec![300.0; na],
+        kd,
+        ..Default::default()
+    };
+    let mut ctl = Controller::new(m.clone(), cfg).unwrap();
+    let mut d = rns_controller::Data::new(&m);
+    let mut ind = rns_controller::IndependentData::new(&m);
+    let (base, qd_r, qdd_r) = ([1e-4, -2e-4], [0.5; 7], [3.0; 7]);
+    let mut acc = 0.0;
+    for i in 0..ticks {
+        let t = i as f64 / 3000.0;
+        let q: Vec<f64> = (0..na).map(|k| q0[k] + 0.3 * (2.0 * t + 0.3 * k as f64).sin()).collect();
+        let qd: Vec<f64> = (0..na).map(|k| 0.6 * (2.0 * t + 0.3 * k as f64).cos()).collect();
+        let q_r: Vec<f64> = (3..10).map(|k| q0[k] + 0.3 * (2.0 * t).sin()).collect();
+        if what == "dynamics" {
+            let mut qi = vec![0.0; nb + na];
+            let mut qdi = vec![0.0; nb + na];
+            qi[nb..].copy_from_slice(&q);
+            qdi[nb..].copy_from_slice(&qd);
+            rns_controller::coupling::dynamics_independent(&m, &mut d, &mut ind, black_box(&qi), &qdi, &qdi);
+            acc += ind.c[0];
+        } else {
+            let meas = Measured { q: &q, qd: &qd, base_q: &base, base_qd: &base };
+            let r = Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r };
+            acc += ctl.tick(t, black_box(&meas), &r).unwrap().tau[0];
+        }
+    }
+    println!("{acc}");
+}

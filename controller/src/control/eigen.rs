@@ -13,16 +13,7 @@
 //!   LAPACK's `dsytd2`/`dorg2r` column-oriented form so every inner loop
 //!   runs down a contiguous column). About 4/3 n³ for the reduction and Q,
 //!   plus ~3n³ for the rotations, the same cold or warm: no warm state, so
-//!   a tick's cost does not depend on how far the robot moved. Two choices
-//!   halve the QL work on an inertia matrix (graded: heavy proximal joints
-//!   first): the tridiagonal is reversed when its large entries are at the
-//!   top (QL deflates from the top and converges fastest on small entries
-//!   there; LAPACK's `dsteqr` switches to QR instead), and a coupling is
-//!   negligible below ε‖T‖ from the start (`tql2` grows that bound with the
-//!   index, which holds the first eigenvalues to a tighter bound than the
-//!   absolute accuracy the others have). On the tick bench's Justin path:
-//!   1.5 QL iterations per eigenvalue instead of 2.0, and 2.7 times fewer
-//!   rotations (the sweeps are shorter; callgrind). The
+//!   a tick's cost does not depend on how far the robot moved. The
 //!   eigenvalues carry an absolute error of a few ε‖A‖ (relative error ε·κ
 //!   for the smallest), the eigenvectors are orthonormal to a few ε; that is
 //!   the budget [`super::gains`] works with.
@@ -154,9 +145,6 @@ impl SymmetricEigenQl {
         let (d, e) = (self.values.as_mut_slice(), self.e.as_mut_slice());
         tridiagonalize(A.as_mut_slice(), n, d, e, self.tau.as_mut_slice(), self.w.as_mut_slice());
         form_q(A.as_slice(), n, self.tau.as_slice(), self.vectors.as_mut_slice());
-        if n >= 2 && d[n - 1].abs() < d[0].abs() {
-            reverse(d, e, self.vectors.as_mut_slice(), n);
-        }
         let r = implicit_ql(d, e, self.vectors.as_mut_slice(), n);
         self.iterations = match r {
             Ok(it) => it,
@@ -204,20 +192,6 @@ fn tridiagonalize(a: &mut [f64], n: usize, d: &mut [f64], e: &mut [f64], tau: &m
     if n >= 1 {
         d[n - 1] = a[n * n - 1];
         e[n - 1] = 0.0;
-    }
-}
-
-/// `T ← J T J` and `Q ← Q J` for the reversal permutation J (`J T J` has
-/// the eigenvectors `J z` of T's, and `(Q J)(J z) = Q z`): the same
-/// decomposition, with the matrix graded the way QL converges fastest
-/// (large entries at the bottom: QL deflates from the top, LAPACK's
-/// `dsteqr` switches to QR for the other grading).
-fn reverse(d: &mut [f64], e: &mut [f64], q: &mut [f64], n: usize) {
-    d.reverse();
-    e[..n - 1].reverse();
-    for j in 0..n / 2 {
-        let (left, right) = q.split_at_mut((n - 1 - j) * n);
-        left[j * n..(j + 1) * n].swap_with_slice(&mut right[..n]);
     }
 }
 
@@ -294,13 +268,10 @@ fn form_q(a: &[f64], n: usize, tau: &[f64], q: &mut [f64]) {
 /// count, or the index whose eigenvalue did not converge.
 fn implicit_ql(d: &mut [f64], e: &mut [f64], v: &mut [f64], n: usize) -> Result<usize, usize> {
     let mut f = 0.0;
-    // Negligible: below ε‖T‖ (‖T‖ ≥ max |d| + |e|), the absolute accuracy
-    // the eigenvalues have anyway. (`tql2` grows the bound with l, which
-    // holds the first eigenvalues to a tighter, relative bound when they
-    // are the small ones, at about twice the iterations.)
-    let tst1 = d.iter().zip(e.iter()).fold(0.0_f64, |t, (d, e)| t.max(d.abs() + e.abs()));
+    let mut tst1 = 0.0_f64;
     let mut iterations = 0;
     for l in 0..n {
+        tst1 = tst1.max(d[l].abs() + e[l].abs());
         let mut iter = 0;
         loop {
             // Smallest m ≥ l with a negligible e[m] (e[n−1] = 0 ends the
@@ -392,11 +363,10 @@ fn rotate_columns(m: &mut [f64], n: usize, p: usize, q: usize, c: f64, s: f64) {
     let (left, right) = m.split_at_mut(q * n);
     let xp = &mut left[p * n..(p + 1) * n];
     let xq = &mut right[..n];
-    // Indexed over two slices of one length: no bounds checks, two lanes at a time.
-    for k in 0..n {
-        let (a, b) = (xp[k], xq[k]);
-        xp[k] = c * a - s * b;
-        xq[k] = s * a + c * b;
+    for (u, w) in xp.iter_mut().zip(xq.iter_mut()) {
+        let (a, b) = (*u, *w);
+        *u = c * a - s * b;
+        *w = s * a + c * b;
     }
 }
 
@@ -436,10 +406,6 @@ mod tests {
             // Graded (eigenvalues over 8 decades) and positive definite.
             let G = DMatrix::from_fn(n, n, |i, j| 10f64.powf(-4.0 * (i + j) as f64 / n as f64) * rand());
             cases.push(&G * G.transpose() + DMatrix::identity(n, n) * 1e-8);
-            // The same grading the other way round (large entries at the
-            // bottom): QL runs on T as it is, not reversed.
-            let R = DMatrix::from_fn(n, n, |i, j| 10f64.powf(-4.0 * (2 * n - 2 - i - j) as f64 / n as f64) * rand());
-            cases.push(&R * R.transpose() + DMatrix::identity(n, n) * 1e-8);
             // Clustered: a rank-one perturbation of the identity.
             let u = DVector::from_fn(n, |_, _| rand());
             cases.push(DMatrix::identity(n, n) * 3.0 + &u * u.transpose() * 1e-9);

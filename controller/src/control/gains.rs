@@ -56,7 +56,7 @@ pub struct DoubleDiagonalization {
     pub L: DMatrix<f64>,
     /// Modal frequencies squared, ωᵢ² (unsorted).
     pub omega_sq: DVector<f64>,
-    /// QL iterations of the last call (about 1.5 per mode on Justin).
+    /// QL iterations of the last call (about 1.8 per mode on Justin).
     pub iterations: usize,
     /// Whether the last QL iteration converged (always observed so; if not,
     /// Kd is still symmetric positive semi-definite, from a near-diagonal

@@ -1,4 +1,12 @@
 //! In-place dense Cholesky factorisation and solve, allocation-free.
+//!
+//! Column-oriented: every inner loop runs down a contiguous column of the
+//! column-major L, so it vectorises and needs no bounds checks. Each entry
+//! still sums its terms over k in ascending order, exactly as the textbook
+//! row-by-row form with `(i, j)` indexing does, so the results are that
+//! form's, bit for bit (tested against it, and against nalgebra's
+//! Cholesky). (An up-looking form with contiguous dot products, tried too,
+//! costs more: its sums are serial.)
 #![allow(non_snake_case)]
 
 use nalgebra::{DMatrix, DVector};
@@ -7,27 +15,30 @@ use nalgebra::{DMatrix, DVector};
 /// Returns the index of the first non-positive pivot on failure.
 pub fn factor(A: &DMatrix<f64>, L: &mut DMatrix<f64>) -> Result<(), usize> {
     let n = A.nrows();
-    L.copy_from(A);
+    assert!(A.ncols() == n && L.shape() == (n, n), "Cholesky factor of another size");
+    let l = L.as_mut_slice();
+    l.copy_from_slice(A.as_slice());
     for j in 0..n {
-        let mut d = L[(j, j)];
+        let (done, rest) = l.split_at_mut(j * n);
+        // Column j from row j: A[j.., j] − Σ_{k<j} L[j.., k] L[j, k].
+        let col = &mut rest[j..n];
         for k in 0..j {
-            d -= L[(j, k)] * L[(j, k)];
+            let lk = &done[k * n + j..(k + 1) * n];
+            let ljk = lk[0];
+            for (x, &y) in col.iter_mut().zip(lk) {
+                *x -= y * ljk;
+            }
         }
+        let d = col[0];
         if !(d > 0.0 && d.is_finite()) {
             return Err(j);
         }
         let d = d.sqrt();
-        L[(j, j)] = d;
-        for i in (j + 1)..n {
-            let mut s = L[(i, j)];
-            for k in 0..j {
-                s -= L[(i, k)] * L[(j, k)];
-            }
-            L[(i, j)] = s / d;
+        col[0] = d;
+        for x in &mut col[1..] {
+            *x /= d;
         }
-        for i in 0..j {
-            L[(i, j)] = 0.0;
-        }
+        rest[..j].fill(0.0);
     }
     Ok(())
 }
@@ -35,18 +46,110 @@ pub fn factor(A: &DMatrix<f64>, L: &mut DMatrix<f64>) -> Result<(), usize> {
 /// Solve `L Lᵀ x = b` in place (`b` becomes `x`).
 pub fn solve(L: &DMatrix<f64>, b: &mut DVector<f64>) {
     let n = L.nrows();
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= L[(i, k)] * b[k];
+    let (l, b) = (L.as_slice(), b.as_mut_slice());
+    // L y = b: once y_k is known, b[k+1..] −= L[k+1.., k] y_k.
+    for k in 0..n {
+        let col = &l[k * n + k..(k + 1) * n];
+        let yk = b[k] / col[0];
+        b[k] = yk;
+        for (x, &y) in b[k + 1..].iter_mut().zip(&col[1..]) {
+            *x -= y * yk;
         }
-        b[i] = s / L[(i, i)];
     }
+    // Lᵀ x = y: x_i = (y_i − L[i+1.., i] · x[i+1..]) / L[i, i].
     for i in (0..n).rev() {
+        let col = &l[i * n + i..(i + 1) * n];
         let mut s = b[i];
-        for k in (i + 1)..n {
-            s -= L[(k, i)] * b[k];
+        for (&y, &x) in col[1..].iter().zip(&b[i + 1..]) {
+            s -= y * x;
         }
-        b[i] = s / L[(i, i)];
+        b[i] = s / col[0];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The textbook row-by-row forms (what this file computed before).
+    fn factor_rows(A: &DMatrix<f64>, L: &mut DMatrix<f64>) -> Result<(), usize> {
+        let n = A.nrows();
+        L.copy_from(A);
+        for j in 0..n {
+            let mut d = L[(j, j)];
+            for k in 0..j {
+                d -= L[(j, k)] * L[(j, k)];
+            }
+            if !(d > 0.0 && d.is_finite()) {
+                return Err(j);
+            }
+            let d = d.sqrt();
+            L[(j, j)] = d;
+            for i in (j + 1)..n {
+                let mut s = L[(i, j)];
+                for k in 0..j {
+                    s -= L[(i, k)] * L[(j, k)];
+                }
+                L[(i, j)] = s / d;
+            }
+            for i in 0..j {
+                L[(i, j)] = 0.0;
+            }
+        }
+        Ok(())
+    }
+
+    fn solve_rows(L: &DMatrix<f64>, b: &mut DVector<f64>) {
+        let n = L.nrows();
+        for i in 0..n {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= L[(i, k)] * b[k];
+            }
+            b[i] = s / L[(i, i)];
+        }
+        for i in (0..n).rev() {
+            let mut s = b[i];
+            for k in (i + 1)..n {
+                s -= L[(k, i)] * b[k];
+            }
+            b[i] = s / L[(i, i)];
+        }
+    }
+
+    /// Bitwise the row forms, and within rounding of nalgebra's Cholesky
+    /// (an independent implementation), on random SPD matrices of 1..24.
+    #[test]
+    fn column_forms_are_the_row_forms_bit_for_bit_and_match_nalgebra() {
+        let mut seed = 11_u64;
+        let mut rand = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut worst = 0.0_f64;
+        for n in [1, 2, 3, 5, 8, 17, 19, 24] {
+            let X = DMatrix::from_fn(n, n, |_, _| rand());
+            let A = &X * X.transpose() + DMatrix::identity(n, n) * 0.1;
+            let b0 = DVector::from_fn(n, |_, _| rand());
+            let (mut L, mut L_rows) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+            factor(&A, &mut L).unwrap();
+            factor_rows(&A, &mut L_rows).unwrap();
+            assert!(L.iter().zip(L_rows.iter()).all(|(a, b)| a.to_bits() == b.to_bits()), "factor, n = {n}");
+            let (mut x, mut x_rows) = (b0.clone(), b0.clone());
+            solve(&L, &mut x);
+            solve_rows(&L, &mut x_rows);
+            assert!(x.iter().zip(x_rows.iter()).all(|(a, b)| a.to_bits() == b.to_bits()), "solve, n = {n}");
+            let reference = A.clone().cholesky().unwrap();
+            worst = worst.max((&L - reference.l()).amax() / A.amax());
+            worst = worst.max((&x - reference.solve(&b0)).amax() / x.amax());
+        }
+        // Measured ~1e-15 relative (κ(A) ≤ ~1e3 here): bound about 100× above.
+        assert!(worst < 1e-13, "{worst:e}");
+        // A matrix that is not positive definite fails at the same pivot.
+        let mut A = DMatrix::identity(4, 4);
+        A[(2, 2)] = -1.0;
+        let mut L = DMatrix::zeros(4, 4);
+        assert_eq!(factor(&A, &mut L), Err(2));
+        assert_eq!(factor_rows(&A, &mut L), Err(2));
     }
 }

@@ -31,10 +31,9 @@ pub struct Workspace {
     pub(crate) nb: usize,
     pub(crate) na: usize,
     /// Independent coordinates of the model: position, measured velocity,
-    /// the velocity C multiplies, desired velocity and acceleration (nq).
+    /// desired velocity and acceleration (nq).
     q: DVector<f64>,
     qd: DVector<f64>,
-    qd_ref: DVector<f64>,
     pub(crate) qd_des: DVector<f64>,
     pub(crate) qdd_des: DVector<f64>,
     /// Initial actuated pose (na).
@@ -89,7 +88,6 @@ impl Workspace {
             na,
             q: DVector::zeros(nq),
             qd: DVector::zeros(nq),
-            qd_ref: DVector::zeros(nq),
             qd_des: DVector::zeros(nq),
             qdd_des: DVector::zeros(nq),
             q0_a: DVector::zeros(na),
@@ -133,29 +131,30 @@ impl Workspace {
     /// and held joints: q̇ᵈ = [0; q̇_rᵈ; 0; 0], q_aᵈ = the initial pose with
     /// q_rᵈ, q̈ᵈ = [0; q̈_rᵈ; 0; 0]. The law may set the compensating part.
     pub(crate) fn begin(&mut self, m: &Measured, r: &Reference, out: &mut Output) {
-        let (nb, na) = (self.nb, self.na);
+        let nb = self.nb;
         let measured_base = self.config.base_state == BaseState::Measured;
         for i in 0..nb {
             self.q[i] = if measured_base { m.base_q[i] } else { 0.0 };
             self.qd[i] = if measured_base { m.base_qd[i] } else { 0.0 };
         }
-        self.q.rows_mut(nb, na).copy_from_slice(m.q);
-        self.qd.rows_mut(nb, na).copy_from_slice(m.qd);
-        self.qd_des.fill(0.0);
+        // Slice copies and fills: nalgebra's go through element iterators.
+        self.q.as_mut_slice()[nb..].copy_from_slice(m.q);
+        self.qd.as_mut_slice()[nb..].copy_from_slice(m.qd);
+        self.qd_des.as_mut_slice().fill(0.0);
         for (j, &i) in self.partition.r.iter().enumerate() {
             self.qd_des[i] = r.qd_r[j];
         }
-        out.q_des.copy_from(&self.q0_a);
+        out.q_des.as_mut_slice().copy_from_slice(self.q0_a.as_slice());
         for (j, &i) in self.partition.r.iter().enumerate() {
             out.q_des[i - nb] = r.q_r[j];
         }
-        self.qdd_des.fill(0.0);
+        self.qdd_des.as_mut_slice().fill(0.0);
         for (j, &i) in self.partition.r.iter().enumerate() {
             self.qdd_des[i] = r.qdd_r[j];
         }
-        out.diagnostics.qdd_c.fill(0.0);
-        out.tau_ff.fill(0.0);
-        out.tau_fb.fill(0.0);
+        out.diagnostics.qdd_c.as_mut_slice().fill(0.0);
+        out.tau_ff.as_mut_slice().fill(0.0);
+        out.tau_fb.as_mut_slice().fill(0.0);
         self.dynamics = None;
         self.coupling = false;
         self.gains = false;
@@ -270,18 +269,11 @@ impl Tick<'_> {
             Some(_) => {}
             None => {
                 let ws = &mut *self.ws;
-                match v {
-                    VelocityTerm::Measured => ws.qd_ref.copy_from(&ws.qd),
-                    VelocityTerm::Desired => ws.qd_ref.copy_from(&ws.qd_des),
-                }
-                dynamics_independent(
-                    &ws.model,
-                    &mut ws.data,
-                    &mut ws.ind,
-                    ws.q.as_slice(),
-                    ws.qd.as_slice(),
-                    ws.qd_ref.as_slice(),
-                );
+                let qd_ref = match v {
+                    VelocityTerm::Measured => ws.qd.as_slice(),
+                    VelocityTerm::Desired => ws.qd_des.as_slice(),
+                };
+                dynamics_independent(&ws.model, &mut ws.data, &mut ws.ind, ws.q.as_slice(), ws.qd.as_slice(), qd_ref);
                 ws.dynamics = Some(v);
             }
         }
@@ -465,15 +457,17 @@ impl Tick<'_> {
     pub fn feedforward(&mut self) -> Result<(), ControlError> {
         self.ensure_dynamics()?;
         let ws = &*self.ws;
-        let (nb, na) = (ws.nb, ws.na);
-        let (H, c, g) = (&ws.ind.H, &ws.ind.c, &ws.ind.g);
-        for k in 0..na {
-            let i = nb + k;
-            let mut s = c[i] + g[i];
-            for j in 0..(nb + na) {
-                s += H[(i, j)] * ws.qdd_des[j];
+        let (nb, nq) = (ws.nb, ws.nb + ws.na);
+        let (H, c, g) = (ws.ind.H.as_slice(), &ws.ind.c.as_slice()[nb..], &ws.ind.g.as_slice()[nb..]);
+        let tau = self.out.tau_ff.as_mut_slice();
+        for ((t, &c), &g) in tau.iter_mut().zip(c).zip(g) {
+            *t = c + g;
+        }
+        // By columns of H (contiguous), each row still summing over j in order.
+        for (j, &qdd) in ws.qdd_des.iter().enumerate() {
+            for (t, &h) in tau.iter_mut().zip(&H[j * nq + nb..(j + 1) * nq]) {
+                *t += h * qdd;
             }
-            self.out.tau_ff[k] = s;
         }
         Ok(())
     }
@@ -485,17 +479,15 @@ impl Tick<'_> {
             self.ensure_dynamics()?;
             let ws = &mut *self.ws;
             let (nb, na) = (ws.nb, ws.na);
-            let H = &ws.ind.H;
-            for a in 0..na {
-                for b in 0..na {
-                    ws.H_aa[(a, b)] = H[(nb + a, nb + b)];
-                }
+            let (H, nq) = (ws.ind.H.as_slice(), nb + na);
+            for (b, col) in ws.H_aa.as_mut_slice().chunks_exact_mut(na).enumerate() {
+                col.copy_from_slice(&H[(nb + b) * nq + nb..(nb + b + 1) * nq]);
             }
             let pd = match ws.config.kd {
                 KdPolicy::Constant { .. } => cholesky::factor(&ws.H_aa, &mut ws.L_aa),
                 KdPolicy::DoubleDiagonalization { zeta, .. } => {
                     let r = ws.dd.compute(&ws.H_aa, &ws.kp_dd, zeta, &mut ws.Kd);
-                    ws.L_aa.copy_from(&ws.dd.L);
+                    ws.L_aa.as_mut_slice().copy_from_slice(ws.dd.L.as_slice());
                     r
                 }
             };
@@ -516,12 +508,15 @@ impl Tick<'_> {
             ws.e[k] = self.measured.q[k] - self.out.q_des[k];
             ws.ed[k] = self.measured.qd[k] - ws.qd_des[nb + k];
         }
-        for k in 0..na {
-            let mut s = -ws.kp[k] * ws.e[k];
-            for j in 0..na {
-                s -= ws.Kd[(k, j)] * ws.ed[j];
+        let tau = self.out.tau_fb.as_mut_slice();
+        for ((t, &kp), &e) in tau.iter_mut().zip(ws.kp.iter()).zip(ws.e.iter()) {
+            *t = -kp * e;
+        }
+        // By columns of K_d (contiguous), each row still summing over j in order.
+        for (col, &ed) in ws.Kd.as_slice().chunks_exact(na).zip(ws.ed.iter()) {
+            for (t, &kd) in tau.iter_mut().zip(col) {
+                *t -= kd * ed;
             }
-            self.out.tau_fb[k] = s;
         }
         Ok(())
     }
@@ -565,7 +560,7 @@ impl Tick<'_> {
         for k in 0..na {
             out.tau[k] = out.tau_ff[k] + out.tau_fb[k];
         }
-        ws.qdd_a.copy_from(&out.tau_fb);
+        ws.qdd_a.as_mut_slice().copy_from_slice(out.tau_fb.as_slice());
         cholesky::solve(&ws.L_aa, &mut ws.qdd_a);
         let (H, c) = (&ws.ind.H, &ws.ind.c);
         let d = &mut out.diagnostics;

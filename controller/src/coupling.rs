@@ -195,12 +195,14 @@ impl StructureOfS {
         let (n, m) = (A.nrows(), out.nrows());
         let (A, out) = (A.as_slice(), out.as_mut_slice());
         // Pairs of identity entries: `0 + (1·1)·A_ij` is `0 + A_ij` (the +0
-        // start turns a −0 into +0, as the plain loop's does).
-        for &(i, a, len) in &self.runs {
-            for &(j, b, wide) in &self.runs {
-                for (j, b) in (j..j + wide).zip(b..b + wide) {
-                    let (x, y) = (&A[j * n + i..j * n + i + len], &mut out[b * m + a..b * m + a + len]);
-                    for (y, &x) in y.iter_mut().zip(x) {
+        // start turns a −0 into +0, as the plain loop's does). Column by
+        // column, a contiguous segment per run of rows.
+        for &(j, b, wide) in &self.runs {
+            for (src, dst) in
+                A[j * n..(j + wide) * n].chunks_exact(n).zip(out[b * m..(b + wide) * m].chunks_exact_mut(m))
+            {
+                for &(i, a, len) in &self.runs {
+                    for (y, &x) in dst[a..a + len].iter_mut().zip(&src[i..i + len]) {
                         *y = 0.0 + x;
                     }
                 }
@@ -209,16 +211,21 @@ impl StructureOfS {
         // A coupled column a against an identity column b (entry (j, 1)):
         // `(Sᵀ A S)_ba = Σ_(i,s) (1·s) A_ji`, down column i of A, and
         // `(Sᵀ A S)_ab = Σ_(i,s) (s·1) A_ij`: the same terms in the same order,
-        // so the same value.
+        // so the same value. Column a is summed term by term over runs of
+        // rows (each entry still in the definition's order), then mirrored.
         for (a, range) in &self.coupled {
-            let ca = &self.col_entries[range.clone()];
-            for (b, &j) in self.independent.iter().enumerate() {
-                let mut acc = 0.0;
-                for &(i, s) in ca {
-                    acc += s * A[j + i * n];
+            let col = &mut out[a * m..(a + 1) * m];
+            col.fill(0.0);
+            for &(i, s) in &self.col_entries[range.clone()] {
+                let src = &A[i * n..(i + 1) * n];
+                for &(j, b, len) in &self.runs {
+                    for (y, &x) in col[b..b + len].iter_mut().zip(&src[j..j + len]) {
+                        *y += s * x;
+                    }
                 }
-                out[b + a * m] = acc;
-                out[a + b * m] = acc;
+            }
+            for b in 0..m {
+                out[*a + b * m] = out[b + a * m];
             }
         }
         // Coupled against coupled: the definition's double sum, both orders.

@@ -1,11 +1,12 @@
 //! Gravity term g(q): the joint torques that hold the robot still.
 #![allow(non_snake_case)]
 
-use nalgebra::Vector6;
+use nalgebra::{Vector3, Vector6};
 
 use crate::data::{check, Data};
-use crate::kinematics::{s_dot, s_dot_inertia_motion, update_joint_transforms};
+use crate::kinematics::{s_dot, s_dot_inertia_linear, update_joint_transforms};
 use crate::model::Model;
+use crate::spatial::mul3v;
 
 /// g(q) into `data.g` (full coordinates). A Newton–Euler pass with zero
 /// velocity and acceleration: each body's gravity wrench, accumulated to the root.
@@ -37,16 +38,23 @@ pub fn gravity(model: &Model, data: &mut Data, q: &[f64]) {
 /// `data.X_up` current): in a static state every body of the subtree at i
 /// has the same spatial acceleration, the fictitious base acceleration
 /// `a_0 = [0; −g]` expressed in frame i, so `g_i = S_iᵀ IC_i a_i`. One
-/// outward pass instead of a Newton–Euler pass in both directions.
+/// outward pass instead of a Newton–Euler pass in both directions. The
+/// acceleration stays purely linear on the way out (`X [0; a] = [0; E a]`),
+/// so only E a is formed and `IC_i a_i` reduces to `h × a` or `m a`: the
+/// general operations' values (they only add zeros; a zero may differ in sign).
 pub(crate) fn gravity_from_composite(model: &Model, data: &mut Data) {
     let g = model.gravity;
-    let a0 = Vector6::new(0.0, 0.0, 0.0, -g.x, -g.y, -g.z);
+    let a0 = Vector3::new(-g.x, -g.y, -g.z);
     for (i, body) in model.bodies.iter().enumerate() {
         let ap = match body.parent {
-            Some(p) => data.a[p],
+            Some(p) => {
+                let a = &data.a[p];
+                Vector3::new(a[3], a[4], a[5])
+            }
             None => a0,
         };
-        data.a[i] = data.X_up[i].apply_motion(&ap);
-        data.g[i] = s_dot_inertia_motion(body, &data.IC[i], &data.a[i]);
+        let a = mul3v(&data.X_up[i].E, &ap);
+        data.a[i] = Vector6::new(0.0, 0.0, 0.0, a.x, a.y, a.z);
+        data.g[i] = s_dot_inertia_linear(body, &data.IC[i], &a);
     }
 }

@@ -6,7 +6,7 @@ use nalgebra::{Matrix3, Unit, Vector3, Vector6};
 
 use crate::data::{check, Data};
 use crate::model::{Body, JointType, Model};
-use crate::spatial::{SpatialInertia, Transform};
+use crate::spatial::{cross3, SpatialInertia, Transform};
 
 impl Body {
     /// Motion subspace `S` (body frame).
@@ -39,16 +39,17 @@ pub(crate) fn s_dot(body: &Body, f: &Vector6<f64>) -> f64 {
     }
 }
 
-/// `S_iᵀ (I m)`, computing only the half of `I m` that `S_iᵀ` reads (the
-/// same operations as `s_dot(body, &I.mul_motion(m))`, so the same bits).
+/// `S_iᵀ (I [0; a])` for a purely linear acceleration a: `axisᵀ (h × a)`
+/// (revolute) or `axisᵀ (m a)` (prismatic), the non-zero terms of
+/// `s_dot(body, &I.mul_motion(&[0; a]))`.
 #[inline]
-pub(crate) fn s_dot_inertia_motion(body: &Body, I: &SpatialInertia, m: &Vector6<f64>) -> f64 {
-    let a = body.axis;
+pub(crate) fn s_dot_inertia_linear(body: &Body, I: &SpatialInertia, a: &Vector3<f64>) -> f64 {
+    let x = body.axis;
     let f = match body.joint_type {
-        JointType::Revolute => I.mul_motion_angular(m),
-        JointType::Prismatic => I.mul_motion_linear(m),
+        JointType::Revolute => cross3(&I.h, a),
+        JointType::Prismatic => Vector3::new(I.m * a.x, I.m * a.y, I.m * a.z),
     };
-    a.x * f.x + a.y * f.y + a.z * f.z
+    x.x * f.x + x.y * f.y + x.z * f.z
 }
 
 /// `S_i · qd`.

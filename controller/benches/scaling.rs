@@ -8,12 +8,14 @@
 //!
 //! `cargo bench -p rns-controller --bench scaling` (about 3 minutes;
 //! criterion's usual arguments filter, e.g. `-- chain/tick`). Times are the
-//! thread's CPU time per call (see [`thread_time`]).
+//! thread's CPU time per call (see `common::thread_time`).
 //!
 //! Expectations: CRBA is O(n·depth), O(n²) on a chain and less on a tree
 //! (its ancestor walks are shorter); RNEA is O(n); the tick adds the law's
 //! O(n²) products on H and the O(n³) Cholesky of H_aa, visible only at the
 //! large sizes.
+
+mod common;
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
@@ -155,44 +157,15 @@ type Key = (String, &'static str, usize);
 /// Per-iteration times (ns) of the recorded samples.
 static SAMPLES_NS: Mutex<BTreeMap<Key, Vec<f64>>> = Mutex::new(BTreeMap::new());
 
-/// This thread's CPU time: on a shared machine a wall-clock sample that the
-/// scheduler interrupts counts the other process's time too, and with a
-/// few engineers compiling every sample is interrupted. (Wall clock where
-/// the POSIX clock is not available.)
-#[cfg(unix)]
-fn thread_time() -> Duration {
-    #[repr(C)]
-    struct Timespec {
-        tv_sec: i64,
-        tv_nsec: i64,
-    }
-    extern "C" {
-        fn clock_gettime(clock: i32, tp: *mut Timespec) -> i32;
-    }
-    // CLOCK_THREAD_CPUTIME_ID on Linux (3) and macOS (16).
-    const CLOCK: i32 = if cfg!(target_os = "macos") { 16 } else { 3 };
-    let mut t = Timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: clock_gettime writes one timespec through the valid pointer.
-    let r = unsafe { clock_gettime(CLOCK, &mut t) };
-    assert_eq!(r, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
-    Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
-}
-
-#[cfg(not(unix))]
-fn thread_time() -> Duration {
-    static START: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
-    START.get_or_init(std::time::Instant::now).elapsed()
-}
-
 /// Time `f` as criterion asks (iter_custom, thread CPU time) and record each
 /// sample's mean.
 fn timed(key: Key, mut f: impl FnMut()) -> impl FnMut(u64) -> Duration {
     move |iters| {
-        let t0 = thread_time();
+        let t0 = common::thread_time();
         for _ in 0..iters {
             f();
         }
-        let dt = thread_time() - t0;
+        let dt = common::thread_time() - t0;
         SAMPLES_NS.lock().unwrap().entry(key.clone()).or_default().push(dt.as_nanos() as f64 / iters as f64);
         dt
     }
@@ -243,17 +216,6 @@ fn bench_robot(c: &mut Criterion, shape: Shape) {
     g.finish();
 }
 
-fn median(v: &[f64]) -> f64 {
-    let mut v = v.to_vec();
-    v.sort_by(f64::total_cmp);
-    let k = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[k]
-    } else {
-        0.5 * (v[k - 1] + v[k])
-    }
-}
-
 /// Least-squares slope of log t against log DOF.
 fn exponent(points: &[(usize, f64)]) -> f64 {
     let xs: Vec<f64> = points.iter().map(|p| (p.0 as f64).ln()).collect();
@@ -270,7 +232,7 @@ fn report() {
     let mut rows: BTreeMap<(String, &'static str), Vec<(usize, f64)>> = BTreeMap::new();
     for ((robot, alg, dof), v) in samples.iter() {
         let measured = &v[v.len().saturating_sub(SAMPLES)..];
-        rows.entry((robot.clone(), alg)).or_default().push((*dof, median(measured)));
+        rows.entry((robot.clone(), alg)).or_default().push((*dof, common::median(measured)));
     }
     if rows.is_empty() {
         return;

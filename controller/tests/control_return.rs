@@ -172,3 +172,131 @@ fn the_null_space_return_moves_the_compensating_subsystem_without_a_reaction() {
         assert!(r_ret < 1e-9, "W = {w}: the null-space return causes a reaction {r_ret:e} Nm");
     }
 }
+
+/// (P_W, H, c) of one tick: the projector, the whole inertia matrix and the
+/// velocity term on the measured velocities (independent coordinates).
+type SeenFd = (DMatrix<f64>, DMatrix<f64>, DVector<f64>);
+
+/// What the finite-difference probe saw on its last tick.
+static SEEN_FD: Mutex<Option<SeenFd>> = Mutex::new(None);
+
+/// As [`Probe`], with c on the measured velocities and the whole H kept.
+struct FdProbe {
+    inverse: LawInverse,
+}
+
+impl ControlLaw for FdProbe {
+    fn tick(&mut self, tick: &mut Tick<'_>) -> Result<(), ControlError> {
+        let (H, c) = {
+            let d = tick.dynamics(VelocityTerm::Measured)?;
+            (d.H.clone(), d.c.clone())
+        };
+        let nc = tick.partition().c.len();
+        let mut P = DMatrix::zeros(nc, nc);
+        let mut out = DVector::zeros(nc);
+        for j in 0..nc {
+            let x = DVector::from_fn(nc, |i, _| if i == j { 1.0 } else { 0.0 });
+            tick.null_space_projection(Some(&mut self.inverse), &x, &mut out)?;
+            P.set_column(j, &out);
+        }
+        *SEEN_FD.lock().unwrap() = Some((P, H, c));
+        tick.rns_acceleration()?;
+        tick.feedforward()?;
+        tick.pd()
+    }
+}
+
+fn build_fd_probe(ctx: &BuildContext, p: ProbeParams) -> Result<Box<dyn ControlLaw>, Vec<FieldError>> {
+    let w = if p.inertia { PinvWeights::Inertia } else { PinvWeights::Identity };
+    Ok(Box::new(FdProbe { inverse: LawInverse::new(ctx, &w) }))
+}
+
+/// Ṗ_W by central finite differences along q(s) = q + s q̇, and the two facts
+/// the derivation of rns_return.rs ("P's time derivative") rests on:
+///
+/// 1. the range part of Ṗ_W v is fixed by H_bc P_W = 0:
+///    H_bc Ṗ_W v = −Ḣ_bc P_W v (for W = I and W = H_cc);
+/// 2. that term is part of c_b: with the base held, Lagrange's base rows are
+///    c_b = Ḣ_ba q̇_a − ∂T/∂ξ, and ∂T/∂ξ = ½ q̇_aᵀ (∂H_aa/∂ξ) q̇_a = 0 because
+///    the upper body's inertia in its own joints does not depend on the base
+///    coordinates upstream of it (measured here, by differences over ξ).
+///    So with c on the velocities that contain the null-space velocity,
+///    "predicted reaction = u" is ṗ = u, whatever P_W does.
+#[test]
+fn the_projector_derivative_matches_finite_differences() {
+    let m = justin();
+    let nb = m.nb();
+    let mut reg = Registry::builtin();
+    reg.register(LawSpec::new("projector_fd_probe", "P_W, H and c", build_fd_probe)).unwrap();
+    let q_a0: Vec<f64> = m.pose("arms_extended").unwrap().as_slice()[nb..].to_vec();
+    let q_a: Vec<f64> = q_a0.iter().enumerate().map(|(k, q)| q + 0.2 * (k as f64).sin()).collect();
+    let na = q_a.len();
+    // A joint velocity with every joint moving (rad/s).
+    let qd_a: Vec<f64> = (0..na).map(|k| 0.6 * (1.3 * k as f64 + 0.4).cos()).collect();
+    let c_idx: Vec<usize> = (0..3).chain(10..17).collect();
+    let h = 1e-5;
+    for inertia in [false, true] {
+        let mut cfg = justin_config(&m, "projector_fd_probe", &["right_arm"], &["torso", "left_arm"]);
+        cfg.params.insert("inertia".into(), toml::Value::Boolean(inertia));
+        let mut ctl = Controller::with_registry(m.clone(), cfg, &reg).unwrap();
+        let mut at = |s: f64, base: [f64; 2], qd: &[f64]| -> SeenFd {
+            let q: Vec<f64> = q_a.iter().zip(&qd_a).map(|(q, v)| q + s * v).collect();
+            let meas = Measured { q: &q, qd, base_q: &base, base_qd: &[0.0; 2] };
+            let q_r: Vec<f64> = q[3..10].to_vec();
+            let r = Reference { q_r: &q_r, qd_r: &[0.0; 7], qdd_r: &[0.0; 7] };
+            ctl.tick(0.0, &meas, &r).unwrap();
+            SEEN_FD.lock().unwrap().take().expect("the probe ran")
+        };
+        let (P, H, c) = at(0.0, [0.0; 2], &qd_a);
+        let (P_p, H_p, _) = at(h, [0.0; 2], &qd_a);
+        let (P_m, H_m, _) = at(-h, [0.0; 2], &qd_a);
+        let Pdot = (&P_p - &P_m) / (2.0 * h);
+        let Hdot = (&H_p - &H_m) / (2.0 * h);
+        let H_bc = DMatrix::from_fn(nb, c_idx.len(), |i, j| H[(i, nb + c_idx[j])]);
+        let Hdot_bc = DMatrix::from_fn(nb, c_idx.len(), |i, j| Hdot[(i, nb + c_idx[j])]);
+        let v = DVector::from_fn(c_idx.len(), |j, _| (0.7 * j as f64 + 1.0).sin());
+        // 1. The range part of Ṗ_W v.
+        let lhs = &H_bc * &Pdot * &v;
+        let rhs = -(&Hdot_bc * &P * &v);
+        let range_residual = (&lhs - &rhs).amax() / rhs.amax();
+        // The null-space part (what the doc says is not cancelled) is not zero:
+        // the test exercises a moving projector.
+        let moving = (&P * &Pdot * &v).amax();
+        // 2. c_b against Ḣ_ba q̇_a − ∂T/∂ξ, ∂T/∂ξ_i = ½ q̇ᵀ ∂H/∂ξ_i q̇ (FD over ξ).
+        let qd = DVector::from_vec(qd_a.clone());
+        let mut worst_lagrange: f64 = 0.0;
+        let mut dT_dxi = [0.0; 2];
+        for i in 0..nb {
+            let mut e = [0.0; 2];
+            e[i] = h;
+            let (_, H_xp, _) = at(0.0, e, &qd_a);
+            e[i] = -h;
+            let (_, H_xm, _) = at(0.0, e, &qd_a);
+            let dH = (&H_xp - &H_xm) / (2.0 * h);
+            let dH_aa = dH.view((nb, nb), (na, na));
+            dT_dxi[i] = 0.5 * qd.dot(&(dH_aa * &qd));
+            let hdot_ba: f64 = (0..na).map(|k| Hdot[(i, nb + k)] * qd_a[k]).sum();
+            worst_lagrange = worst_lagrange.max((c[i] - (hdot_ba - dT_dxi[i])).abs() / c[i].abs().max(1e-3));
+        }
+        println!(
+            "W = {}: |H_bc Ṗ v + Ḣ_bc P v| / |Ḣ_bc P v| = {range_residual:.1e} (|Ḣ_bc P v| = {:.3}), |P Ṗ v| = {moving:.3}, \
+             |c_b| {:.3} Nm, c_b vs Ḣ_ba q̇_a − ∂T/∂ξ: {worst_lagrange:.1e}, ∂T/∂ξ = [{:.2e}, {:.2e}] Nm",
+            if inertia { "H_cc" } else { "I" },
+            rhs.amax(),
+            c.rows(0, nb).amax(),
+            dT_dxi[0],
+            dT_dxi[1]
+        );
+        // Central differences at h = 1e-5: truncation ~h² and rounding
+        // ~1e-16/h ≈ 1e-11. Measured: range residual 4.8e-10 (W = I) and
+        // 1.4e-10 (W = H_cc), Lagrange residual 1.9e-11; bound 1e-8, ~20× above.
+        assert!(rhs.amax() > 1e-3, "Ḣ_bc P v ≈ 0: the identity is not exercised");
+        assert!(range_residual < 1e-8, "H_bc Ṗ_W v ≠ −Ḣ_bc P_W v: {range_residual:e}");
+        assert!(moving > 1e-3, "P_W does not move along q̇: the test does not exercise Ṗ_W");
+        assert!(worst_lagrange < 1e-8, "c_b ≠ Ḣ_ba q̇_a − ∂T/∂ξ: {worst_lagrange:e}");
+        // The held base does not enter T (measured exactly 0).
+        assert!(dT_dxi.iter().all(|x| x.abs() < 1e-8), "∂T/∂ξ = {dT_dxi:?} ≠ 0");
+        // c_b is not zero: the identity of step 2 is exercised.
+        assert!(c.rows(0, nb).amax() > 1e-2, "c_b ≈ 0 ({:e}): step 2 not exercised", c.rows(0, nb).amax());
+    }
+}

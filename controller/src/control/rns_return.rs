@@ -31,7 +31,8 @@
 //! 2. **Range return** (budgeted): what is left, Y = H_bc e, can only be
 //!    removed with a reaction ([`super::range_return`]: with the base held
 //!    the reaction is ṗ, p = H_ba q̇_a, and Ẏ ≈ p). u is the time-optimal,
-//!    rate-limited return of Y with |u| ≤ the reaction budget, from the
+//!    rate-limited return of Y with |u_i| ≤ the reaction budget a_i of row i
+//!    (`reaction_budget` on every row, or `row_budgets`), from the
 //!    start of the motion (`throughout`) or after it (`after_motion`), or
 //!    none (`none`: the null-space return alone). p is the reference's
 //!    coupling momentum, p = H_ba q̇_aᵈ (driven desired, compensating
@@ -46,13 +47,37 @@
 //! with c on the reference velocities (which contain the null-space
 //! velocity) keeps the reaction at u exactly, whatever P does; and u = 0
 //! keeps p constant. The null-space part of Ṗ_W v only bends the null-space
-//! PD's path and is not cancelled. (Not yet tested by finite differences:
-//! the runs measure the result, docs/reactionless-return.md.)
+//! PD's path and is not cancelled. Both facts are checked by central finite
+//! differences of P_W, H_bc and H along q̇ in `controller/tests/control_return.rs`
+//! (`the_projector_derivative_matches_finite_differences`), which also
+//! measures ∂T/∂ξ in c_b = Ḣ_ba q̇_a − ∂T/∂ξ: zero with the base held, since
+//! H_aa does not depend on the base coordinates upstream of it.
 //!
 //! **Feedback.** The reference is tracked by the augmented PD; with
 //! `route_feedback` its torques go through the Reaction Null Space as in
-//! `rns_feedback` (with no range-space term: the return is in the
-//! reference), so the tracking feedback causes no base reaction either.
+//! `rns_feedback`, so the tracking feedback causes no base reaction either,
+//! except for one small range-space term. Routed alone, the feedback
+//! regulates only P (q_c − q_cʳ): the range part H_bc (q_c − q_cʳ) of the
+//! measured pose against the reference has no stiffness at all, and any
+//! disturbance (the base deflection the model does not see, integration
+//! error) makes it drift, reactionlessly and without bound. The routing
+//! therefore keeps a range-space PD on the *tracking* error,
+//!
+//! ```text
+//! H_bc r,   r = −ω_f² (q_c − q_cʳ) − 2 ω_f (q̇_c − q̇_cʳ)
+//! ```
+//!
+//! (`rns_feedback`'s return with `range_damping = "velocity"`, but on the
+//! error against the integrated reference: q̇_cʳ contains the RNS motion, so
+//! this damping does not brake the compensation the way `rns_feedback`'s old
+//! term on the raw velocity did). Its reaction is ω_f² H_bc (q_c − q_cʳ) +
+//! 2ω_f H_bc (q̇_c − q̇_cʳ): the tracking error, millirad, times ω_f² (1 s⁻²
+//! at the default ω_f = 1 rad/s, the same as `rns_feedback`'s
+//! `range_return_omega`), far below the reaction budget. It must beat the
+//! drift: without it the drift grows with an e-folding time of about 3 s
+//! (set 3, beyond-return-set3-limits); ω_f² = 1 s⁻² is a stiffness well
+//! above that rate's square, 0.1 s⁻². The return of the reference itself
+//! stays in the reference.
 //!
 //! A free-floating base has no spring to carry a deliberate reaction (any u
 //! turns the base for good), so there the law runs with `reaction_budget = 0`
@@ -99,6 +124,11 @@ pub struct Params {
     /// a: the deliberate reaction the range return may spend, per nulled base
     /// row (Nm for a rotational coordinate). 0 = no range return.
     pub reaction_budget: f64,
+    /// Per nulled base row, in the order of the rows (e.g. `[roll, pitch]`):
+    /// that row's reaction budget, in place of `reaction_budget` (each > 0).
+    /// The target differs per row (issue 11: roll cut by 95 %, pitch no worse
+    /// than off), so the budget may too.
+    pub row_budgets: Option<Vec<f64>>,
     /// τ, s: the reaction ramps over τ (a base spring of period τ is not excited).
     pub rise_time: f64,
     /// The law's own H_bc⁺ weights (absent: the shared `pinv_weights`);
@@ -106,6 +136,11 @@ pub struct Params {
     pub pinv_weights: Option<PinvWeights>,
     /// Route the tracking PD through the Reaction Null Space (as `rns_feedback`).
     pub route_feedback: bool,
+    /// ω_f, rad/s: with `route_feedback`, the range-space PD the routing keeps
+    /// on the tracking error against the reference, H_bc r with
+    /// r = −ω_f² (q_c − q_cʳ) − 2 ω_f (q̇_c − q̇_cʳ). 0 = none (the measured
+    /// pose is then unregulated in the range space and drifts).
+    pub feedback_range_omega: f64,
     /// The velocity term (absent: the shared `velocity_term`).
     pub velocity_term: Option<VelocityTerm>,
 }
@@ -116,9 +151,11 @@ impl Default for Params {
             null_space_omega: 4.0,
             range_return: RangeStart::Throughout,
             reaction_budget: 2.5,
+            row_budgets: None,
             rise_time: 0.2,
             pinv_weights: None,
             route_feedback: true,
+            feedback_range_omega: 1.0,
             velocity_term: None,
         }
     }
@@ -134,17 +171,30 @@ pub fn spec() -> LawSpec {
 }
 
 fn build(ctx: &BuildContext, p: Params) -> Result<Box<dyn ControlLaw>, Vec<FieldError>> {
-    let mut errs: Vec<FieldError> =
-        [non_negative("null_space_omega", p.null_space_omega), non_negative("reaction_budget", p.reaction_budget)]
-            .into_iter()
-            .flatten()
-            .collect();
+    let mut errs: Vec<FieldError> = [
+        non_negative("null_space_omega", p.null_space_omega),
+        non_negative("reaction_budget", p.reaction_budget),
+        non_negative("feedback_range_omega", p.feedback_range_omega),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     errs.extend(positive("rise_time", p.rise_time));
+    let rows = super::config::nulled_rows(ctx.model, ctx.config).len();
+    if let Some(b) = &p.row_budgets {
+        if b.len() != rows {
+            errs.push(
+                FieldError::new("row_budgets", format!("{} values", b.len()))
+                    .expected(format!("one per nulled base row ({rows})")),
+            );
+        }
+        errs.extend(b.iter().enumerate().filter_map(|(i, x)| positive(format!("row_budgets[{i}]"), *x)));
+    }
     if let Some(w) = &p.pinv_weights {
         errs.extend(weights_errors("pinv_weights", w, ctx.config, ctx.partition, ctx.nb()));
     }
     let partial = !ctx.config.nulled_base.is_empty() && ctx.config.nulled_base.len() != ctx.nb();
-    if partial && p.reaction_budget > 0.0 && p.range_return != RangeStart::Off {
+    if partial && (p.reaction_budget > 0.0 || p.row_budgets.is_some()) && p.range_return != RangeStart::Off {
         errs.push(
             FieldError::new("reaction_budget", format!("{} with free base coordinates", p.reaction_budget)).expected(
                 "0 (or range_return = \"off\"): a free-floating base has no spring to take the reaction back",
@@ -160,12 +210,19 @@ fn build(ctx: &BuildContext, p: Params) -> Result<Box<dyn ControlLaw>, Vec<Field
     if !errs.is_empty() {
         return Err(errs);
     }
-    let rows = super::config::nulled_rows(ctx.model, ctx.config).len();
     let nc = ctx.nc();
+    // The range return runs on one budget a; row i with budget a_i is run on
+    // Y_i and p_i scaled by k_i = a / a_i, which gives k_i times the return
+    // with budget a_i (the law is homogeneous: p*_a(kY) = k p*_{a/k}(Y), and
+    // its clamp and rate limit scale with a), so u_i = u'_i / k_i.
+    let budget = p.row_budgets.as_ref().map_or(p.reaction_budget, |b| b.iter().copied().fold(0.0, f64::max));
+    let scale = DVector::from_iterator(rows, (0..rows).map(|i| p.row_budgets.as_ref().map_or(1.0, |b| budget / b[i])));
     Ok(Box::new(RnsReturn {
         inverse: p.pinv_weights.as_ref().map(|w| LawInverse::new(ctx, w)),
         velocity_term: p.velocity_term.unwrap_or(ctx.config.velocity_term),
-        range: RangeReturn::new(rows, p.reaction_budget, p.rise_time),
+        range: RangeReturn::new(rows, budget, p.rise_time),
+        scale,
+        u: DVector::zeros(rows),
         track: TrackedReference::new(CompensatingReference::Track, nc),
         fb: RnsFeedback::new(ctx.nb(), ctx.na(), nc),
         q0_c: DVector::zeros(nc),
@@ -184,6 +241,9 @@ struct RnsReturn {
     inverse: Option<LawInverse>,
     velocity_term: VelocityTerm,
     range: RangeReturn,
+    /// k_i = a / a_i per row, and the deliberate reaction u_i = u'_i / k_i.
+    scale: DVector<f64>,
+    u: DVector<f64>,
     track: TrackedReference,
     fb: RnsFeedback,
     /// The home pose q_c(0), ζ_c, Y = H_bc e and p = H_ba q̇_aᵈ (workspaces).
@@ -223,9 +283,11 @@ impl RnsReturn {
             RangeStart::AfterMotion => self.moved && !moving,
             RangeStart::Throughout => true,
         };
-        if !on || self.params.reaction_budget == 0.0 {
+        if !on || self.range.budget == 0.0 {
             self.range.release(h);
             self.Y_prev_valid = false;
+            self.u.copy_from(&self.range.u);
+            self.u.component_div_assign(&self.scale);
             return Ok(());
         }
         let v = tick.coupling_view()?;
@@ -251,7 +313,12 @@ impl RnsReturn {
         }
         self.Y_prev.copy_from(&self.Y);
         self.Y_prev_valid = true;
+        // Row budgets: the scaled rows (k_i = 1 with one budget).
+        self.Y.component_mul_assign(&self.scale);
+        self.p.component_mul_assign(&self.scale);
         self.range.step(&self.Y, &self.p, h);
+        self.u.copy_from(&self.range.u);
+        self.u.component_div_assign(&self.scale);
         Ok(())
     }
 }
@@ -261,6 +328,7 @@ impl ControlLaw for RnsReturn {
         self.track.reset(q_a, partition);
         self.q0_c.copy_from(self.track.state().0);
         self.range.reset();
+        self.u.fill(0.0);
         self.Y_prev_valid = false;
         self.fb.p0_valid = false;
         self.moved = false;
@@ -271,14 +339,51 @@ impl ControlLaw for RnsReturn {
         tick.dynamics(self.velocity_term)?;
         self.null_space_vector();
         self.range_reaction(tick)?;
-        tick.compensating_acceleration(self.inverse.as_mut(), Some(&self.range.u), Some(&self.zeta))?;
+        tick.compensating_acceleration(self.inverse.as_mut(), Some(&self.u), Some(&self.zeta))?;
         tick.feedforward()?;
         tick.pd()?;
         if self.params.route_feedback {
             let qd_a = tick.measured.qd;
-            let none = rns_feedback::Params { range_return_omega: 0.0, momentum_gain: 0.0, ..Default::default() };
-            self.fb.route(tick.feedback_parts()?, qd_a, &none);
+            // The range-space PD on the tracking error: with a tracked
+            // reference, `Velocity` damping acts on q̇_c − q̇_cʳ, which is zero
+            // while the reference's RNS motion is followed (no braking).
+            let range = rns_feedback::Params {
+                range_return_omega: self.params.feedback_range_omega,
+                momentum_gain: 0.0,
+                range_damping: rns_feedback::RangeDamping::Velocity,
+            };
+            self.fb.route(tick.feedback_parts()?, qd_a, &range);
         }
         self.track.integrate(tick)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Row budgets by scaling (see `build`): the return with budget a on
+    /// (k Y, k p), divided by k = a / a_i, is the return with budget a_i,
+    /// tick for tick, on the double integrator Ẏ = p, ṗ = u.
+    #[test]
+    fn a_scaled_row_is_the_return_with_its_own_budget() {
+        let (a, a_i, tau, h) = (3.0, 2.5, 0.2, 1e-3);
+        let k = a / a_i;
+        let mut scaled = RangeReturn::new(1, a, tau);
+        let mut own = RangeReturn::new(1, a_i, tau);
+        let (mut Y, mut p) = (DVector::from_element(1, 4.0), DVector::zeros(1));
+        let mut worst: f64 = 0.0;
+        for _ in 0..4000 {
+            scaled.step(&(&Y * k), &(&p * k), h);
+            own.step(&Y, &p, h);
+            let u = scaled.u[0] / k;
+            worst = worst.max((u - own.u[0]).abs());
+            assert!(u.abs() <= a_i + 1e-12, "|u| {u} above the row's budget {a_i}");
+            p[0] += h * u;
+            Y[0] += h * p[0];
+        }
+        // Equal up to the rounding of the scaling (measured ~1e-15 Nm).
+        assert!(worst < 1e-12, "scaled row differs from its own budget by {worst:e} Nm");
+        assert!(Y[0].abs() < 1e-3, "the return did not come home: Y = {}", Y[0]);
     }
 }

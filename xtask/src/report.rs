@@ -90,6 +90,13 @@ pub fn run(a: Args) -> ExitCode {
     if a.check {
         return if stale { ExitCode::from(1) } else { ExitCode::SUCCESS };
     }
+    for (name, svg) in DRAWN.with(|d| d.take()) {
+        let to = root.join("docs/figures").join(format!("{name}.svg"));
+        match rns_harness::output::write_atomic(&to, &svg) {
+            Ok(()) => println!("wrote {}", to.display()),
+            Err(e) => println!("warning: {}: {e}", to.display()),
+        }
+    }
     for f in FIGURES {
         let from = results_path.parent().unwrap_or(Path::new(".")).join(format!("{f}.svg"));
         let to = root.join("docs/figures").join(format!("{f}.svg"));
@@ -139,10 +146,19 @@ struct Doc<'a> {
     results: &'a Results,
 }
 
+thread_local! {
+    /// Figures a render drew itself (name, SVG), written to docs/figures by `run`.
+    static DRAWN: std::cell::RefCell<Vec<(String, String)>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 impl Doc<'_> {
     fn line(&mut self, s: impl AsRef<str>) {
         self.out.push_str(s.as_ref());
         self.out.push('\n');
+    }
+    /// A figure this document draws (written to docs/figures/NAME.svg).
+    fn figure(&mut self, name: &str, svg: String) {
+        DRAWN.with(|d| d.borrow_mut().push((name.to_string(), svg)));
     }
     fn hand(&mut self, name: &str) {
         let body = self.kept.get(name).cloned().unwrap_or_else(|| "\n(to be written)\n".into());
@@ -415,12 +431,18 @@ const DRIVEN_TARGET: f64 = 0.005;
 /// phase's pitch against off, settled displacement, driven error, saturation;
 /// each against its target (✔/✘).
 fn return_row(d: &Doc, sc: &str, m: &str) -> String {
+    return_row_against(d, sc, m, sc)
+}
+
+/// [`return_row`] with off taken from the scenario `off_sc` (the same run of
+/// off, for a spec that runs the mode alone).
+fn return_row_against(d: &Doc, sc: &str, m: &str, off_sc: &str) -> String {
     let phases = ["acceleration", "deceleration", "settling"];
     let mark = |ok: bool| if ok { "✔" } else { "✘" };
     let mut cells = Vec::new();
     for ph in phases {
         let k = format!("base_roll_dynamic_torque.peak_abs.{ph}");
-        cells.push(match (d.metric(sc, m, &k), d.metric(sc, "off", &k)) {
+        cells.push(match (d.metric(sc, m, &k), d.metric(off_sc, "off", &k)) {
             (Some(v), Some(o)) if m != "off" && o != 0.0 => {
                 let cut = 1.0 - v / o;
                 format!("{} ({} {})", sig4(v), sig4(cut), mark(cut >= CUT_TARGET))
@@ -432,7 +454,7 @@ fn return_row(d: &Doc, sc: &str, m: &str) -> String {
         .iter()
         .map(|ph| {
             let k = format!("base_pitch_dynamic_torque.peak_abs.{ph}");
-            match (d.metric(sc, m, &k), d.metric(sc, "off", &k)) {
+            match (d.metric(sc, m, &k), d.metric(off_sc, "off", &k)) {
                 (Some(v), Some(o)) if o != 0.0 => Some(v / o),
                 _ => None,
             }
@@ -529,18 +551,38 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
     d.line("");
     d.line(
         "Set 1 run to 5.0 s (`beyond-return-set1-long`): rns_return with its tracking PD routed through the \
-         Reaction Null Space (the default) and not routed; settled = the last 0.5 s of the 5.0 s run.",
+         Reaction Null Space, without (ω_f = 0) and with (ω_f = 1 rad/s, the default) the routing's range-space \
+         PD on the tracking error; settled = the last 0.5 s of the 5.0 s run.",
     );
     d.line("");
-    d.line(format!("| route_feedback {RETURN_HEADER}"));
+    d.line(format!("| feedback_range_omega {RETURN_HEADER}"));
     d.line(RETURN_RULE);
-    for routed in ["true", "false"] {
-        let sc = format!("beyond-return-set1-long@route_feedback={routed}");
-        d.scenario(&sc)?;
+    for (case, sc) in cases(&d, "beyond-return-set1-long@feedback_range_omega=")? {
         let row = return_row(&d, &sc, "rns_return");
-        d.line(format!("| {routed} | {row} |"));
+        d.line(format!("| {case} | {row} |"));
     }
     d.line("");
+    d.line("## Set 3 under the effort limits");
+    d.line("");
+    d.line(
+        "Set 3 (left arm, Kp / 10) run to 15 s under the URDF effort limits, rns_return with the law's defaults: \
+         without the routing's range-space PD (`beyond-return-set3-limits`, ω_f = 0, the first version) and with it \
+         (`paper-set3-settle`, ω_f = 1 rad/s). The cut's settling phase is [0.80, 15] s, settled = the last 0.5 s; \
+         the last column is the largest tracking error of the compensating subsystem against its reference, \
+         `compensating_error_norm` (rad). beyond-return-set3-limits runs rns_return alone: its cuts are against \
+         paper-set3-settle's off (the same run of off).",
+    );
+    d.line("");
+    d.line(format!("| feedback_range_omega {RETURN_HEADER} tracking error (rad) |"));
+    d.line(format!("{RETURN_RULE}---|"));
+    for (case, sc) in [("0", "beyond-return-set3-limits"), ("1 (default)", "paper-set3-settle")] {
+        d.scenario(sc)?;
+        let row = return_row_against(&d, sc, "rns_return", "paper-set3-settle");
+        let err = num(d.metric(sc, "rns_return", "compensating_error_norm.peak_abs.all"));
+        d.line(format!("| {case} | {row} | {err} |"));
+    }
+    d.line("");
+    front(&mut d)?;
     d.line("## Free-floating, redundant: ETS-VII");
     d.line("");
     d.line(
@@ -577,6 +619,280 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
     d.hand("findings");
     d.line("");
     Ok(d.out)
+}
+
+/// The cases of a sweep whose names start with `prefix`: (the rest of the name, the case).
+fn cases(d: &Doc, prefix: &str) -> Result<Vec<(String, String)>, String> {
+    let out: Vec<(String, String)> = d
+        .results
+        .scenarios
+        .iter()
+        .filter(|s| s.name.starts_with(prefix))
+        .map(|s| (s.name[prefix.len()..].to_string(), s.name.clone()))
+        .collect();
+    if out.is_empty() {
+        return Err(format!("results have no case of {prefix}: run the full `cargo xtask verify`"));
+    }
+    Ok(out)
+}
+
+/// The Pareto front's sweep (set 2) and its return-time windows
+/// `retNNN` = [0.65 + NNN/100 s, end] (specs/beyond-return-front-set2.toml).
+const FRONT: &str = "beyond-return-front-set2@";
+/// The front runs rns_return alone; off is beyond-return-set2's, the same run.
+const FRONT_OFF: &str = "beyond-return-set2";
+const MOTION_END: f64 = 0.65;
+const MOTION_START: f64 = 0.1;
+const RET_WINDOWS: [u32; 10] = [50, 75, 100, 125, 150, 175, 200, 225, 250, 275];
+
+/// The range error the motion leaves on each nulled row, to first order:
+/// X* = ∫ H_br dq_r along the driven path with the compensating subsystem at
+/// home (Simpson, 6 intervals), and the range error that is within the target,
+/// Y_tol = 0.05 rad × ‖row of H_bc‖ (|e| = |H_bc⁺ Y| for the minimum-norm e,
+/// H_bc H_bcᵀ nearly diagonal at this pose). Set 2: left arm compensating.
+fn range_error_to_return() -> Result<([f64; 2], [f64; 2]), String> {
+    use rns_controller::{coupling, Data, IndependentData, Model};
+    let root = crate::workspace_root();
+    let model = Model::load(root.join("models/justin.toml")).map_err(|e| e.to_string())?;
+    let names = model.independent_names();
+    let idx = |n: &str| names.iter().position(|x| *x == n).ok_or(format!("justin has no `{n}`"));
+    let r2 = idx("right_arm_joint_2")?;
+    let left: Vec<usize> = (1..=7).map(|k| idx(&format!("left_arm_joint_{k}"))).collect::<Result<_, _>>()?;
+    let q0 = model.pose("arms_extended").ok_or("justin has no pose `arms_extended`")?.clone();
+    let mut data = Data::new(&model);
+    let mut ind = IndependentData::new(&model);
+    let (n, by) = (6, 30f64.to_radians());
+    let (mut x, mut y_tol) = ([0.0; 2], [0.0; 2]);
+    for k in 0..=n {
+        let mut q = q0.clone();
+        q[r2] += by * k as f64 / n as f64;
+        coupling::crba_independent(&model, &mut data, &mut ind, q.as_slice());
+        let w = if k == 0 || k == n {
+            1.0
+        } else if k % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
+        for (row, xr) in x.iter_mut().enumerate() {
+            *xr += w * ind.H[(row, r2)] * by / n as f64 / 3.0;
+            if k == 0 {
+                y_tol[row] = SETTLED_TARGET * left.iter().map(|&j| ind.H[(row, j)].powi(2)).sum::<f64>().sqrt();
+            }
+        }
+    }
+    Ok((x, y_tol))
+}
+
+/// The bound: the fastest return, with |reaction| ≤ a from the start of the
+/// motion, into the band |Y| ≤ Y_tol and staying there: bang-bang over
+/// |X*| + Y_tol (it may overshoot to the far edge of the band), entering the
+/// band when 2 Y_tol is left: t = (2/√a)(√(|X*| + Y_tol) − √Y_tol) after the
+/// motion starts; the return time is that less the motion's 0.55 s.
+fn bound_return_time(a: f64, x: f64, y_tol: f64) -> f64 {
+    2.0 / a.sqrt() * ((x.abs() + y_tol).sqrt() - y_tol.sqrt()) - (MOTION_END - MOTION_START)
+}
+
+/// The measured return time's bracket: the first window `retNNN` whose peak
+/// displacement is within the target (None: not back by the end of the run).
+fn return_time(d: &Doc, sc: &str) -> Option<f64> {
+    RET_WINDOWS.iter().find_map(|w| {
+        let v = d.metric(sc, "rns_return", &format!("compensating_displacement_norm.peak_abs.ret{w:03}"))?;
+        (v <= SETTLED_TARGET).then_some(*w as f64 / 100.0)
+    })
+}
+
+/// One point of the front: a, τ, the worst-phase cut, the worst pitch / off,
+/// settled over [2.5, 3.0] s and the return time.
+struct FrontPoint {
+    a: f64,
+    tau: f64,
+    cut: f64,
+    pitch: f64,
+    settled: f64,
+    ret: Option<f64>,
+}
+
+fn front_points(d: &Doc) -> Result<Vec<FrontPoint>, String> {
+    let mut out = Vec::new();
+    for (case, sc) in cases(d, FRONT)? {
+        // aNN-tauMM: a = NN / 10 Nm, τ = MM / 10 s.
+        let parse = |s: &str| s.parse::<f64>().map(|v| v / 10.0).map_err(|e| format!("case `{case}`: {e}"));
+        let (a, tau) = match case.strip_prefix('a').and_then(|r| r.split_once("-tau")) {
+            Some((a, t)) => (parse(a)?, parse(t)?),
+            None => return Err(format!("case `{case}`: expected aNN-tauMM")),
+        };
+        let phases = ["acceleration", "deceleration", "settling"];
+        let ratio = |sig: &str, ph: &str| -> Result<f64, String> {
+            let k = format!("base_{sig}_dynamic_torque.peak_abs.{ph}");
+            match (d.metric(&sc, "rns_return", &k), d.metric(FRONT_OFF, "off", &k)) {
+                (Some(v), Some(o)) if o != 0.0 => Ok(v / o),
+                _ => Err(format!("{sc}: no {k}")),
+            }
+        };
+        let mut cut = f64::INFINITY;
+        let mut pitch = f64::NEG_INFINITY;
+        for ph in phases {
+            cut = cut.min(1.0 - ratio("roll", ph)?);
+            pitch = pitch.max(ratio("pitch", ph)?);
+        }
+        let settled = d
+            .metric(&sc, "rns_return", "compensating_displacement_norm.peak_abs.settled3")
+            .ok_or(format!("{sc}: no settled3"))?;
+        out.push(FrontPoint { a, tau, cut, pitch, settled, ret: return_time(d, &sc) });
+    }
+    Ok(out)
+}
+
+/// The front: a table, the bound against it, and the figure.
+fn front(d: &mut Doc) -> Result<(), String> {
+    let (x, y_tol) = range_error_to_return()?;
+    let pts = front_points(d)?;
+    d.line("## Set 2: the measured front, and the bound");
+    d.line("");
+    d.line(format!(
+        "`beyond-return-front-set2`: the same law on set 2 with one reaction budget a on both rows per case (rise \
+         time τ = 0.2 s), run to 3.5 s, against beyond-return-set2's off; the cut and the pitch over the paper phases of the 3.0 s run, settled = peak over [2.5, 3.0] s \
+         (the 3.0 s run's last 0.5 s), return time = the first x of 0.50, 0.75, ..., 2.75 s after the motion's end \
+         from which the displacement stays ≤ {SETTLED_TARGET} rad (to the end of the 3.5 s run). The bound is the \
+         shortest return time any return with |reaction| ≤ a on the roll row can have, for the range error the \
+         motion leaves, X*_roll = ∫ H_br dq_r = {} kg·m²·rad (pitch: {}), of which Y_tol = {} (pitch: {}) is \
+         within the target (from the model; the derivation is under \"The bound\" above). The target: a point with \
+         cut ≥ {CUT_TARGET}, pitch / off ≤ 1 and settled ≤ {SETTLED_TARGET} rad (a return time ≤ 1.85 s).",
+        sig4(x[0]),
+        sig4(x[1]),
+        sig4(y_tol[0]),
+        sig4(y_tol[1])
+    ));
+    d.line("");
+    d.line("| a (Nm), τ (s) | worst-phase cut | pitch / off, worst phase | settled (rad) | return time (s) | bound (s) | target |");
+    d.line("|---|---|---|---|---|---|---|");
+    for p in &pts {
+        let bound = bound_return_time(p.a, x[0], y_tol[0]);
+        // The windows are 0.25 s apart: the return time is in (x − 0.25, x].
+        let ret = match p.ret {
+            Some(r) if r > 0.5 => format!("({}, {}]", sig4(r - 0.25), sig4(r)),
+            Some(r) => format!("≤ {}", sig4(r)),
+            None => "> 2.75".into(),
+        };
+        let above = p.ret.is_none_or(|r| r + 1e-9 >= bound);
+        let met = p.cut >= CUT_TARGET && p.pitch <= 1.0 && p.settled <= SETTLED_TARGET;
+        d.line(format!(
+            "| {}, {} | {} | {} | {} | {ret} | {} {} | {} |",
+            sig4(p.a),
+            sig4(p.tau),
+            sig4(p.cut),
+            sig4(p.pitch),
+            sig4(p.settled),
+            sig4(bound),
+            if above { "✔" } else { "✘ (below the bound)" },
+            if met { "✔ met" } else { "✘" }
+        ));
+    }
+    d.line("");
+    d.line("![the measured front](figures/return-front-set2.svg)");
+    d.line("");
+    // The most budget a cut allows in the settling phase: a = (1 − cut) R, R =
+    // off's smallest roll phase peak (the same off in every case).
+    let r = ["acceleration", "deceleration", "settling"]
+        .iter()
+        .filter_map(|ph| d.metric(FRONT_OFF, "off", &format!("base_roll_dynamic_torque.peak_abs.{ph}")))
+        .fold(f64::INFINITY, f64::min);
+    d.figure("return-front-set2", front_svg(&pts, x[0], y_tol[0], r));
+    Ok(())
+}
+
+/// The front as an SVG scatter: worst-phase cut (x) against return time (y),
+/// each point labelled with (a, τ) and its settled displacement, the target
+/// region shaded, and the bound as a curve (a = (1 − cut) · off's smallest
+/// roll phase peak, the most budget a cut allows).
+fn front_svg(pts: &[FrontPoint], x_star: f64, y_tol: f64, r_min: f64) -> String {
+    let (w, h, l, r, t, b) = (640.0, 420.0, 70.0, 20.0, 20.0, 50.0);
+    let (x0, x1, y0, y1) = (0.90, 1.0, 0.0, 3.5);
+    let px = |c: f64| l + (c - x0) / (x1 - x0) * (w - l - r);
+    let py = |s: f64| h - b - (s.min(y1) - y0) / (y1 - y0) * (h - t - b);
+    let mut o = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"11\">\n\
+         <rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>\n"
+    );
+    // The target region: cut ≥ 0.95 and return time ≤ 1.85 s.
+    o += &format!(
+        "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"#dff0d8\"/>\n",
+        px(CUT_TARGET),
+        py(1.85),
+        px(x1) - px(CUT_TARGET),
+        py(0.0) - py(1.85)
+    );
+    o +=
+        &format!("<text x=\"{:.1}\" y=\"{:.1}\" fill=\"#3c763d\">target</text>\n", px(CUT_TARGET) + 4.0, py(0.0) - 6.0);
+    for k in 0..=5 {
+        let c = x0 + (x1 - x0) * k as f64 / 5.0;
+        o += &format!(
+            "<line x1=\"{0:.1}\" y1=\"{1:.1}\" x2=\"{0:.1}\" y2=\"{2:.1}\" stroke=\"#ddd\"/><text x=\"{0:.1}\" y=\"{3:.1}\" text-anchor=\"middle\">{4:.2}</text>\n",
+            px(c),
+            py(y0),
+            py(y1),
+            h - b + 15.0,
+            c
+        );
+    }
+    for k in 0..=7 {
+        let s = y0 + (y1 - y0) * k as f64 / 7.0;
+        o += &format!(
+            "<line x1=\"{0:.1}\" y1=\"{1:.1}\" x2=\"{2:.1}\" y2=\"{1:.1}\" stroke=\"#ddd\"/><text x=\"{3:.1}\" y=\"{4:.1}\" text-anchor=\"end\">{5:.1}</text>\n",
+            l,
+            py(s),
+            w - r,
+            l - 5.0,
+            py(s) + 4.0,
+            s
+        );
+    }
+    o += &format!(
+        "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">worst-phase cut of the dynamic roll reaction (1 − rns_return/off)</text>\n",
+        (l + w - r) / 2.0,
+        h - 12.0
+    );
+    o += &format!(
+        "<text transform=\"translate(16,{:.1}) rotate(-90)\" text-anchor=\"middle\">return time after the motion (s)</text>\n",
+        (t + h - b) / 2.0
+    );
+    // The bound: with the settling phase's budget a = (1 − cut) · R, the
+    // return time is at least bound_return_time(a).
+    let mut path = String::new();
+    for k in 0..=100 {
+        let c = x0 + (0.99 - x0) * k as f64 / 100.0;
+        let s = bound_return_time((1.0 - c) * r_min, x_star, y_tol);
+        path += &format!("{}{:.1},{:.1} ", if k == 0 { "M" } else { "L" }, px(c), py(s.max(y0)));
+    }
+    o += &format!("<path d=\"{path}\" fill=\"none\" stroke=\"#a94442\" stroke-dasharray=\"5,3\"/>\n");
+    o += &format!(
+        "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"#a94442\">bound, a = (1 − cut) × {} Nm (off's smallest phase peak)</text>\n",
+        px(0.905),
+        py(bound_return_time(0.095 * r_min, x_star, y_tol)) - 8.0,
+        sig4(r_min)
+    );
+    for p in pts {
+        let s = p.ret.unwrap_or(y1);
+        let fill = if p.pitch <= 1.0 { "#31708f" } else { "#f0ad4e" };
+        o += &format!(
+            "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"4\" fill=\"{fill}\"/><text x=\"{:.1}\" y=\"{:.1}\">a {}, τ {}: {} rad</text>\n",
+            px(p.cut.max(x0)),
+            py(s),
+            px(p.cut.max(x0)) + 6.0,
+            py(s) + 4.0,
+            sig4(p.a),
+            sig4(p.tau),
+            sig4(p.settled)
+        );
+    }
+    o += &format!(
+        "<text x=\"{:.1}\" y=\"{:.1}\">blue: pitch ≤ off in every phase; orange: pitch worse than off. Label: settled (rad); at the top: not back by 2.75 s</text>\n",
+        l,
+        t - 6.0
+    );
+    o += "</svg>\n";
+    o
 }
 
 /// Equal text, and numbers within the report's printing precision.

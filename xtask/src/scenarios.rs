@@ -537,10 +537,17 @@ pub fn run(a: RunArgs) -> ExitCode {
         Ok(s) => s,
         Err(code) => return code,
     };
-    let scenarios = match load_for_run(&a, &sets) {
+    let mut scenarios = match load_for_run(&a, &sets) {
         Ok(s) => s,
         Err(code) => return code,
     };
+    // The metrics the claims read are in the goldens too: without them a run
+    // of a spec the claims read would report its golden as drifted. The claims
+    // themselves are verify's to check; here an unreadable claims folder only warns.
+    match rns_harness::claims::load_dir(&claims_dir()) {
+        Ok(claims) => pipeline::attach_claim_metrics(&claims, &mut scenarios),
+        Err(e) => println!("warning: claims not read ({e}): the metrics they read are left out"),
+    }
     let root = crate::workspace_root();
     let golden_dir = root.join("golden");
     let subset = scenarios.first().is_some_and(|s| s.modes != s.spec.controller.modes);

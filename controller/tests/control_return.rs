@@ -44,19 +44,25 @@ impl ControlLaw for Probe {
             let c = &v.partition.c;
             (DMatrix::from_fn(c.len(), c.len(), |i, j| v.H[(c[i], c[j])]), v.H_bc.clone())
         };
-        let nc = H_cc.nrows();
-        let mut P = DMatrix::zeros(nc, nc);
-        let mut out = DVector::zeros(nc);
-        for j in 0..nc {
-            let x = DVector::from_fn(nc, |i, _| if i == j { 1.0 } else { 0.0 });
-            tick.null_space_projection(Some(&mut self.inverse), &x, &mut out)?;
-            P.set_column(j, &out);
-        }
+        let P = projector(tick, &mut self.inverse)?;
         *SEEN.lock().unwrap() = Some((P, H_cc, H_bc));
         tick.rns_acceleration()?;
         tick.feedforward()?;
         tick.pd()
     }
+}
+
+/// P_W of this tick, column by column (applied to each unit vector).
+fn projector(tick: &mut Tick<'_>, inverse: &mut LawInverse) -> Result<DMatrix<f64>, ControlError> {
+    let nc = tick.partition().c.len();
+    let mut P = DMatrix::zeros(nc, nc);
+    let mut out = DVector::zeros(nc);
+    for j in 0..nc {
+        let x = DVector::from_fn(nc, |i, _| if i == j { 1.0 } else { 0.0 });
+        tick.null_space_projection(Some(inverse), &x, &mut out)?;
+        P.set_column(j, &out);
+    }
+    Ok(P)
 }
 
 fn build_probe(ctx: &BuildContext, p: ProbeParams) -> Result<Box<dyn ControlLaw>, Vec<FieldError>> {
@@ -191,14 +197,7 @@ impl ControlLaw for FdProbe {
             let d = tick.dynamics(VelocityTerm::Measured)?;
             (d.H.clone(), d.c.clone())
         };
-        let nc = tick.partition().c.len();
-        let mut P = DMatrix::zeros(nc, nc);
-        let mut out = DVector::zeros(nc);
-        for j in 0..nc {
-            let x = DVector::from_fn(nc, |i, _| if i == j { 1.0 } else { 0.0 });
-            tick.null_space_projection(Some(&mut self.inverse), &x, &mut out)?;
-            P.set_column(j, &out);
-        }
+        let P = projector(tick, &mut self.inverse)?;
         *SEEN_FD.lock().unwrap() = Some((P, H, c));
         tick.rns_acceleration()?;
         tick.feedforward()?;

@@ -2,8 +2,10 @@
 //! metrics and criteria, golden snapshots, MCAP logs and reports.
 //!
 //! Flow: [`validate::load`] (spec file → checked [`validate::Scenario`]s) →
-//! [`runner::run_all`] (closed loop per scenario and mode → [`trace::Trace`]) →
-//! [`runner::evaluate`] (metrics, criteria) → [`golden`] (snapshot check) →
+//! [`runner::run_all`] (closed loop per scenario and mode, each tick into a
+//! [`stream::Recording`]: online metrics, bounded [`trace::Trace`], golden
+//! traces, MCAP log spooled by [`spool`]) →
+//! [`runner::evaluate`] (criteria over the runs' metrics) → [`golden`] (snapshot check) →
 //! [`report`], [`record`], [`plot`], [`page`] (matrix, results.json, junit.xml, MCAP, SVG,
 //! index.html), written atomically ([`output`]).
 //! [`pipeline`] strings them together for the command line.

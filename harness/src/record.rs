@@ -44,7 +44,10 @@
 //! default joints/diagnostics rate is 25 Hz and tf 10 Hz, and numbers are
 //! logged to 6 significant digits ([`push_number`]): 55.5 MB in all
 //! (MCAP 38.5, figures 6.7, index.html 7.0, the rest 3.4), under the 60 MB
-//! bound.
+//! bound. At 113 cases it reached 61.3 MB (MCAP 42.1); the message index
+//! records (16 bytes per message, outside the compressed chunks: 102 of a
+//! 242 kB two-mode ETS-VII log) are now left out, which gave 51.1 MB (MCAP
+//! 31.8, figures 7.6, index.html 7.9, the rest 3.7).
 //!
 //! **Incremental.** [`Recorder`] is fed as a run goes: [`Recorder::begin_mode`],
 //! then [`Recorder::sample`] per control tick (the row in the layout's signal
@@ -327,6 +330,11 @@ impl<W: Write + Seek> Recorder<W> {
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(9)
             .chunk_size(Some(4 << 20))
+            // No message index records (optional in the MCAP format): 16
+            // bytes per message outside the compressed chunks, about a third
+            // of every log (see **Size**); readers find messages through the
+            // chunk indexes and read the chunk.
+            .emit_message_indexes(false)
             .library(format!("rns-harness {}", env!("CARGO_PKG_VERSION")));
         let mut w = mcap::Writer::with_options(out, options).map_err(mcap_err)?;
         let columns = Columns::of(sc);

@@ -1,12 +1,17 @@
 //! `nulled_base`: on a free-floating base, nulling only the attitude rows
 //! (the position rows eliminated as free coordinates) keeps the attitude
-//! acceleration at zero when the plant is the controller's own rigid model.
+//! acceleration at zero when the plant is the controller's own rigid model;
+//! and the reference's coupling momentum there is the free-floating one.
+#![allow(non_snake_case)]
 
 mod common;
 
 use common::model;
 use nalgebra::DVector;
-use rns_controller::control::{Controller, ControllerConfig, KdPolicy, Measured, Reference};
+use rns_controller::control::{
+    BuildContext, ControlError, ControlLaw, Controller, ControllerConfig, KdPolicy, LawSpec, Measured, Reference,
+    Registry, Tick, VelocityTerm,
+};
 use rns_controller::{coupling, Data, IndependentData};
 
 #[test]
@@ -55,4 +60,91 @@ fn attitude_rows_nulled_give_zero_attitude_acceleration() {
     // Measured 2e-14 rad/s² for the attitude rows (all six rows, damped: 1.3e-3).
     assert!(att(&attitude) < 1e-9, "attitude acceleration {:e}", att(&attitude));
     assert!(att(&all) > 1e3 * att(&attitude), "nulling all six rows with three joints cannot do this");
+}
+
+/// What the momentum probe saw: (p̂ from the tick, H, q̇ᵈ, nulled rows).
+type MomentumSeen = (DVector<f64>, nalgebra::DMatrix<f64>, DVector<f64>, Vec<usize>);
+static MOMENTUM: std::sync::Mutex<Option<MomentumSeen>> = std::sync::Mutex::new(None);
+
+#[derive(Debug, Default, serde::Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(default, deny_unknown_fields)]
+struct NoParams {}
+
+/// Sets a compensating desired velocity and reads `reference_coupling_momentum`.
+struct MomentumProbe;
+
+impl ControlLaw for MomentumProbe {
+    fn tick(&mut self, tick: &mut Tick<'_>) -> Result<(), ControlError> {
+        let nc = tick.partition().c.len();
+        let qd_c = DVector::from_fn(nc, |i, _| 0.7 - 0.45 * i as f64);
+        tick.set_compensating_desired(&DVector::zeros(nc).add_scalar(0.3), &qd_c);
+        tick.dynamics(VelocityTerm::Desired)?;
+        let mut p = DVector::zeros(3);
+        tick.reference_coupling_momentum(&mut p)?;
+        let v = tick.coupling_view()?;
+        *MOMENTUM.lock().unwrap() = Some((p, v.H.clone(), v.qd_des.clone(), v.rows.to_vec()));
+        tick.rns_acceleration()?;
+        tick.feedforward()?;
+        tick.pd()
+    }
+}
+
+/// `Tick::reference_coupling_momentum` on a free base (attitude rows nulled,
+/// position rows free) is the momentum of the whole free-floating system on
+/// the nulled rows: with ν_N = 0 and the free base velocity ν_F that keeps
+/// the free rows' momentum zero (H_FF ν_F = −H_Fa q̇ᵈ_a, solved densely here
+/// by LU), p̂ = (H q̇)_N, and (H q̇)_F = 0.
+#[test]
+fn the_reference_coupling_momentum_is_the_free_floating_momentum() {
+    let m = model("ets7");
+    let (nb, nq) = (m.nb(), m.nq());
+    let na = nq - nb;
+    let mut reg = Registry::builtin();
+    reg.register(LawSpec::new("momentum_probe", "p̂ and what it is made of", |_: &BuildContext, _: NoParams| {
+        Ok(Box::new(MomentumProbe) as Box<dyn ControlLaw>)
+    }))
+    .unwrap();
+    let cfg = ControllerConfig {
+        law: "momentum_probe".into(),
+        driven: vec!["arm_distal".into()],
+        compensating: vec!["arm_proximal".into()],
+        kp: vec![100.0; na],
+        kd: KdPolicy::Constant { kd: vec![10.0; na] },
+        nulled_base: vec!["float_roll".into(), "float_pitch".into(), "float_yaw".into()],
+        ..Default::default()
+    };
+    let mut ctl = Controller::with_registry(m.clone(), cfg, &reg).unwrap();
+    let q = m.pose("ready").unwrap().clone();
+    let qa: Vec<f64> = q.as_slice()[nb..].to_vec();
+    let (bq, zero_b) = (q.as_slice()[..nb].to_vec(), vec![0.0; nb]);
+    let meas = Measured { q: &qa, qd: &vec![0.0; na], base_q: &bq, base_qd: &zero_b };
+    let q_r = qa[3..6].to_vec();
+    let r = Reference { q_r: &q_r, qd_r: &[0.4, -0.9, 0.2], qdd_r: &[0.0; 3] };
+    ctl.tick(0.0, &meas, &r).unwrap();
+    let (p, H, qd_des, rows) = MOMENTUM.lock().unwrap().take().unwrap();
+    let free: Vec<usize> = (0..nb).filter(|k| !rows.contains(k)).collect();
+    let mut qd = qd_des.clone();
+    for &b in &rows {
+        qd[b] = 0.0;
+    }
+    let H_FF = nalgebra::DMatrix::from_fn(free.len(), free.len(), |i, j| H[(free[i], free[j])]);
+    let rhs = DVector::from_fn(free.len(), |i, _| -(nb..nq).map(|k| H[(free[i], k)] * qd[k]).sum::<f64>());
+    let nu_F = H_FF.lu().solve(&rhs).unwrap();
+    for (i, &f) in free.iter().enumerate() {
+        qd[f] = nu_F[i];
+    }
+    let h = &H * &qd;
+    let h_N = DVector::from_iterator(rows.len(), rows.iter().map(|&b| h[b]));
+    let h_F = free.iter().map(|&f| h[f].abs()).fold(0.0, f64::max);
+    let err = (&p - &h_N).amax() / h_N.amax();
+    println!(
+        "p̂ {:.6} against the free-floating momentum {:.6}: relative {err:.1e} (free rows {h_F:.1e})",
+        p.transpose(),
+        h_N.transpose()
+    );
+    // The probe's velocities are not reactionless: p̂ is far from zero.
+    assert!(h_N.amax() > 1e-2, "momentum too small to test: {h_N}");
+    // Measured ~1e-16; the bound leaves room for the two solves' rounding.
+    assert!(err < 1e-12 && h_F < 1e-12 * H.amax(), "p̂ {p} vs {h_N} ({err:e}), free rows {h_F:e}");
 }

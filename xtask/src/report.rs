@@ -587,19 +587,29 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
     d.line("");
     d.line(
         "`beyond-return-ets7`: joints 1–4 compensate the three attitude rows (one redundant direction), the wrist \
-         is driven; rns_return without a range return. Peak attitude change (rad) with the cut against off, and the \
-         compensating displacement over the last 0.5 s.",
+         is driven; rns_return without a range return, with its momentum hold k_m = 10 1/s. Below it, \
+         `beyond-return-ets7-momentum`: rns_return with the hold off (k_m = 0, the first version) and at 2 and \
+         30 1/s, on the spec's rapier plant and on the RK4 reference plant. Peak attitude change (rad) with the cut \
+         against off of the same case, and the compensating displacement over the last 0.5 s.",
     );
     d.line("");
-    d.line("| mode | roll | pitch | yaw | settled (rad) | driven error (rad) |");
-    d.line("|---|---|---|---|---|---|");
+    d.line("| case | mode | roll | pitch | yaw | settled (rad) | driven error (rad) |");
+    d.line("|---|---|---|---|---|---|---|");
     let ets = "beyond-return-ets7";
     d.scenario(ets)?;
-    for m in ["off", "rns", "rns_return"] {
+    let mut rows: Vec<(String, String, &str)> = ["off", "rns", "rns_return"]
+        .into_iter()
+        .map(|m| ("k_m = 10, rapier".to_string(), ets.to_string(), m))
+        .collect();
+    for (case, sc) in cases(&d, "beyond-return-ets7-momentum@momentum_gain=")? {
+        let case = case.replace(",kind=", ", ");
+        rows.push((format!("k_m = {case}"), sc, "rns_return"));
+    }
+    for (case, sc, m) in &rows {
         let att = |ax: &str| {
             let k = format!("float_{ax}_deflection.peak_abs.all");
-            match (d.metric(ets, m, &k), d.metric(ets, "off", &k)) {
-                (Some(v), Some(o)) if m != "off" && o != 0.0 => format!("{} ({})", sig4(v), sig4(1.0 - v / o)),
+            match (d.metric(sc, m, &k), d.metric(sc, "off", &k)) {
+                (Some(v), Some(o)) if *m != "off" && o != 0.0 => format!("{} ({})", sig4(v), sig4(1.0 - v / o)),
                 (v, _) => num(v),
             }
         };
@@ -607,10 +617,10 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
             att("roll"),
             att("pitch"),
             att("yaw"),
-            num(d.metric(ets, m, "compensating_displacement_norm.peak_abs.settled")),
-            num(d.metric(ets, m, "driven_error_norm.peak_abs.all")),
+            num(d.metric(sc, m, "compensating_displacement_norm.peak_abs.settled")),
+            num(d.metric(sc, m, "driven_error_norm.peak_abs.all")),
         ];
-        d.line(format!("| {m} | {} |", cells.join(" | ")));
+        d.line(format!("| {case} | {m} | {} |", cells.join(" | ")));
     }
     d.line("");
     claims_table(&mut d, files, "beyond", "The claims (specs/claims/beyond.toml)", |n| {

@@ -83,6 +83,20 @@
 //! turns the base for good), so there the law runs with `reaction_budget = 0`
 //! and returns what the null space can: with as many compensating joints as
 //! nulled rows, P_W = 0 and nothing.
+//!
+//! **Momentum hold** (`momentum_gain`, k_m). With u = 0 the law keeps the
+//! reference's coupling momentum p̂ = Ĥ_Na q̇ᵈ_a (nulled rows, free base
+//! coordinates eliminated, [`Tick::reference_coupling_momentum`]) constant
+//! only in the continuous-time model with c on the exact velocities; the
+//! integrated reference ends the motion with a p̂ ≠ 0 (which of the two
+//! approximations leaves it is not measured apart). Nothing removes it (P_W takes ζ_c's range part out), so the reference keeps
+//! moving after the driven arm has stopped, and on a free base that momentum
+//! turns the base (in beyond-return-ets7 at k_m = 0 the reference still moves
+//! at 0.02 rad/s at 3 s and the pitch cut misses 90 %). The hold sets
+//! u = −k_m p̂, so the predicted ṗ̂ = u = −k_m p̂: the velocity-level
+//! condition p̂ = 0 is stabilised, as a Baumgarte term stabilises a
+//! constraint. It is only allowed without a range return, which moves p on
+//! purpose (`build` rejects both). Measured: `return-ets7-momentum-hold`.
 #![allow(non_snake_case)]
 
 use nalgebra::DVector;
@@ -143,6 +157,11 @@ pub struct Params {
     pub feedback_range_omega: f64,
     /// The velocity term (absent: the shared `velocity_term`).
     pub velocity_term: Option<VelocityTerm>,
+    /// k_m, 1/s: holds the reference's coupling momentum p̂ = Ĥ_Na q̇ᵈ_a at
+    /// zero, u = −k_m p̂ (the law keeps ṗ̂ = u only to integration error; a
+    /// free base turns with whatever p̂ is left). Only without a range
+    /// return, which moves p on purpose. 0 = off.
+    pub momentum_gain: f64,
 }
 
 impl Default for Params {
@@ -157,6 +176,7 @@ impl Default for Params {
             route_feedback: true,
             feedback_range_omega: 1.0,
             velocity_term: None,
+            momentum_gain: 0.0,
         }
     }
 }
@@ -175,6 +195,7 @@ fn build(ctx: &BuildContext, p: Params) -> Result<Box<dyn ControlLaw>, Vec<Field
         non_negative("null_space_omega", p.null_space_omega),
         non_negative("reaction_budget", p.reaction_budget),
         non_negative("feedback_range_omega", p.feedback_range_omega),
+        non_negative("momentum_gain", p.momentum_gain),
     ]
     .into_iter()
     .flatten()
@@ -199,6 +220,13 @@ fn build(ctx: &BuildContext, p: Params) -> Result<Box<dyn ControlLaw>, Vec<Field
             FieldError::new("reaction_budget", format!("{} with free base coordinates", p.reaction_budget)).expected(
                 "0 (or range_return = \"off\"): a free-floating base has no spring to take the reaction back",
             ),
+        );
+    }
+    let ranged = p.range_return != RangeStart::Off && (p.reaction_budget > 0.0 || p.row_budgets.is_some());
+    if p.momentum_gain > 0.0 && ranged {
+        errs.push(
+            FieldError::new("momentum_gain", format!("{} with a range return", p.momentum_gain))
+                .expected("0, or range_return = \"off\": the range return moves the coupling momentum on purpose"),
         );
     }
     if partial && p.route_feedback {
@@ -229,6 +257,7 @@ fn build(ctx: &BuildContext, p: Params) -> Result<Box<dyn ControlLaw>, Vec<Field
         zeta: DVector::zeros(nc),
         Y: DVector::zeros(rows),
         p: DVector::zeros(rows),
+        p_hat: DVector::zeros(rows),
         Y_prev: DVector::zeros(rows),
         Y_prev_valid: false,
         moved: false,
@@ -251,6 +280,8 @@ struct RnsReturn {
     zeta: DVector<f64>,
     Y: DVector<f64>,
     p: DVector<f64>,
+    /// p̂ = Ĥ_Na q̇ᵈ_a for the momentum hold (workspace).
+    p_hat: DVector<f64>,
     /// Y of the previous tick (for Ẏ), valid after the first tick of a return.
     Y_prev: DVector<f64>,
     Y_prev_valid: bool,
@@ -339,6 +370,10 @@ impl ControlLaw for RnsReturn {
         tick.dynamics(self.velocity_term)?;
         self.null_space_vector();
         self.range_reaction(tick)?;
+        if self.params.momentum_gain > 0.0 {
+            tick.reference_coupling_momentum(&mut self.p_hat)?;
+            self.u.axpy(-self.params.momentum_gain, &self.p_hat, 1.0);
+        }
         tick.compensating_acceleration(self.inverse.as_mut(), Some(&self.u), Some(&self.zeta))?;
         tick.feedforward()?;
         tick.pd()?;

@@ -423,6 +423,27 @@ impl Tick<'_> {
         Ok(())
     }
 
+    /// p̂_N = Ĥ_Na q̇ᵈ_a: the coupling momentum of this tick's desired
+    /// velocities (driven desired, the compensating reference a law set, held
+    /// joints at rest) on the nulled rows, with the nulled base coordinates at
+    /// rest and the free ones eliminated as in [`Tick::coupling_inverse`]
+    /// (Ĥ_Na = H_Na − H_NF H_FF⁻¹ H_Fa: a free base translates so that its
+    /// linear momentum stays zero). Zero for a reactionless reference from rest.
+    pub fn reference_coupling_momentum(&mut self, out: &mut DVector<f64>) -> Result<(), ControlError> {
+        self.coupling_inverse()?;
+        let ws = &mut *self.ws;
+        let (nb, na) = (ws.nb, ws.na);
+        let (H, qd) = (&ws.ind.H, &ws.qd_des);
+        for (a, &bi) in ws.rows.iter().enumerate() {
+            out[a] = (nb..(nb + na)).map(|k| H[(bi, k)] * qd[k]).sum();
+        }
+        if !ws.free.is_empty() {
+            let col = |f: usize| (nb..(nb + na)).map(|k| H[(f, k)] * qd[k]).sum::<f64>();
+            schur_column(H, &ws.free, &ws.rows, &ws.L_ff, &mut ws.y_f, col, |a, v| out[a] -= v);
+        }
+        Ok(())
+    }
+
     /// `out = P_W x = x − H_bc⁺_W H_bc x`: the projection of a compensating
     /// vector onto the null space of this tick's H_bc (the Reaction Null
     /// Space), along the W-orthogonal complement (W = H_cc: dynamically

@@ -436,6 +436,16 @@ fn return_row(d: &Doc, sc: &str, m: &str) -> String {
 
 /// [`return_row`] with off taken from the scenario `off_sc` (the same run of
 /// off, for a spec that runs the mode alone).
+/// A table of [`return_row`]s: (first column, scenario, mode) per row.
+fn return_table(d: &mut Doc, first: &str, rows: Vec<(String, String, String)>) {
+    d.line(format!("| {first} {RETURN_HEADER}"));
+    d.line(RETURN_RULE);
+    for (label, sc, m) in rows {
+        let row = return_row(d, &sc, &m);
+        d.line(format!("| {label} | {row} |"));
+    }
+}
+
 fn return_row_against(d: &Doc, sc: &str, m: &str, off_sc: &str) -> String {
     let phases = ["acceleration", "deceleration", "settling"];
     let mark = |ok: bool| if ok { "✔" } else { "✘" };
@@ -501,15 +511,14 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
          `driven_error_norm` peak (target ≤ {DRIVEN_TARGET} rad); saturated joints (target 0). ✔/✘: the target met or not."
     ));
     d.line("");
-    d.line(format!("| set, mode {RETURN_HEADER}"));
-    d.line(RETURN_RULE);
+    let mut rows = Vec::new();
     for (label, sc, _) in RETURN_SETS {
         let modes: Vec<String> = d.scenario(sc)?.modes.keys().cloned().collect();
         for m in ["off", "rns", "rns_feedback", "rns_return"].iter().filter(|m| modes.iter().any(|x| x == *m)) {
-            let row = return_row(&d, sc, m);
-            d.line(format!("| {label} {m} | {row} |"));
+            rows.push((format!("{label} {m}"), sc.to_string(), m.to_string()));
         }
     }
+    return_table(&mut d, "set, mode", rows);
     d.line("");
     d.line("## The candidates");
     d.line("");
@@ -519,33 +528,26 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
          and gains (`beyond-return-candidates-set1/2`, one sweep case each).",
     );
     d.line("");
-    d.line(format!("| set, W, range return {RETURN_HEADER}"));
-    d.line(RETURN_RULE);
+    let mut rows = Vec::new();
     for (label, _, prefix) in RETURN_SETS {
-        let cases: Vec<String> =
-            d.results.scenarios.iter().filter(|s| s.name.starts_with(prefix)).map(|s| s.name.clone()).collect();
-        if cases.is_empty() {
-            return Err(format!("results have no case of {prefix}: run the full `cargo xtask verify`"));
-        }
-        for sc in cases {
-            let case = sc[prefix.len()..].replace("pinv_weights=", "W = ").replace(",range_return=", ", ");
-            let row = return_row(&d, &sc, "rns_return");
-            d.line(format!("| {label}, {case} | {row} |"));
+        for (case, sc) in cases(&d, prefix)? {
+            let case = case.replace("pinv_weights=", "W = ").replace(",range_return=", ", ");
+            rows.push((format!("{label}, {case}"), sc, "rns_return".to_string()));
         }
     }
+    return_table(&mut d, "set, W, range return", rows);
     d.line("");
     d.line("## The braking of rns_feedback");
     d.line("");
     d.line("Set 1, rns_feedback with its range-space damping on the raw compensating velocity (before) and on the coupling momentum (the fix), `beyond-return-feedback-damping`.");
     d.line("");
-    d.line(format!("| damping {RETURN_HEADER}"));
-    d.line(RETURN_RULE);
+    let mut rows = Vec::new();
     for damping in ["velocity", "momentum"] {
         let sc = format!("beyond-return-feedback-damping@range_damping={damping}");
         d.scenario(&sc)?;
-        let row = return_row(&d, &sc, "rns_feedback");
-        d.line(format!("| {damping} | {row} |"));
+        rows.push((damping.to_string(), sc, "rns_feedback".to_string()));
     }
+    return_table(&mut d, "damping", rows);
     d.line("");
     d.line("## Does it stay home?");
     d.line("");
@@ -555,12 +557,12 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
          PD on the tracking error; settled = the last 0.5 s of the 5.0 s run.",
     );
     d.line("");
-    d.line(format!("| feedback_range_omega {RETURN_HEADER}"));
-    d.line(RETURN_RULE);
-    for (case, sc) in cases(&d, "beyond-return-set1-long@feedback_range_omega=")? {
-        let row = return_row(&d, &sc, "rns_return");
-        d.line(format!("| {case} | {row} |"));
-    }
+    let rows = cases(&d, "beyond-return-set1-long@feedback_range_omega=")?;
+    return_table(
+        &mut d,
+        "feedback_range_omega",
+        rows.into_iter().map(|(c, sc)| (c, sc, "rns_return".into())).collect(),
+    );
     d.line("");
     d.line("## Set 3 under the effort limits");
     d.line("");

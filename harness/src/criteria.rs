@@ -4,7 +4,7 @@
 //! FAILS, with the reason. Every verdict carries actual, bound and margin
 //! (margin > 0: passed with room; < 0: failed by that much).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::metrics::Metric;
 
@@ -67,8 +67,8 @@ pub struct Check {
     pub bound: Bound,
 }
 
-/// The outcome of one criterion.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// The outcome of one criterion (also its record in results.json).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Verdict {
     pub name: String,
     pub metric: String,
@@ -79,11 +79,11 @@ pub struct Verdict {
     pub margin: Option<f64>,
     pub pass: bool,
     /// Why it could not be evaluated, if it could not.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
     /// Deliberately not evaluated (its modes were left out of the run, e.g.
     /// `xtask run --mode rns`): neither a pass nor a failure.
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub not_evaluated: bool,
 }
 

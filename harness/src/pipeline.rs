@@ -10,7 +10,7 @@ use crate::golden::{self, Status};
 use crate::output::{write_atomic, AtomicFile};
 use crate::overrides::Set;
 use crate::record::LogOptions;
-use crate::report::{CriterionReport, ModeReport, Results, ScenarioReport};
+use crate::report::{ModeReport, Results, ScenarioReport};
 use crate::runner::{self, Evaluated, OnRun, Run};
 use crate::validate::{self, Scenario};
 use rns_controller::control::Registry;
@@ -206,22 +206,7 @@ impl Outcome {
                     )
                 })
                 .collect(),
-            criteria: self
-                .evaluated
-                .verdicts
-                .iter()
-                .map(|v| CriterionReport {
-                    name: v.name.clone(),
-                    metric: v.metric.clone(),
-                    subject: v.subject.clone(),
-                    actual: v.actual,
-                    bound: v.bound.clone(),
-                    margin: v.margin,
-                    pass: v.pass,
-                    reason: v.reason.clone(),
-                    not_evaluated: v.not_evaluated,
-                })
-                .collect(),
+            criteria: self.evaluated.verdicts.to_vec(),
             key_metrics: key,
         }
     }

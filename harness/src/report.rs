@@ -45,21 +45,8 @@ pub struct ModeReport {
     pub metrics: std::collections::BTreeMap<String, f64>,
 }
 
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct CriterionReport {
-    pub name: String,
-    pub metric: String,
-    pub subject: String,
-    pub actual: Option<f64>,
-    pub bound: String,
-    pub margin: Option<f64>,
-    pub pass: bool,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reason: Option<String>,
-    /// Deliberately not evaluated (its modes were not run): neither pass nor failure.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub not_evaluated: bool,
-}
+/// A criterion's outcome in results.json: the verdict itself.
+pub use crate::criteria::Verdict as CriterionReport;
 
 /// Which shard of a sharded run: `k` of `n` (1-based).
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, PartialOrd, Ord)]

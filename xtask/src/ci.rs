@@ -4,10 +4,11 @@
 //! from Debian's packages in CI when missing), the README's test command (read from the README's
 //! set-up block, so the README stays true), the model checks, the fuzzer
 //! (`CI_FUZZ_RUNS` inputs, under a minute), the main job `verify`, then
-//! `report --check` (the committed report is what these results give). Each
-//! scenario is simulated once per CI run: the goldens are
-//! checked by verify only (the tests do not re-run the scenarios). The step
-//! timings are printed at the end.
+//! `report --check` (the committed report is what these results give). The
+//! goldens are checked by verify only, once per CI run. Some tests simulate
+//! small or short cases of their own (the report page's four specs, the
+//! determinism, bounded-memory and fault runs), each for what it tests, not
+//! for its golden. The step timings are printed at the end.
 
 use std::path::Path;
 use std::process::{Command, ExitCode};

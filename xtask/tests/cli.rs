@@ -1,0 +1,65 @@
+//! `cargo xtask run` as a user calls it: the binary, its exit code and what it
+//! prints and writes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+fn xtask(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_xtask")).args(args).current_dir(root()).env_remove("CI").output().unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+/// A passing spec: exit 0, its verdicts and golden, and the files it names.
+#[test]
+fn run_a_spec_passes_and_writes_its_outputs() {
+    let out = tempfile::tempdir().unwrap();
+    let o = xtask(&["run", "specs/planar2-reactionless.toml", "--out", out.path().to_str().unwrap()]);
+    let t = text(&o);
+    assert!(o.status.success(), "exit {:?}:\n{t}", o.status);
+    assert!(t.contains("PASS planar2-reactionless"), "{t}");
+    assert!(t.contains("PASS golden golden/planar2-reactionless.snap"), "{t}");
+    assert!(t.contains("peak memory:"), "{t}");
+    for f in ["planar2-reactionless.mcap", "planar2-reactionless.svg", "index.html", "results.json"] {
+        let p = out.path().join(f);
+        assert!(p.metadata().map(|m| m.len() > 0).unwrap_or(false), "{} missing or empty:\n{t}", p.display());
+    }
+}
+
+/// The golden holds the metrics the claims read as well as the criteria's:
+/// `run` must compute them too, or it reports a drift that verify does not
+/// (it did: four damping-ratio metrics of paper-set3-settle). Here the claims'
+/// attitude metrics of beyond-return-ets7, which no criterion of it reads.
+#[test]
+fn run_attaches_the_metrics_the_claims_read() {
+    let out = tempfile::tempdir().unwrap();
+    let o = xtask(&["run", "specs/beyond-return-ets7.toml", "--out", out.path().to_str().unwrap()]);
+    let t = text(&o);
+    assert!(o.status.success(), "exit {:?}:\n{t}", o.status);
+    assert!(t.contains("float_pitch_deflection.peak_abs.all"), "the claims' metric is not printed:\n{t}");
+    assert!(t.contains("PASS golden golden/beyond-return-ets7.snap"), "{t}");
+}
+
+/// A bad spec: a non-zero exit and the error located in the file.
+#[test]
+fn run_a_bad_spec_fails_with_a_located_error() {
+    let o = xtask(&["run", "harness/tests/bad_specs/unknown_field.toml", "--no-golden"]);
+    let t = text(&o);
+    assert!(!o.status.success(), "a bad spec exited 0:\n{t}");
+    assert!(t.contains("unknown_field.toml:6:") && t.contains("durration"), "{t}");
+}
+
+/// A spec that does not exist: a non-zero exit naming the path.
+#[test]
+fn run_a_missing_spec_names_it() {
+    let o = xtask(&["run", "specs/no-such-spec.toml"]);
+    let t = text(&o);
+    assert!(!o.status.success(), "a missing spec exited 0:\n{t}");
+    assert!(t.contains("no-such-spec.toml"), "{t}");
+}

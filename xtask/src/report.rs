@@ -185,6 +185,15 @@ impl<'a> Doc<'a> {
     fn metric(&self, scenario: &str, mode: &str, metric: &str) -> Option<f64> {
         self.scenario(scenario).ok()?.modes.get(mode)?.metrics.get(metric).copied()
     }
+
+    /// `mode`'s value of `metric` with its cut against `off` of the same
+    /// scenario, `v (1 − v/off)`; the bare value for `off` itself.
+    fn with_cut(&self, scenario: &str, mode: &str, metric: &str) -> String {
+        match (self.metric(scenario, mode, metric), self.metric(scenario, "off", metric)) {
+            (Some(v), Some(o)) if mode != "off" && o != 0.0 => format!("{} ({})", sig4(v), sig4(1.0 - v / o)),
+            (v, _) => num(v),
+        }
+    }
 }
 
 fn num(x: Option<f64>) -> String {
@@ -275,14 +284,7 @@ fn experiments(d: &mut Doc) -> Result<(), String> {
         modes_sorted.sort_by_key(|m| order.iter().position(|o| o == m));
         modes_sorted.extend(modes.iter().filter(|m| !order.contains(&m.as_str())));
         for m in modes_sorted {
-            let peak = |ph: &str| {
-                let v = d.metric(sc, m, &format!("base_roll_torque_change.peak_abs.{ph}"));
-                let off = d.metric(sc, "off", &format!("base_roll_torque_change.peak_abs.{ph}"));
-                match (v, off, m.as_str()) {
-                    (Some(v), Some(o), mm) if mm != "off" && o != 0.0 => format!("{} ({})", sig4(v), sig4(1.0 - v / o)),
-                    _ => num(v),
-                }
-            };
+            let peak = |ph: &str| d.with_cut(sc, m, &format!("base_roll_torque_change.peak_abs.{ph}"));
             let cells = [
                 peak("acceleration"),
                 peak("deceleration"),
@@ -403,13 +405,7 @@ fn beyond(d: &mut Doc) -> Result<(), String> {
         ("paper-set1-left-arm-torso", "rns_feedback"),
         ("paper-set1-track", "rns"),
     ] {
-        let peak = |ph: &str| {
-            let k = format!("base_roll_torque_change.peak_abs.{ph}");
-            match (d.metric(sc, m, &k), d.metric(sc, "off", &k)) {
-                (Some(v), Some(o)) if o != 0.0 => format!("{} ({})", sig4(v), sig4(1.0 - v / o)),
-                (v, _) => num(v),
-            }
-        };
+        let peak = |ph: &str| d.with_cut(sc, m, &format!("base_roll_torque_change.peak_abs.{ph}"));
         let end = num(d.metric(sc, m, "compensating_displacement_norm.final.all"));
         d.line(format!(
             "| `{sc}` {m} | {} | {} | {} | {end} |",
@@ -613,13 +609,7 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
         rows.push((format!("k_m = {case}"), sc, "rns_return"));
     }
     for (case, sc, m) in &rows {
-        let att = |ax: &str| {
-            let k = format!("float_{ax}_deflection.peak_abs.all");
-            match (d.metric(sc, m, &k), d.metric(sc, "off", &k)) {
-                (Some(v), Some(o)) if *m != "off" && o != 0.0 => format!("{} ({})", sig4(v), sig4(1.0 - v / o)),
-                (v, _) => num(v),
-            }
-        };
+        let att = |ax: &str| d.with_cut(sc, m, &format!("float_{ax}_deflection.peak_abs.all"));
         let cells = [
             att("roll"),
             att("pitch"),

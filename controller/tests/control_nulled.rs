@@ -9,8 +9,8 @@ mod common;
 use common::model;
 use nalgebra::DVector;
 use rns_controller::control::{
-    BuildContext, ControlError, ControlLaw, Controller, ControllerConfig, KdPolicy, LawSpec, Measured, Reference,
-    Registry, Tick, VelocityTerm,
+    BuildContext, ControlError, ControlLaw, Controller, ControllerConfig, KdPolicy, LawSpec, Measured, Preview,
+    Reference, Registry, Tick, VelocityTerm,
 };
 use rns_controller::{coupling, Data, IndependentData};
 
@@ -147,4 +147,94 @@ fn the_reference_coupling_momentum_is_the_free_floating_momentum() {
     assert!(h_N.amax() > 1e-2, "momentum too small to test: {h_N}");
     // Measured ~1e-16; the bound leaves room for the two solves' rounding.
     assert!(err < 1e-12 && h_F < 1e-12 * H.amax(), "p̂ {p} vs {h_N} ({err:e}), free rows {h_F:e}");
+}
+
+/// The holonomy plan of `rns_return` (control/holonomy_plan.rs) on the
+/// ETS-VII-like robot with one redundant direction: its path is reactionless
+/// (checked with the full mass matrix and a dense Schur complement, not the
+/// planner's code), starts at home and at rest, and its predicted return ends
+/// nearer home than the same return without a plan.
+#[test]
+fn the_holonomy_plan_is_reactionless_and_returns_nearer_home() {
+    use rns_controller::control::holonomy_plan::{plan, PlanInput};
+    use rns_controller::partition::Partition;
+    let m = model("ets7-redundant");
+    let nb = m.nb();
+    let q0 = m.pose("ready").unwrap().clone();
+    let p = Partition::new(&m, &["arm_wrist"], &["arm_proximal"]).unwrap();
+    // Joint 5 by 40° in 1 s from t = 0.1 (cubic), joint 6 at rest.
+    let (t_start, dur, by) = (0.1, 1.0, 40f64.to_radians());
+    let (q5, q6) = (q0[p.r[0]], q0[p.r[1]]);
+    let reference = move |t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]| {
+        let s = ((t - t_start) / dur).clamp(0.0, 1.0);
+        let inside = t > t_start && t < t_start + dur;
+        q[0] = q5 + by * (3.0 * s * s - 2.0 * s * s * s);
+        qd[0] = if inside { by * 6.0 * s * (1.0 - s) / dur } else { 0.0 };
+        qdd[0] = if inside { by * (6.0 - 12.0 * s) / (dur * dur) } else { 0.0 };
+        (q[1], qd[1], qdd[1]) = (q6, 0.0, 0.0);
+    };
+    let preview = Preview { period: 1e-3, ticks: 3000, reference: &reference };
+    let rows = [3, 4, 5];
+    let input = PlanInput {
+        model: &m,
+        partition: &p,
+        rows: &rows,
+        q0: q0.as_slice(),
+        preview: &preview,
+        basis: 6,
+        starts: 4,
+        seed: 11,
+        speed_weight: 1e-3,
+    };
+    let plan = plan(&input).unwrap();
+    let home: Vec<f64> = p.c.iter().map(|&i| q0[i]).collect();
+    let start_err = plan.q[0].iter().zip(&home).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let (first, last) = (plan.qd[0].amax(), plan.qd.last().unwrap().amax());
+    // Reactionless: Ĥ_Nc q̇_c + Ĥ_Nr q̇_r on every 50th tick, against |Ĥ_Nr q̇_r|.
+    let (mut d, mut worst, mut scale) = (Data::new(&m), 0.0f64, 0.0f64);
+    let free = [0usize, 1, 2];
+    for k in (1..plan.q.len() - 1).step_by(50) {
+        let t = plan.t0 + k as f64 * plan.period;
+        let (mut qr, mut qdr, mut qddr) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        reference(t, &mut qr, &mut qdr, &mut qddr);
+        let mut q = q0.clone();
+        let mut qd = DVector::zeros(m.nq());
+        for (j, &i) in p.c.iter().enumerate() {
+            q[i] = plan.q[k][j];
+            qd[i] = plan.qd[k][j];
+        }
+        for (j, &i) in p.r.iter().enumerate() {
+            q[i] = qr[j];
+            qd[i] = qdr[j];
+        }
+        rns_controller::crba::crba(&m, &mut d, q.as_slice());
+        let H = &d.H;
+        let H_FF = nalgebra::DMatrix::from_fn(3, 3, |a, b| H[(free[a], free[b])]);
+        let h_F = DVector::from_fn(3, |a, _| (nb..m.nq()).map(|i| H[(free[a], i)] * qd[i]).sum::<f64>());
+        let nu_F = H_FF.lu().solve(&(-h_F)).unwrap();
+        for (a, &f) in free.iter().enumerate() {
+            qd[f] = nu_F[a];
+        }
+        let h = H * &qd;
+        let push: f64 = rows.iter().map(|&b| (p.r.iter().map(|&i| H[(b, i)] * qd[i]).sum::<f64>()).abs()).sum();
+        worst = worst.max(rows.iter().map(|&b| h[b].abs()).fold(0.0, f64::max));
+        scale = scale.max(push);
+    }
+    println!(
+        "plan: residual {:.4} rad (no plan {:.4}), peak null-space speed {:.2} rad/s; momentum {worst:.2e} against the driven push {scale:.2e}; start {start_err:.1e} rad, end speeds {first:.1e} / {last:.1e} rad/s",
+        plan.residual, plan.residual_unplanned, plan.peak_speed
+    );
+    assert!(
+        plan.residual < 0.5 * plan.residual_unplanned,
+        "the plan does not help: {} vs {}",
+        plan.residual,
+        plan.residual_unplanned
+    );
+    // Central differences of a 1 ms RK4 path: the momentum is small against
+    // what the driven joint alone would cause (measured 6e-4 of it).
+    assert!(worst < 1e-2 * scale, "the plan is not reactionless: {worst:e} against {scale:e}");
+    assert!(start_err < 1e-12, "the plan does not start at home: {start_err:e}");
+    // The end speeds are one-sided differences over one tick of the start and
+    // stop acceleration (measured 7.4e-3 and 8.0e-3 rad/s).
+    assert!(first < 2e-2 && last < 2e-2, "the plan does not start and end at rest: {first:e} {last:e}");
 }

@@ -27,7 +27,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::{Rotation3, UnitQuaternion};
 use rayon::prelude::*;
-use rns_controller::control::{Controller, Measured, Reference, Registry};
+use rns_controller::control::{Controller, Measured, Preview, Reference, Registry};
 use rns_controller::equilibrium::base_equilibrium;
 use rns_controller::{gravity, kinematics, Data, Model};
 
@@ -241,7 +241,11 @@ fn simulate(sc: &Scenario, mode: &str, registry: &Registry, watch: &Watch, start
     let base_tau0: Vec<f64> = plant.sensors().base_tau.iter().copied().collect();
     let q_a0 = inputs.q.clone();
     let mut g_b = vec![0.0; sc.truth.nb()];
-    ctrl.reset(&measured(&inputs));
+    // Reset, and let a law that plans see the whole driven reference.
+    let trajectory = &sc.trajectory;
+    let ahead = |t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]| trajectory.eval(t, q, qd, qdd);
+    let preview = Preview { period: sc.period, ticks: sc.ticks, reference: &ahead };
+    ctrl.plan(&measured(&inputs), &preview).map_err(|e| format!("planning: {e}"))?;
 
     for k in 0..=sc.ticks {
         let t = k as f64 * sc.period;

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use nalgebra::DVector;
 
-use super::law::{BuildContext, ControlLaw};
+use super::law::{BuildContext, ControlLaw, PlanContext, Preview};
 use super::registry::Registry;
 use super::steps::{Tick, Workspace};
 use super::{BaseState, ControlError, ControllerConfig, Diagnostics, Measured, Output, Reference};
@@ -129,6 +129,28 @@ impl Controller {
         self.ws.reset(measured.q);
         self.law.reset(measured.q, &self.ws.partition);
         self.initialised = true;
+    }
+
+    /// Reset to `measured` and let the law plan the run ahead
+    /// ([`ControlLaw::plan`]) from the driven reference `preview`. Optional:
+    /// only a law that plans needs it (it says so on its first tick).
+    pub fn plan(&mut self, measured: &Measured, preview: &Preview) -> Result<(), ControlError> {
+        let (nb, na) = (self.ws.nb, self.ws.na);
+        check_len(0.0, "measured.q", measured.q, na)?;
+        let mut q0 = vec![0.0; nb + na];
+        if measured.base_q.len() == nb {
+            q0[..nb].copy_from_slice(measured.base_q);
+        }
+        q0[nb..].copy_from_slice(measured.q);
+        self.reset(measured);
+        let ctx = PlanContext {
+            model: &self.ws.model,
+            partition: &self.ws.partition,
+            config: &self.ws.config,
+            q0: &q0,
+            preview,
+        };
+        self.law.plan(&ctx)
     }
 
     /// The last tick's output.

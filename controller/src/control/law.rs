@@ -37,9 +37,40 @@ pub trait ControlLaw: Send {
     /// the first tick.
     fn reset(&mut self, _q_a: &[f64], _partition: &Partition) {}
 
+    /// Before the run, for a law that plans ahead: the driven reference of
+    /// the whole run and the start state. Called by
+    /// [`super::Controller::plan`] after the reset; the default does nothing.
+    /// May allocate (it is not part of the tick).
+    fn plan(&mut self, _ctx: &PlanContext<'_>) -> Result<(), ControlError> {
+        Ok(())
+    }
+
     /// One tick: fill `tick.out.tau_ff` and `tick.out.tau_fb`, from the
     /// steps of [`Tick`]. Allocation-free.
     fn tick(&mut self, tick: &mut Tick<'_>) -> Result<(), ControlError>;
+}
+
+/// The driven reference at t: (q_r, q̇_r, q̈_r) into the three slices.
+pub type ReferenceAt<'a> = dyn Fn(f64, &mut [f64], &mut [f64], &mut [f64]) + 'a;
+
+/// The driven reference ahead of time: at t = k·period, k = 0..=ticks, or at
+/// any t in between.
+pub struct Preview<'a> {
+    pub period: f64,
+    pub ticks: usize,
+    /// (q_r, q̇_r, q̈_r) at t into the three slices (driven order).
+    pub reference: &'a ReferenceAt<'a>,
+}
+
+/// What [`ControlLaw::plan`] sees.
+pub struct PlanContext<'a> {
+    /// The model the controller believes in.
+    pub model: &'a Model,
+    pub partition: &'a Partition,
+    pub config: &'a ControllerConfig,
+    /// The start: full independent coordinates (base, then actuated).
+    pub q0: &'a [f64],
+    pub preview: &'a Preview<'a>,
 }
 
 /// What a law is built from (besides its own parameters).

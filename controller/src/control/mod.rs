@@ -57,6 +57,7 @@ pub mod controller;
 pub mod dense;
 pub mod eigen;
 pub mod gains;
+pub mod holonomy_plan;
 pub mod law;
 pub mod off;
 pub mod pinv;
@@ -70,7 +71,7 @@ pub mod track;
 
 pub use controller::Controller;
 pub use gains::DoubleDiagonalization;
-pub use law::{BuildContext, ControlLaw, LawSpec, NoParams, VelocityRef};
+pub use law::{BuildContext, ControlLaw, LawSpec, NoParams, PlanContext, Preview, VelocityRef};
 pub use pinv::CouplingInverse;
 pub use registry::Registry;
 pub use steps::Tick;

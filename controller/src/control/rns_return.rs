@@ -84,6 +84,14 @@
 //! and returns what the null space can: with as many compensating joints as
 //! nulled rows, P_W = 0 and nothing.
 //!
+//! **Holonomy plan** (`plan = "holonomy"`). With one redundant direction and
+//! no range return, the null-space return after the motion can only slide
+//! along one curve; [`super::holonomy_plan`] plans the null-space speed during
+//! the motion (before the run, from the driven reference of the whole run,
+//! [`ControlLaw::plan`]) so that the slide ends near home. In the planned
+//! window the reference is the plan (its state each tick, ζ_c = q̈_p); after
+//! it, the null-space return as above.
+//!
 //! **Momentum hold** (`momentum_gain`, k_m). With u = 0 the law keeps the
 //! reference's coupling momentum p̂ = Ĥ_Na q̇ᵈ_a (nulled rows, free base
 //! coordinates eliminated, [`Tick::reference_coupling_momentum`]) constant
@@ -103,7 +111,8 @@ use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
 use super::config::{non_negative, positive, weights_errors};
-use super::law::{BuildContext, ControlLaw, LawSpec};
+use super::holonomy_plan::{self, Plan, PlanInput};
+use super::law::{BuildContext, ControlLaw, LawSpec, PlanContext};
 use super::range_return::RangeReturn;
 use super::rns_feedback::{self, RnsFeedback};
 use super::steps::LawInverse;
@@ -124,6 +133,19 @@ pub enum RangeStart {
     /// From the first tick: the return starts with the motion.
     #[default]
     Throughout,
+}
+
+/// A plan of the compensating path over the driven motion.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum PathPlan {
+    /// No plan: the null-space return alone after the motion.
+    #[default]
+    None,
+    /// Shape the null-space speed during the motion so that the motion ends
+    /// on the reactionless curve through home ([`super::holonomy_plan`]).
+    Holonomy,
 }
 
 /// `[controller.law.rns_return]`.
@@ -162,6 +184,17 @@ pub struct Params {
     /// free base turns with whatever p̂ is left). Only without a range
     /// return, which moves p on purpose. 0 = off.
     pub momentum_gain: f64,
+    /// `holonomy`: plan the null-space speed over the driven motion so that
+    /// the null-space return can reach home after it (one redundant
+    /// direction, no range return; needs `Controller::plan`). `none` = off.
+    pub plan: PathPlan,
+    /// The plan's speed profile: this many sine terms over the motion.
+    pub plan_basis: usize,
+    /// Levenberg–Marquardt starts of the plan (the first from no plan).
+    pub plan_starts: usize,
+    /// μ, s²: the plan's weight on its speed, min |residual|² + μ |a|²
+    /// (a: the sine amplitudes of the null-space speed, rad/s).
+    pub plan_speed_weight: f64,
 }
 
 impl Default for Params {
@@ -177,6 +210,10 @@ impl Default for Params {
             feedback_range_omega: 1.0,
             velocity_term: None,
             momentum_gain: 0.0,
+            plan: PathPlan::None,
+            plan_basis: 6,
+            plan_starts: 12,
+            plan_speed_weight: 1e-3,
         }
     }
 }
@@ -229,6 +266,28 @@ fn build(ctx: &BuildContext, p: Params) -> Result<Box<dyn ControlLaw>, Vec<Field
                 .expected("0, or range_return = \"off\": the range return moves the coupling momentum on purpose"),
         );
     }
+    if p.plan == PathPlan::Holonomy {
+        if ranged {
+            errs.push(
+                FieldError::new("plan", "holonomy with a range return")
+                    .expected("range_return = \"off\" (or no reaction budget): the plan keeps the path reactionless"),
+            );
+        }
+        let nc = ctx.partition.c.len();
+        if nc != rows + 1 {
+            errs.push(
+                FieldError::new("plan", format!("holonomy with {nc} compensating joints against {rows} nulled rows"))
+                    .expected("exactly one redundant compensating direction (compensating joints = nulled rows + 1)"),
+            );
+        }
+        if !(1..=20).contains(&p.plan_basis) {
+            errs.push(FieldError::new("plan_basis", format!("{}", p.plan_basis)).expected("1 to 20 sine terms"));
+        }
+        if !(1..=100).contains(&p.plan_starts) {
+            errs.push(FieldError::new("plan_starts", format!("{}", p.plan_starts)).expected("1 to 100 starts"));
+        }
+        errs.extend(non_negative("plan_speed_weight", p.plan_speed_weight));
+    }
     if partial && p.route_feedback {
         errs.push(
             FieldError::new("route_feedback", "true with free base coordinates")
@@ -261,6 +320,7 @@ fn build(ctx: &BuildContext, p: Params) -> Result<Box<dyn ControlLaw>, Vec<Field
         Y_prev: DVector::zeros(rows),
         Y_prev_valid: false,
         moved: false,
+        planned: None,
         params: p,
     }))
 }
@@ -287,6 +347,8 @@ struct RnsReturn {
     Y_prev_valid: bool,
     /// The driven reference has moved since reset.
     moved: bool,
+    /// The holonomy plan (`plan = "holonomy"`), from [`ControlLaw::plan`].
+    planned: Option<Plan>,
 }
 
 /// The driven reference moves (velocity or acceleration not zero).
@@ -301,6 +363,24 @@ impl RnsReturn {
         let (q, qd) = self.track.state();
         for j in 0..self.zeta.len() {
             self.zeta[j] = -w * w * (q[j] - self.q0_c[j]) - 2.0 * w * qd[j];
+        }
+    }
+
+    /// The planned window's tick index at t, if t is in it.
+    fn plan_tick(&self, t: f64) -> Option<usize> {
+        let plan = self.planned.as_ref()?;
+        let k = ((t - plan.t0) / plan.period).round();
+        (k >= 0.0 && (k as usize) < plan.q.len()).then_some(k as usize)
+    }
+
+    /// In the planned window the reference is the plan: (q_cʳ, q̇_cʳ) = (q_p,
+    /// q̇_p) and ζ_c = q̈_p. P_W keeps ζ's null-space part, and eq. (7) gives
+    /// the range part that keeps the reference reactionless at the plan's
+    /// state (the plan is reactionless to its integration error).
+    fn follow_plan(&mut self, k: usize) {
+        if let Some(plan) = &self.planned {
+            self.track.set(plan.q[k].as_slice(), plan.qd[k].as_slice());
+            self.zeta.copy_from(&plan.qdd[k]);
         }
     }
 
@@ -355,6 +435,27 @@ impl RnsReturn {
 }
 
 impl ControlLaw for RnsReturn {
+    fn plan(&mut self, ctx: &PlanContext<'_>) -> Result<(), ControlError> {
+        if self.params.plan != PathPlan::Holonomy {
+            return Ok(());
+        }
+        let rows = super::config::nulled_rows(ctx.model, ctx.config);
+        let input = PlanInput {
+            model: ctx.model,
+            partition: ctx.partition,
+            rows: &rows,
+            q0: ctx.q0,
+            preview: ctx.preview,
+            basis: self.params.plan_basis,
+            starts: self.params.plan_starts,
+            seed: 11,
+            speed_weight: self.params.plan_speed_weight,
+        };
+        let plan = holonomy_plan::plan(&input).map_err(|message| ControlError::Runtime { t: 0.0, message })?;
+        self.planned = Some(plan);
+        Ok(())
+    }
+
     fn reset(&mut self, q_a: &[f64], partition: &Partition) {
         self.track.reset(q_a, partition);
         self.q0_c.copy_from(self.track.state().0);
@@ -366,9 +467,21 @@ impl ControlLaw for RnsReturn {
     }
 
     fn tick(&mut self, tick: &mut Tick<'_>) -> Result<(), ControlError> {
+        if self.params.plan == PathPlan::Holonomy && self.planned.is_none() {
+            return Err(ControlError::Runtime {
+                t: tick.t,
+                message: "rns_return with plan = \"holonomy\" needs Controller::plan before the run".into(),
+            });
+        }
+        let planned = self.plan_tick(tick.t);
+        if let Some(k) = planned {
+            self.follow_plan(k);
+        }
         self.track.apply(tick);
         tick.dynamics(self.velocity_term)?;
-        self.null_space_vector();
+        if planned.is_none() {
+            self.null_space_vector();
+        }
         self.range_reaction(tick)?;
         if self.params.momentum_gain > 0.0 {
             tick.reference_coupling_momentum(&mut self.p_hat)?;

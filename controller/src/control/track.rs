@@ -36,6 +36,12 @@ impl TrackedReference {
         self.qd_c.fill(0.0);
     }
 
+    /// Put the reference at (q_c, q̇_c) (e.g. a planned path), compensating order.
+    pub fn set(&mut self, q_c: &[f64], qd_c: &[f64]) {
+        self.q_c.copy_from_slice(q_c);
+        self.qd_c.copy_from_slice(qd_c);
+    }
+
     /// The reference (q_cʳ, q̇_cʳ), compensating order.
     pub fn state(&self) -> (&DVector<f64>, &DVector<f64>) {
         (&self.q_c, &self.qd_c)

@@ -16,16 +16,37 @@ use nalgebra::{DMatrix, DVector};
 pub fn factor(A: &DMatrix<f64>, L: &mut DMatrix<f64>) -> Result<(), usize> {
     let n = A.nrows();
     assert!(A.ncols() == n && L.shape() == (n, n), "Cholesky factor of another size");
+    L.as_mut_slice().copy_from_slice(A.as_slice());
+    factor_in_place(L)
+}
+
+/// [`factor`] of the symmetric matrix already in `L` (only its lower
+/// triangle is read), for a caller that gathered A into `L` itself.
+pub fn factor_in_place(L: &mut DMatrix<f64>) -> Result<(), usize> {
+    let n = L.nrows();
+    assert!(L.ncols() == n, "Cholesky factor of a non-square matrix");
     let l = L.as_mut_slice();
-    l.copy_from_slice(A.as_slice());
     for j in 0..n {
         let (done, rest) = l.split_at_mut(j * n);
-        // Column j from row j: A[j.., j] − Σ_{k<j} L[j.., k] L[j, k].
+        // Column j from row j: A[j.., j] − Σ_{k<j} L[j.., k] L[j, k], four
+        // columns k at a time (one load and store of the column per four
+        // terms; each entry still subtracts its terms in ascending k).
+        let len = n - j;
         let col = &mut rest[j..n];
-        for k in 0..j {
-            let lk = &done[k * n + j..(k + 1) * n];
-            let ljk = lk[0];
-            for (x, &y) in col.iter_mut().zip(lk) {
+        let below = |k: usize| &done[k * n + j..][..len];
+        let mut k = 0;
+        while k + 4 <= j {
+            let (c0, c1, c2, c3) = (below(k), below(k + 1), below(k + 2), below(k + 3));
+            let (l0, l1, l2, l3) = (c0[0], c1[0], c2[0], c3[0]);
+            for ((((x, &y0), &y1), &y2), &y3) in col.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
+                *x = *x - y0 * l0 - y1 * l1 - y2 * l2 - y3 * l3;
+            }
+            k += 4;
+        }
+        for k in k..j {
+            let c = below(k);
+            let ljk = c[0];
+            for (x, &y) in col.iter_mut().zip(c) {
                 *x -= y * ljk;
             }
         }

@@ -9,7 +9,8 @@
 //! Algorithms, one per file: [`kinematics`] (forward kinematics, centre of
 //! mass), [`crba`] (H), [`rnea`] (inverse dynamics), [`gravity`] (g),
 //! [`velocity_term`] (c = C(q, q̇) q̇_ref with Ḣ − 2C skew),
-//! [`forward_dynamics`], and [`coupling`] for independent coordinates (with
+//! [`forward_dynamics`], [`ltl`] (H = LᵀL, cheap on a tree's sparsity),
+//! and [`coupling`] for independent coordinates (with
 //! their own workspace, [`IndependentData`]).
 //!
 //! Model loading ([`Model::load`], `models/README.md`), one step per file:
@@ -41,6 +42,7 @@ pub mod independent_data;
 pub mod inertia_check;
 pub mod kinematics;
 pub mod lock;
+pub mod ltl;
 pub mod model;
 pub mod overrides;
 pub mod partition;

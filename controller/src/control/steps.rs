@@ -18,6 +18,7 @@ use crate::cholesky;
 use crate::coupling::dynamics_independent;
 use crate::data::Data;
 use crate::independent_data::IndependentData;
+use crate::ltl;
 use crate::model::Model;
 use crate::partition::Partition;
 
@@ -43,7 +44,12 @@ pub struct Workspace {
     kp_dd: DVector<f64>,
     Kd: DMatrix<f64>,
     H_aa: DMatrix<f64>,
+    /// The Cholesky factor of H_aa (double diagonalisation, `rns_feedback`).
     L_aa: DMatrix<f64>,
+    /// The LTL factor of H_aa (`U = Lᵀ`, [`ltl`]), for the diagnostics
+    /// under constant K_d: H_aa's branch-induced zeros make it the cheaper one.
+    U_aa: DMatrix<f64>,
+    U_aa_inv_diag: DVector<f64>,
     dd: DoubleDiagonalization,
     H_bc: DMatrix<f64>,
     pub(crate) pinv: CouplingInverse,
@@ -66,6 +72,8 @@ pub struct Workspace {
     dynamics: Option<VelocityTerm>,
     coupling: bool,
     gains: bool,
+    /// `L_aa` holds this tick's Cholesky factor.
+    dense: bool,
 }
 
 impl Workspace {
@@ -99,6 +107,8 @@ impl Workspace {
             Kd,
             H_aa: DMatrix::zeros(na, na),
             L_aa: DMatrix::zeros(na, na),
+            U_aa: DMatrix::zeros(na, na),
+            U_aa_inv_diag: DVector::zeros(na),
             dd: DoubleDiagonalization::new(na),
             H_bc: DMatrix::zeros(rows.len(), nc),
             pinv: CouplingInverse::new(rows.len()),
@@ -115,6 +125,7 @@ impl Workspace {
             dynamics: None,
             coupling: false,
             gains: false,
+            dense: false,
             model,
             partition,
             config,
@@ -158,6 +169,7 @@ impl Workspace {
         self.dynamics = None;
         self.coupling = false;
         self.gains = false;
+        self.dense = false;
     }
 }
 
@@ -472,21 +484,23 @@ impl Tick<'_> {
         Ok(())
     }
 
-    /// K_d (constant, or by double diagonalisation of (H_aa, K_p)) and the
-    /// Cholesky factor of H_aa (for the diagnostics and `rns_feedback`).
+    /// K_d (constant, or by double diagonalisation of (H_aa, K_p)) and a
+    /// factor of H_aa for the diagnostics: the Cholesky factor the double
+    /// diagonalisation makes, or under constant K_d the cheaper LTL one
+    /// (`rns_feedback`, which solves with the Cholesky factor, gets it too).
     pub fn gains(&mut self) -> Result<(&DVector<f64>, &DMatrix<f64>), ControlError> {
         if !self.ws.gains {
             self.ensure_dynamics()?;
             let ws = &mut *self.ws;
-            let (nb, na) = (ws.nb, ws.na);
-            let (H, nq) = (ws.ind.H.as_slice(), nb + na);
-            for (b, col) in ws.H_aa.as_mut_slice().chunks_exact_mut(na).enumerate() {
-                col.copy_from_slice(&H[(nb + b) * nq + nb..(nb + b + 1) * nq]);
-            }
-            let pd = match ws.config.kd {
-                KdPolicy::Constant { .. } => cholesky::factor(&ws.H_aa, &mut ws.L_aa),
+            let pd = match &ws.config.kd {
+                KdPolicy::Constant { .. } => {
+                    gather_aa(&ws.ind.H, ws.nb, &mut ws.U_aa);
+                    ltl::factor_in_place(&mut ws.U_aa, &mut ws.U_aa_inv_diag)
+                }
                 KdPolicy::DoubleDiagonalization { zeta, .. } => {
-                    let r = ws.dd.compute(&ws.H_aa, &ws.kp_dd, zeta, &mut ws.Kd);
+                    ws.dense = true;
+                    gather_aa(&ws.ind.H, ws.nb, &mut ws.H_aa);
+                    let r = ws.dd.compute(&ws.H_aa, &ws.kp_dd, *zeta, &mut ws.Kd);
                     ws.L_aa.as_mut_slice().copy_from_slice(ws.dd.L.as_slice());
                     r
                 }
@@ -497,6 +511,21 @@ impl Tick<'_> {
             ws.gains = true;
         }
         Ok((&self.ws.kp, &self.ws.Kd))
+    }
+
+    /// The Cholesky factor of H_aa (after [`Tick::gains`], which may have
+    /// left only the LTL one).
+    fn dense_factor(&mut self) -> Result<(), ControlError> {
+        self.gains()?;
+        let ws = &mut *self.ws;
+        if !ws.dense {
+            gather_aa(&ws.ind.H, ws.nb, &mut ws.L_aa);
+            if let Err(pivot) = cholesky::factor_in_place(&mut ws.L_aa) {
+                return Err(runtime(self.t, format!("H_aa is not positive definite (Cholesky pivot {pivot})")));
+            }
+            ws.dense = true;
+        }
+        Ok(())
     }
 
     /// τ_PD = −K_d ė − K_p e with e = q_a − q_aᵈ, ė = q̇_a − q̇_aᵈ, into `out.tau_fb`.
@@ -512,10 +541,21 @@ impl Tick<'_> {
         for ((t, &kp), &e) in tau.iter_mut().zip(ws.kp.iter()).zip(ws.e.iter()) {
             *t = -kp * e;
         }
-        // By columns of K_d (contiguous), each row still summing over j in order.
-        for (col, &ed) in ws.Kd.as_slice().chunks_exact(na).zip(ws.ed.iter()) {
-            for (t, &kd) in tau.iter_mut().zip(col) {
-                *t -= kd * ed;
+        match &ws.config.kd {
+            // Diagonal K_d: the off-diagonal terms of the product are zeros
+            // (subtracting them changes at most the sign of a zero τ).
+            KdPolicy::Constant { kd } => {
+                for ((t, &kd), &ed) in tau.iter_mut().zip(kd).zip(ws.ed.iter()) {
+                    *t -= kd * ed;
+                }
+            }
+            // By columns of K_d (contiguous), each row still summing over j in order.
+            KdPolicy::DoubleDiagonalization { .. } => {
+                for (col, &ed) in ws.Kd.as_slice().chunks_exact(na).zip(ws.ed.iter()) {
+                    for (t, &kd) in tau.iter_mut().zip(col) {
+                        *t -= kd * ed;
+                    }
+                }
             }
         }
         Ok(())
@@ -534,7 +574,7 @@ impl Tick<'_> {
     /// [`Tick::pd`] and [`Tick::coupling_inverse`].
     pub fn feedback_parts(&mut self) -> Result<FeedbackParts<'_>, ControlError> {
         self.coupling_inverse()?;
-        self.gains()?;
+        self.dense_factor()?;
         let ws = &mut *self.ws;
         Ok(FeedbackParts {
             partition: &ws.partition,
@@ -561,24 +601,33 @@ impl Tick<'_> {
             out.tau[k] = out.tau_ff[k] + out.tau_fb[k];
         }
         ws.qdd_a.as_mut_slice().copy_from_slice(out.tau_fb.as_slice());
-        cholesky::solve(&ws.L_aa, &mut ws.qdd_a);
-        let (H, c) = (&ws.ind.H, &ws.ind.c);
+        if ws.dense {
+            cholesky::solve(&ws.L_aa, &mut ws.qdd_a);
+        } else {
+            ltl::solve(&ws.U_aa, &ws.U_aa_inv_diag, &mut ws.qdd_a);
+        }
+        let (H, c, nq) = (ws.ind.H.as_slice(), &ws.ind.c.as_slice()[..nb], nb + na);
         let d = &mut out.diagnostics;
-        for bi in 0..nb {
-            let mut ff = c[bi];
-            let mut fb = 0.0;
-            for k in 0..na {
-                ff += H[(bi, nb + k)] * ws.qdd_des[nb + k];
-                fb += H[(bi, nb + k)] * ws.qdd_a[k];
+        // Rows b of H_ba by columns (contiguous), each row still summing over k in order.
+        let (ff, fb) = (d.base_reaction_ff.as_mut_slice(), d.predicted_base_reaction.as_mut_slice());
+        ff.copy_from_slice(c);
+        fb.fill(0.0);
+        for ((col, &qdd_des), &qdd_a) in
+            H[nb * nq..].chunks_exact(nq).zip(&ws.qdd_des.as_slice()[nb..]).zip(ws.qdd_a.iter())
+        {
+            for ((ff, fb), &h) in ff.iter_mut().zip(fb.iter_mut()).zip(&col[..nb]) {
+                *ff += h * qdd_des;
+                *fb += h * qdd_a;
             }
-            d.base_reaction_ff[bi] = ff;
-            d.predicted_base_reaction[bi] = ff + fb;
+        }
+        for (fb, &ff) in fb.iter_mut().zip(ff.iter()) {
+            *fb += ff;
         }
         d.sigma_min = ws.pinv.sigma_min;
         d.sigma_max = ws.pinv.sigma_max;
         d.condition = ws.pinv.condition;
         d.damped = ws.pinv.damped;
-        out.qd_des.copy_from(&ws.qd_des.rows(nb, na));
+        out.qd_des.as_mut_slice().copy_from_slice(&ws.qd_des.as_slice()[nb..]);
         if let Some(k) = out.tau.iter().position(|x| !x.is_finite()) {
             return Err(runtime(self.t, format!("tau[{k}] is not finite")));
         }
@@ -717,6 +766,16 @@ impl Weighting {
                 }
             }
         }
+    }
+}
+
+/// H_aa (the actuated block of the independent-coordinate `H`, from row
+/// and column `nb`) into `dst`, column by column.
+fn gather_aa(H: &DMatrix<f64>, nb: usize, dst: &mut DMatrix<f64>) {
+    let (nq, na) = (H.nrows(), dst.nrows());
+    let H = H.as_slice();
+    for (b, col) in dst.as_mut_slice().chunks_exact_mut(na).enumerate() {
+        col.copy_from_slice(&H[(nb + b) * nq + nb..(nb + b + 1) * nq]);
     }
 }
 

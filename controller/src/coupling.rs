@@ -17,7 +17,9 @@
 //! *coupled columns* (the sources of a coupling: Justin's torso joints 2 and
 //! 3) need sums. Those sums run over the entries of S in the order of the
 //! plain definition ([`reduce_matrix`]), so the result is bitwise the plain
-//! one (tested), at a fraction of its nnz² bounds-checked updates.
+//! one (tested), at a fraction of its nnz² bounds-checked updates; the
+//! gathered entries are copied, so a −0 of H stays −0 where the plain sum
+//! from 0 gives +0 (equal values, the only difference).
 #![allow(non_snake_case)]
 
 use nalgebra::{DMatrix, DVector};
@@ -189,22 +191,22 @@ impl StructureOfS {
     }
 
     /// `out = Sᵀ A S` for a symmetric A (CRBA's H, whose two triangles hold
-    /// the same values), bitwise the plain [`reduce_matrix`]: see the module doc.
+    /// the same values), bitwise the plain [`reduce_matrix`] but for the
+    /// sign of a zero: see the module doc.
     fn reduce_symmetric(&self, A: &DMatrix<f64>, out: &mut DMatrix<f64>) {
         debug_assert!(A == &A.transpose(), "reduce_symmetric needs an exactly symmetric matrix");
         let (n, m) = (A.nrows(), out.nrows());
         let (A, out) = (A.as_slice(), out.as_mut_slice());
-        // Pairs of identity entries: `0 + (1·1)·A_ij` is `0 + A_ij` (the +0
-        // start turns a −0 into +0, as the plain loop's does). Column by
-        // column, a contiguous segment per run of rows.
+        // Pairs of identity entries: `0 + (1·1)·A_ij` is `A_ij`, so a copy
+        // (memcpy) of a contiguous segment per run of rows, column by
+        // column. The one difference from the plain loop: its +0 start
+        // turns a −0 entry into +0, the copy keeps −0 (an equal value).
         for &(j, b, wide) in &self.runs {
             for (src, dst) in
                 A[j * n..(j + wide) * n].chunks_exact(n).zip(out[b * m..(b + wide) * m].chunks_exact_mut(m))
             {
                 for &(i, a, len) in &self.runs {
-                    for (y, &x) in dst[a..a + len].iter_mut().zip(&src[i..i + len]) {
-                        *y = 0.0 + x;
-                    }
+                    dst[a..a + len].copy_from_slice(&src[i..i + len]);
                 }
             }
         }

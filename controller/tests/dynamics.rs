@@ -470,7 +470,8 @@ fn coupled_tree() -> Model {
 }
 
 /// The coupled algorithms reduce by columns of S (mostly a gather); that
-/// equals the plain definitions `reduce_matrix`/`reduce_vector` bit for bit.
+/// equals the plain definitions `reduce_matrix`/`reduce_vector` bit for bit
+/// (at these states, whose H holds no −0: the gather copies a −0 as −0).
 #[test]
 fn reduction_by_columns_is_bitwise_the_plain_one() {
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();

@@ -21,9 +21,10 @@
 //! two triangular passes down contiguous columns.
 //!
 //! Each step waits for the one before (its pivot is the last one's
-//! update), so latency sets the cost: the factorisation divides once per
-//! row (and keeps the reciprocals `1 / U_kk` for the solve, which then
-//! only multiplies), and updates the next pivot's column first.
+//! update), so latency sets much of the cost: the factorisation divides
+//! once per row (and keeps the reciprocals `1 / U_kk` for the solve, which
+//! then only multiplies) and updates the next pivot's column first; it
+//! takes two rows per pass over the columns before them.
 //!
 //! The result is `H⁻¹ b` to rounding, but not bit for bit what the dense
 //! [`crate::cholesky`] gives: the operations differ.
@@ -47,34 +48,71 @@ pub fn factor_in_place(U: &mut DMatrix<f64>, inv_diag: &mut DVector<f64>) -> Res
     let n = U.nrows();
     assert!(U.ncols() == n && inv_diag.len() == n, "LTL factor of another size");
     let u = U.as_mut_slice();
-    for k in (0..n).rev() {
-        let (before, from_k) = u.split_at_mut(k * n);
-        let col = &mut from_k[..=k];
-        let d = col[k];
-        if !(d > 0.0 && d.is_finite()) {
-            return Err(k);
-        }
-        // 1/√d as √d · (1/d): the root and the division run side by side
-        // (each step waits for the last, so their latency is the cost).
-        let inv = d.sqrt() * (1.0 / d);
-        col[k] = d.sqrt();
-        inv_diag[k] = inv;
-        for x in &mut col[..k] {
-            *x *= inv;
-        }
-        // The columns nearest k first: column k − 1 holds the next pivot.
-        let col = &col[..k];
-        for (j, dst) in before.chunks_exact_mut(n).enumerate().rev() {
-            let ujk = col[j];
-            if ujk == 0.0 {
-                continue;
+    // Two rows k, k − 1 per pass over the columns before them (one load and
+    // store of each column per two updates).
+    let mut k = n;
+    while k >= 2 {
+        k -= 2;
+        let (before, rows) = u.split_at_mut(k * n);
+        let (lower, upper) = rows.split_at_mut(n);
+        let (lo, hi) = (&mut lower[..=k], &mut upper[..=k + 1]);
+        // Row k + 1, and its update of column k.
+        pivot(hi, k + 1, inv_diag)?;
+        let u_k = hi[k];
+        if u_k != 0.0 {
+            for (x, &y) in lo.iter_mut().zip(hi.iter()) {
+                *x -= y * u_k;
             }
-            for (x, &y) in dst[..=j].iter_mut().zip(col) {
-                *x -= y * ujk;
+        }
+        pivot(lo, k, inv_diag)?;
+        // Both rows' updates of the columns j < k, nearest first.
+        let (hi, lo) = (&hi[..k], &lo[..k]);
+        for (j, dst) in before.chunks_exact_mut(n).enumerate().rev() {
+            let (a, b) = (hi[j], lo[j]);
+            match (a != 0.0, b != 0.0) {
+                (true, true) => {
+                    for ((x, &y), &z) in dst[..=j].iter_mut().zip(hi).zip(lo) {
+                        *x = *x - y * a - z * b;
+                    }
+                }
+                (true, false) => update(&mut dst[..=j], hi, a),
+                (false, true) => update(&mut dst[..=j], lo, b),
+                (false, false) => {}
             }
         }
     }
+    if k == 1 {
+        pivot(&mut u[..1], 0, inv_diag)?;
+    }
     Ok(())
+}
+
+/// Row k of L from column k of U (`col = U[..=k, k]`, updated by every
+/// row after k): `U_kk = √H_kk`, `U_jk = H_jk / U_kk`, and `1 / U_kk`.
+#[inline(always)]
+fn pivot(col: &mut [f64], k: usize, inv_diag: &mut DVector<f64>) -> Result<(), usize> {
+    let d = col[k];
+    if !(d > 0.0 && d.is_finite()) {
+        return Err(k);
+    }
+    // 1/√d as √d · (1/d): the root and the division run side by side
+    // (each row waits for the last, so their latency is the cost).
+    let root = d.sqrt();
+    let inv = root * (1.0 / d);
+    col[k] = root;
+    inv_diag[k] = inv;
+    for x in &mut col[..k] {
+        *x *= inv;
+    }
+    Ok(())
+}
+
+/// `dst −= col · u`.
+#[inline(always)]
+fn update(dst: &mut [f64], col: &[f64], u: f64) {
+    for (x, &y) in dst.iter_mut().zip(col) {
+        *x -= y * u;
+    }
 }
 
 /// Solve `Lᵀ L x = b` in place (`b` becomes `x`) with `U = Lᵀ` and the

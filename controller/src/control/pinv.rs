@@ -67,13 +67,15 @@ impl CouplingInverse {
 
     /// Decompose `H_bc` (nb × nc); below `sigma_threshold` switch to damping.
     pub fn update(&mut self, H_bc: &DMatrix<f64>, sigma_threshold: f64) {
-        let (nb, nc) = H_bc.shape();
+        let nb = H_bc.nrows();
         assert!(self.G.nrows() == nb, "CouplingInverse built for nb = {}, H_bc has {nb} rows", self.G.nrows());
+        // Column by column of H_bc (contiguous), each sum still over k in order.
+        let h = H_bc.as_slice();
         for i in 0..nb {
             for j in 0..=i {
                 let mut s = 0.0;
-                for k in 0..nc {
-                    s += H_bc[(i, k)] * H_bc[(j, k)];
+                for col in h.chunks_exact(nb) {
+                    s += col[i] * col[j];
                 }
                 self.G[(i, j)] = s;
                 self.G[(j, i)] = s;
@@ -118,7 +120,7 @@ impl CouplingInverse {
 
     /// `out = H_bc⁺ x` (nc) for `x` (nb), with the H_bc given to [`Self::update`].
     pub fn apply(&mut self, H_bc: &DMatrix<f64>, x: &DVector<f64>, out: &mut DVector<f64>) {
-        let (nb, nc) = H_bc.shape();
+        let nb = H_bc.nrows();
         for i in 0..nb {
             let mut s = 0.0;
             for k in 0..nb {
@@ -126,12 +128,19 @@ impl CouplingInverse {
             }
             self.tmp[i] = s;
         }
-        for j in 0..nc {
+        assert!(out.len() == H_bc.ncols(), "H_bc⁺ x has {} entries, out {}", H_bc.ncols(), out.len());
+        if nb == 0 {
+            out.fill(0.0);
+            return;
+        }
+        // Column j of H_bc (contiguous) against tmp, summing over i in order.
+        let tmp = self.tmp.as_slice();
+        for (o, col) in out.as_mut_slice().iter_mut().zip(H_bc.as_slice().chunks_exact(nb)) {
             let mut s = 0.0;
-            for i in 0..nb {
-                s += H_bc[(i, j)] * self.tmp[i];
+            for (&h, &t) in col.iter().zip(tmp) {
+                s += h * t;
             }
-            out[j] = s;
+            *o = s;
         }
     }
 

@@ -476,7 +476,7 @@ impl Tick<'_> {
             *t = c + g;
         }
         // By columns of H (contiguous), each row still summing over j in order.
-        for (j, &qdd) in ws.qdd_des.iter().enumerate() {
+        for (j, &qdd) in ws.qdd_des.as_slice().iter().enumerate() {
             for (t, &h) in tau.iter_mut().zip(&H[j * nq + nb..(j + 1) * nq]) {
                 *t += h * qdd;
             }
@@ -533,25 +533,29 @@ impl Tick<'_> {
         self.gains()?;
         let ws = &mut *self.ws;
         let (nb, na) = (ws.nb, ws.na);
-        for k in 0..na {
-            ws.e[k] = self.measured.q[k] - self.out.q_des[k];
-            ws.ed[k] = self.measured.qd[k] - ws.qd_des[nb + k];
+        let (q, q_des) = (&self.measured.q[..na], self.out.q_des.as_slice());
+        for ((e, &q), &q_des) in ws.e.as_mut_slice().iter_mut().zip(q).zip(q_des) {
+            *e = q - q_des;
+        }
+        let (qd, qd_des) = (&self.measured.qd[..na], &ws.qd_des.as_slice()[nb..]);
+        for ((ed, &qd), &qd_des) in ws.ed.as_mut_slice().iter_mut().zip(qd).zip(qd_des) {
+            *ed = qd - qd_des;
         }
         let tau = self.out.tau_fb.as_mut_slice();
-        for ((t, &kp), &e) in tau.iter_mut().zip(ws.kp.iter()).zip(ws.e.iter()) {
+        for ((t, &kp), &e) in tau.iter_mut().zip(ws.kp.as_slice()).zip(ws.e.as_slice()) {
             *t = -kp * e;
         }
         match &ws.config.kd {
             // Diagonal K_d: the off-diagonal terms of the product are zeros
             // (subtracting them changes at most the sign of a zero τ).
             KdPolicy::Constant { kd } => {
-                for ((t, &kd), &ed) in tau.iter_mut().zip(kd).zip(ws.ed.iter()) {
+                for ((t, &kd), &ed) in tau.iter_mut().zip(kd).zip(ws.ed.as_slice()) {
                     *t -= kd * ed;
                 }
             }
             // By columns of K_d (contiguous), each row still summing over j in order.
             KdPolicy::DoubleDiagonalization { .. } => {
-                for (col, &ed) in ws.Kd.as_slice().chunks_exact(na).zip(ws.ed.iter()) {
+                for (col, &ed) in ws.Kd.as_slice().chunks_exact(na).zip(ws.ed.as_slice()) {
                     for (t, &kd) in tau.iter_mut().zip(col) {
                         *t -= kd * ed;
                     }
@@ -597,8 +601,8 @@ impl Tick<'_> {
         let ws = &mut *self.ws;
         let (nb, na) = (ws.nb, ws.na);
         let out = &mut *self.out;
-        for k in 0..na {
-            out.tau[k] = out.tau_ff[k] + out.tau_fb[k];
+        for ((t, &ff), &fb) in out.tau.as_mut_slice().iter_mut().zip(out.tau_ff.as_slice()).zip(out.tau_fb.as_slice()) {
+            *t = ff + fb;
         }
         ws.qdd_a.as_mut_slice().copy_from_slice(out.tau_fb.as_slice());
         if ws.dense {
@@ -613,7 +617,7 @@ impl Tick<'_> {
         ff.copy_from_slice(c);
         fb.fill(0.0);
         for ((col, &qdd_des), &qdd_a) in
-            H[nb * nq..].chunks_exact(nq).zip(&ws.qdd_des.as_slice()[nb..]).zip(ws.qdd_a.iter())
+            H[nb * nq..].chunks_exact(nq).zip(&ws.qdd_des.as_slice()[nb..]).zip(ws.qdd_a.as_slice())
         {
             for ((ff, fb), &h) in ff.iter_mut().zip(fb.iter_mut()).zip(&col[..nb]) {
                 *ff += h * qdd_des;
@@ -628,7 +632,7 @@ impl Tick<'_> {
         d.condition = ws.pinv.condition;
         d.damped = ws.pinv.damped;
         out.qd_des.as_mut_slice().copy_from_slice(&ws.qd_des.as_slice()[nb..]);
-        if let Some(k) = out.tau.iter().position(|x| !x.is_finite()) {
+        if let Some(k) = out.tau.as_slice().iter().position(|x| !x.is_finite()) {
             return Err(runtime(self.t, format!("tau[{k}] is not finite")));
         }
         Ok(())

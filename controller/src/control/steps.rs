@@ -152,16 +152,14 @@ impl Workspace {
         self.q.as_mut_slice()[nb..].copy_from_slice(m.q);
         self.qd.as_mut_slice()[nb..].copy_from_slice(m.qd);
         self.qd_des.as_mut_slice().fill(0.0);
-        for (j, &i) in self.partition.r.iter().enumerate() {
-            self.qd_des[i] = r.qd_r[j];
-        }
         out.q_des.as_mut_slice().copy_from_slice(self.q0_a.as_slice());
-        for (j, &i) in self.partition.r.iter().enumerate() {
-            out.q_des[i - nb] = r.q_r[j];
-        }
         self.qdd_des.as_mut_slice().fill(0.0);
+        let (qd_des, q_des, qdd_des) =
+            (self.qd_des.as_mut_slice(), out.q_des.as_mut_slice(), self.qdd_des.as_mut_slice());
         for (j, &i) in self.partition.r.iter().enumerate() {
-            self.qdd_des[i] = r.qdd_r[j];
+            qd_des[i] = r.qd_r[j];
+            q_des[i - nb] = r.q_r[j];
+            qdd_des[i] = r.qdd_r[j];
         }
         out.diagnostics.qdd_c.as_mut_slice().fill(0.0);
         out.tau_ff.as_mut_slice().fill(0.0);
@@ -312,9 +310,13 @@ impl Tick<'_> {
             let t = self.t;
             let ws = &mut *self.ws;
             let H = &ws.ind.H;
-            for (a, &bi) in ws.rows.iter().enumerate() {
-                for (j, &ci) in ws.partition.c.iter().enumerate() {
-                    ws.H_bc[(a, j)] = H[(bi, ci)];
+            // Column by column of H_bc: row bi of H's column ci.
+            let (Hs, nq, nr) = (H.as_slice(), H.nrows(), ws.rows.len());
+            if nr > 0 {
+                for (col, &ci) in ws.H_bc.as_mut_slice().chunks_exact_mut(nr).zip(&ws.partition.c) {
+                    for (h, &bi) in col.iter_mut().zip(&ws.rows) {
+                        *h = Hs[bi + ci * nq];
+                    }
                 }
             }
             if !ws.free.is_empty() {
@@ -382,12 +384,13 @@ impl Tick<'_> {
         let (H, c) = (&ws.ind.H, &ws.ind.c);
         let part = &ws.partition;
         let qdd_r = self.reference.qdd_r;
-        for (a, &bi) in ws.rows.iter().enumerate() {
+        let (Hs, nq) = (H.as_slice(), H.nrows());
+        for (t_b, &bi) in ws.t_b.as_mut_slice().iter_mut().zip(&ws.rows) {
             let mut s = c[bi];
-            for (j, &i) in part.r.iter().enumerate() {
-                s += H[(bi, i)] * qdd_r[j];
+            for (&i, &qdd) in part.r.iter().zip(qdd_r) {
+                s += Hs[bi + i * nq] * qdd;
             }
-            ws.t_b[a] = s;
+            *t_b = s;
         }
         let eliminate = !ws.free.is_empty();
         if eliminate {
@@ -412,12 +415,15 @@ impl Tick<'_> {
                 own.weights.apply(&mut own.pinv, &ws.H_bc, &ws.t_b, qdd_c);
             }
         }
-        qdd_c.neg_mut();
+        for x in qdd_c.as_mut_slice() {
+            *x = -*x;
+        }
         if let Some(z) = zeta {
             *qdd_c += z;
         }
-        for (j, &i) in part.c.iter().enumerate() {
-            ws.qdd_des[i] = qdd_c[j];
+        let qdd_des = ws.qdd_des.as_mut_slice();
+        for (&i, &x) in part.c.iter().zip(qdd_c.as_slice()) {
+            qdd_des[i] = x;
         }
         if eliminate {
             for (k, &f) in ws.free.iter().enumerate() {

@@ -46,8 +46,8 @@ pub struct Workspace {
     H_aa: DMatrix<f64>,
     /// The Cholesky factor of H_aa (double diagonalisation, `rns_feedback`).
     L_aa: DMatrix<f64>,
-    /// The LTL factor of H_aa (`U = Lᵀ`, [`ltl`]), for the diagnostics
-    /// under constant K_d: H_aa's branch-induced zeros make it the cheaper one.
+    /// The LTL factor of H_aa (`U = Lᵀ`, [`ltl`]), for the diagnostics when
+    /// no law needed the Cholesky one: H_aa's branch-induced zeros make it cheaper.
     U_aa: DMatrix<f64>,
     U_aa_inv_diag: DVector<f64>,
     dd: DoubleDiagonalization,
@@ -490,37 +490,27 @@ impl Tick<'_> {
         Ok(())
     }
 
-    /// K_d (constant, or by double diagonalisation of (H_aa, K_p)) and a
-    /// factor of H_aa for the diagnostics: the Cholesky factor the double
-    /// diagonalisation makes, or under constant K_d the cheaper LTL one
-    /// (`rns_feedback`, which solves with the Cholesky factor, gets it too).
+    /// K_d: constant, or by double diagonalisation of (H_aa, K_p), which
+    /// also leaves the Cholesky factor of H_aa (for the diagnostics and
+    /// `rns_feedback`; under constant K_d those factor H_aa themselves).
     pub fn gains(&mut self) -> Result<(&DVector<f64>, &DMatrix<f64>), ControlError> {
         if !self.ws.gains {
             self.ensure_dynamics()?;
             let ws = &mut *self.ws;
-            let pd = match &ws.config.kd {
-                KdPolicy::Constant { .. } => {
-                    gather_aa(&ws.ind.H, ws.nb, &mut ws.U_aa);
-                    ltl::factor_in_place(&mut ws.U_aa, &mut ws.U_aa_inv_diag)
+            if let KdPolicy::DoubleDiagonalization { zeta, .. } = &ws.config.kd {
+                gather_aa(&ws.ind.H, ws.nb, &mut ws.H_aa);
+                if let Err(pivot) = ws.dd.compute(&ws.H_aa, &ws.kp_dd, *zeta, &mut ws.Kd) {
+                    return Err(runtime(self.t, format!("H_aa is not positive definite (Cholesky pivot {pivot})")));
                 }
-                KdPolicy::DoubleDiagonalization { zeta, .. } => {
-                    ws.dense = true;
-                    gather_aa(&ws.ind.H, ws.nb, &mut ws.H_aa);
-                    let r = ws.dd.compute(&ws.H_aa, &ws.kp_dd, *zeta, &mut ws.Kd);
-                    ws.L_aa.as_mut_slice().copy_from_slice(ws.dd.L.as_slice());
-                    r
-                }
-            };
-            if let Err(pivot) = pd {
-                return Err(runtime(self.t, format!("H_aa is not positive definite (Cholesky pivot {pivot})")));
+                ws.L_aa.as_mut_slice().copy_from_slice(ws.dd.L.as_slice());
+                ws.dense = true;
             }
             ws.gains = true;
         }
         Ok((&self.ws.kp, &self.ws.Kd))
     }
 
-    /// The Cholesky factor of H_aa (after [`Tick::gains`], which may have
-    /// left only the LTL one).
+    /// The Cholesky factor of H_aa (the double diagonalisation's, or made here).
     fn dense_factor(&mut self) -> Result<(), ControlError> {
         self.gains()?;
         let ws = &mut *self.ws;
@@ -614,6 +604,11 @@ impl Tick<'_> {
         if ws.dense {
             cholesky::solve(&ws.L_aa, &mut ws.qdd_a);
         } else {
+            // No law needed a factor of H_aa: the cheaper LTL one.
+            gather_aa(&ws.ind.H, nb, &mut ws.U_aa);
+            if let Err(pivot) = ltl::factor_in_place(&mut ws.U_aa, &mut ws.U_aa_inv_diag) {
+                return Err(runtime(self.t, format!("H_aa is not positive definite (LTL pivot {pivot})")));
+            }
             ltl::solve(&ws.U_aa, &ws.U_aa_inv_diag, &mut ws.qdd_a);
         }
         let (H, c, nq) = (ws.ind.H.as_slice(), &ws.ind.c.as_slice()[..nb], nb + na);

@@ -18,6 +18,7 @@ use crate::cholesky;
 use crate::coupling::dynamics_independent;
 use crate::data::Data;
 use crate::independent_data::IndependentData;
+use crate::ltl;
 use crate::model::Model;
 use crate::partition::Partition;
 
@@ -43,7 +44,12 @@ pub struct Workspace {
     kp_dd: DVector<f64>,
     Kd: DMatrix<f64>,
     H_aa: DMatrix<f64>,
+    /// The Cholesky factor of H_aa (double diagonalisation, `rns_feedback`).
     L_aa: DMatrix<f64>,
+    /// The LTL factor of H_aa (`U = Lᵀ`, [`ltl`]), for the diagnostics when
+    /// no law needed the Cholesky one: H_aa's branch-induced zeros make it cheaper.
+    U_aa: DMatrix<f64>,
+    U_aa_inv_diag: DVector<f64>,
     dd: DoubleDiagonalization,
     H_bc: DMatrix<f64>,
     pub(crate) pinv: CouplingInverse,
@@ -66,6 +72,8 @@ pub struct Workspace {
     dynamics: Option<VelocityTerm>,
     coupling: bool,
     gains: bool,
+    /// `L_aa` holds this tick's Cholesky factor.
+    dense: bool,
 }
 
 impl Workspace {
@@ -99,6 +107,8 @@ impl Workspace {
             Kd,
             H_aa: DMatrix::zeros(na, na),
             L_aa: DMatrix::zeros(na, na),
+            U_aa: DMatrix::zeros(na, na),
+            U_aa_inv_diag: DVector::zeros(na),
             dd: DoubleDiagonalization::new(na),
             H_bc: DMatrix::zeros(rows.len(), nc),
             pinv: CouplingInverse::new(rows.len()),
@@ -115,6 +125,7 @@ impl Workspace {
             dynamics: None,
             coupling: false,
             gains: false,
+            dense: false,
             model,
             partition,
             config,
@@ -141,16 +152,14 @@ impl Workspace {
         self.q.as_mut_slice()[nb..].copy_from_slice(m.q);
         self.qd.as_mut_slice()[nb..].copy_from_slice(m.qd);
         self.qd_des.as_mut_slice().fill(0.0);
-        for (j, &i) in self.partition.r.iter().enumerate() {
-            self.qd_des[i] = r.qd_r[j];
-        }
         out.q_des.as_mut_slice().copy_from_slice(self.q0_a.as_slice());
-        for (j, &i) in self.partition.r.iter().enumerate() {
-            out.q_des[i - nb] = r.q_r[j];
-        }
         self.qdd_des.as_mut_slice().fill(0.0);
+        let (qd_des, q_des, qdd_des) =
+            (self.qd_des.as_mut_slice(), out.q_des.as_mut_slice(), self.qdd_des.as_mut_slice());
         for (j, &i) in self.partition.r.iter().enumerate() {
-            self.qdd_des[i] = r.qdd_r[j];
+            qd_des[i] = r.qd_r[j];
+            q_des[i - nb] = r.q_r[j];
+            qdd_des[i] = r.qdd_r[j];
         }
         out.diagnostics.qdd_c.as_mut_slice().fill(0.0);
         out.tau_ff.as_mut_slice().fill(0.0);
@@ -158,6 +167,7 @@ impl Workspace {
         self.dynamics = None;
         self.coupling = false;
         self.gains = false;
+        self.dense = false;
     }
 }
 
@@ -300,9 +310,13 @@ impl Tick<'_> {
             let t = self.t;
             let ws = &mut *self.ws;
             let H = &ws.ind.H;
-            for (a, &bi) in ws.rows.iter().enumerate() {
-                for (j, &ci) in ws.partition.c.iter().enumerate() {
-                    ws.H_bc[(a, j)] = H[(bi, ci)];
+            // Column by column of H_bc: row bi of H's column ci.
+            let (Hs, nq, nr) = (H.as_slice(), H.nrows(), ws.rows.len());
+            if nr > 0 {
+                for (col, &ci) in ws.H_bc.as_mut_slice().chunks_exact_mut(nr).zip(&ws.partition.c) {
+                    for (h, &bi) in col.iter_mut().zip(&ws.rows) {
+                        *h = Hs[bi + ci * nq];
+                    }
                 }
             }
             if !ws.free.is_empty() {
@@ -370,12 +384,13 @@ impl Tick<'_> {
         let (H, c) = (&ws.ind.H, &ws.ind.c);
         let part = &ws.partition;
         let qdd_r = self.reference.qdd_r;
-        for (a, &bi) in ws.rows.iter().enumerate() {
+        let (Hs, nq) = (H.as_slice(), H.nrows());
+        for (t_b, &bi) in ws.t_b.as_mut_slice().iter_mut().zip(&ws.rows) {
             let mut s = c[bi];
-            for (j, &i) in part.r.iter().enumerate() {
-                s += H[(bi, i)] * qdd_r[j];
+            for (&i, &qdd) in part.r.iter().zip(qdd_r) {
+                s += Hs[bi + i * nq] * qdd;
             }
-            ws.t_b[a] = s;
+            *t_b = s;
         }
         let eliminate = !ws.free.is_empty();
         if eliminate {
@@ -400,12 +415,15 @@ impl Tick<'_> {
                 own.weights.apply(&mut own.pinv, &ws.H_bc, &ws.t_b, qdd_c);
             }
         }
-        qdd_c.neg_mut();
+        for x in qdd_c.as_mut_slice() {
+            *x = -*x;
+        }
         if let Some(z) = zeta {
             *qdd_c += z;
         }
-        for (j, &i) in part.c.iter().enumerate() {
-            ws.qdd_des[i] = qdd_c[j];
+        let qdd_des = ws.qdd_des.as_mut_slice();
+        for (&i, &x) in part.c.iter().zip(qdd_c.as_slice()) {
+            qdd_des[i] = x;
         }
         if eliminate {
             for (k, &f) in ws.free.iter().enumerate() {
@@ -485,7 +503,7 @@ impl Tick<'_> {
             *t = c + g;
         }
         // By columns of H (contiguous), each row still summing over j in order.
-        for (j, &qdd) in ws.qdd_des.iter().enumerate() {
+        for (j, &qdd) in ws.qdd_des.as_slice().iter().enumerate() {
             for (t, &h) in tau.iter_mut().zip(&H[j * nq + nb..(j + 1) * nq]) {
                 *t += h * qdd;
             }
@@ -493,31 +511,38 @@ impl Tick<'_> {
         Ok(())
     }
 
-    /// K_d (constant, or by double diagonalisation of (H_aa, K_p)) and the
-    /// Cholesky factor of H_aa (for the diagnostics and `rns_feedback`).
+    /// K_d: constant, or by double diagonalisation of (H_aa, K_p), which
+    /// also leaves the Cholesky factor of H_aa (for the diagnostics and
+    /// `rns_feedback`; under constant K_d those factor H_aa themselves).
     pub fn gains(&mut self) -> Result<(&DVector<f64>, &DMatrix<f64>), ControlError> {
         if !self.ws.gains {
             self.ensure_dynamics()?;
             let ws = &mut *self.ws;
-            let (nb, na) = (ws.nb, ws.na);
-            let (H, nq) = (ws.ind.H.as_slice(), nb + na);
-            for (b, col) in ws.H_aa.as_mut_slice().chunks_exact_mut(na).enumerate() {
-                col.copy_from_slice(&H[(nb + b) * nq + nb..(nb + b + 1) * nq]);
-            }
-            let pd = match ws.config.kd {
-                KdPolicy::Constant { .. } => cholesky::factor(&ws.H_aa, &mut ws.L_aa),
-                KdPolicy::DoubleDiagonalization { zeta, .. } => {
-                    let r = ws.dd.compute(&ws.H_aa, &ws.kp_dd, zeta, &mut ws.Kd);
-                    ws.L_aa.as_mut_slice().copy_from_slice(ws.dd.L.as_slice());
-                    r
+            if let KdPolicy::DoubleDiagonalization { zeta, .. } = &ws.config.kd {
+                gather_aa(&ws.ind.H, ws.nb, &mut ws.H_aa);
+                if let Err(pivot) = ws.dd.compute(&ws.H_aa, &ws.kp_dd, *zeta, &mut ws.Kd) {
+                    return Err(runtime(self.t, format!("H_aa is not positive definite (Cholesky pivot {pivot})")));
                 }
-            };
-            if let Err(pivot) = pd {
-                return Err(runtime(self.t, format!("H_aa is not positive definite (Cholesky pivot {pivot})")));
+                ws.L_aa.as_mut_slice().copy_from_slice(ws.dd.L.as_slice());
+                ws.dense = true;
             }
             ws.gains = true;
         }
         Ok((&self.ws.kp, &self.ws.Kd))
+    }
+
+    /// The Cholesky factor of H_aa (the double diagonalisation's, or made here).
+    fn dense_factor(&mut self) -> Result<(), ControlError> {
+        self.gains()?;
+        let ws = &mut *self.ws;
+        if !ws.dense {
+            gather_aa(&ws.ind.H, ws.nb, &mut ws.L_aa);
+            if let Err(pivot) = cholesky::factor_in_place(&mut ws.L_aa) {
+                return Err(runtime(self.t, format!("H_aa is not positive definite (Cholesky pivot {pivot})")));
+            }
+            ws.dense = true;
+        }
+        Ok(())
     }
 
     /// τ_PD = −K_d ė − K_p e with e = q_a − q_aᵈ, ė = q̇_a − q̇_aᵈ, into `out.tau_fb`.
@@ -525,18 +550,33 @@ impl Tick<'_> {
         self.gains()?;
         let ws = &mut *self.ws;
         let (nb, na) = (ws.nb, ws.na);
-        for k in 0..na {
-            ws.e[k] = self.measured.q[k] - self.out.q_des[k];
-            ws.ed[k] = self.measured.qd[k] - ws.qd_des[nb + k];
+        let (q, q_des) = (&self.measured.q[..na], self.out.q_des.as_slice());
+        for ((e, &q), &q_des) in ws.e.as_mut_slice().iter_mut().zip(q).zip(q_des) {
+            *e = q - q_des;
+        }
+        let (qd, qd_des) = (&self.measured.qd[..na], &ws.qd_des.as_slice()[nb..]);
+        for ((ed, &qd), &qd_des) in ws.ed.as_mut_slice().iter_mut().zip(qd).zip(qd_des) {
+            *ed = qd - qd_des;
         }
         let tau = self.out.tau_fb.as_mut_slice();
-        for ((t, &kp), &e) in tau.iter_mut().zip(ws.kp.iter()).zip(ws.e.iter()) {
+        for ((t, &kp), &e) in tau.iter_mut().zip(ws.kp.as_slice()).zip(ws.e.as_slice()) {
             *t = -kp * e;
         }
-        // By columns of K_d (contiguous), each row still summing over j in order.
-        for (col, &ed) in ws.Kd.as_slice().chunks_exact(na).zip(ws.ed.iter()) {
-            for (t, &kd) in tau.iter_mut().zip(col) {
-                *t -= kd * ed;
+        match &ws.config.kd {
+            // Diagonal K_d: the off-diagonal terms of the product are zeros
+            // (subtracting them changes at most the sign of a zero τ).
+            KdPolicy::Constant { kd } => {
+                for ((t, &kd), &ed) in tau.iter_mut().zip(kd).zip(ws.ed.as_slice()) {
+                    *t -= kd * ed;
+                }
+            }
+            // By columns of K_d (contiguous), each row still summing over j in order.
+            KdPolicy::DoubleDiagonalization { .. } => {
+                for (col, &ed) in ws.Kd.as_slice().chunks_exact(na).zip(ws.ed.as_slice()) {
+                    for (t, &kd) in tau.iter_mut().zip(col) {
+                        *t -= kd * ed;
+                    }
+                }
             }
         }
         Ok(())
@@ -555,7 +595,7 @@ impl Tick<'_> {
     /// [`Tick::pd`] and [`Tick::coupling_inverse`].
     pub fn feedback_parts(&mut self) -> Result<FeedbackParts<'_>, ControlError> {
         self.coupling_inverse()?;
-        self.gains()?;
+        self.dense_factor()?;
         let ws = &mut *self.ws;
         Ok(FeedbackParts {
             partition: &ws.partition,
@@ -578,29 +618,43 @@ impl Tick<'_> {
         let ws = &mut *self.ws;
         let (nb, na) = (ws.nb, ws.na);
         let out = &mut *self.out;
-        for k in 0..na {
-            out.tau[k] = out.tau_ff[k] + out.tau_fb[k];
+        for ((t, &ff), &fb) in out.tau.as_mut_slice().iter_mut().zip(out.tau_ff.as_slice()).zip(out.tau_fb.as_slice()) {
+            *t = ff + fb;
         }
         ws.qdd_a.as_mut_slice().copy_from_slice(out.tau_fb.as_slice());
-        cholesky::solve(&ws.L_aa, &mut ws.qdd_a);
-        let (H, c) = (&ws.ind.H, &ws.ind.c);
-        let d = &mut out.diagnostics;
-        for bi in 0..nb {
-            let mut ff = c[bi];
-            let mut fb = 0.0;
-            for k in 0..na {
-                ff += H[(bi, nb + k)] * ws.qdd_des[nb + k];
-                fb += H[(bi, nb + k)] * ws.qdd_a[k];
+        if ws.dense {
+            cholesky::solve(&ws.L_aa, &mut ws.qdd_a);
+        } else {
+            // No law needed a factor of H_aa: the cheaper LTL one.
+            gather_aa(&ws.ind.H, nb, &mut ws.U_aa);
+            if let Err(pivot) = ltl::factor_in_place(&mut ws.U_aa, &mut ws.U_aa_inv_diag) {
+                return Err(runtime(self.t, format!("H_aa is not positive definite (LTL pivot {pivot})")));
             }
-            d.base_reaction_ff[bi] = ff;
-            d.predicted_base_reaction[bi] = ff + fb;
+            ltl::solve(&ws.U_aa, &ws.U_aa_inv_diag, &mut ws.qdd_a);
+        }
+        let (H, c, nq) = (ws.ind.H.as_slice(), &ws.ind.c.as_slice()[..nb], nb + na);
+        let d = &mut out.diagnostics;
+        // Rows b of H_ba by columns (contiguous), each row still summing over k in order.
+        let (ff, fb) = (d.base_reaction_ff.as_mut_slice(), d.predicted_base_reaction.as_mut_slice());
+        ff.copy_from_slice(c);
+        fb.fill(0.0);
+        for ((col, &qdd_des), &qdd_a) in
+            H[nb * nq..].chunks_exact(nq).zip(&ws.qdd_des.as_slice()[nb..]).zip(ws.qdd_a.as_slice())
+        {
+            for ((ff, fb), &h) in ff.iter_mut().zip(fb.iter_mut()).zip(&col[..nb]) {
+                *ff += h * qdd_des;
+                *fb += h * qdd_a;
+            }
+        }
+        for (fb, &ff) in fb.iter_mut().zip(ff.iter()) {
+            *fb += ff;
         }
         d.sigma_min = ws.pinv.sigma_min;
         d.sigma_max = ws.pinv.sigma_max;
         d.condition = ws.pinv.condition;
         d.damped = ws.pinv.damped;
-        out.qd_des.copy_from(&ws.qd_des.rows(nb, na));
-        if let Some(k) = out.tau.iter().position(|x| !x.is_finite()) {
+        out.qd_des.as_mut_slice().copy_from_slice(&ws.qd_des.as_slice()[nb..]);
+        if let Some(k) = out.tau.as_slice().iter().position(|x| !x.is_finite()) {
             return Err(runtime(self.t, format!("tau[{k}] is not finite")));
         }
         Ok(())
@@ -738,6 +792,16 @@ impl Weighting {
                 }
             }
         }
+    }
+}
+
+/// H_aa (the actuated block of the independent-coordinate `H`, from row
+/// and column `nb`) into `dst`, column by column.
+fn gather_aa(H: &DMatrix<f64>, nb: usize, dst: &mut DMatrix<f64>) {
+    let (nq, na) = (H.nrows(), dst.nrows());
+    let H = H.as_slice();
+    for (b, col) in dst.as_mut_slice().chunks_exact_mut(na).enumerate() {
+        col.copy_from_slice(&H[(nb + b) * nq + nb..(nb + b + 1) * nq]);
     }
 }
 

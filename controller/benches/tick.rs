@@ -98,11 +98,16 @@ fn bench(c: &mut Criterion) {
     let mut d = rns_controller::Data::new(&m);
     let mut ind = rns_controller::IndependentData::new(&m);
     let mut i = 0;
+    let base = [1e-4, -2e-4];
     g.bench_function("justin_dynamics_independent_only", |b| {
         b.iter_custom(common::timed("justin_dynamics_independent_only", || {
             i = (i + 1) % N;
+            // The same state as the ticks above: their measured base
+            // deflection and rate (`base`), and the joints of sample i.
             let mut q = [0.0; 19];
             let mut qd = [0.0; 19];
+            q[..2].copy_from_slice(&base);
+            qd[..2].copy_from_slice(&base);
             q[2..].copy_from_slice(&s.q[i]);
             qd[2..].copy_from_slice(&s.qd[i]);
             rns_controller::coupling::dynamics_independent(&m, &mut d, &mut ind, black_box(&q), &qd, &qd);

@@ -18,8 +18,8 @@
 //! of single directions, which is always integrable, so the compensating
 //! joints can move without a reaction only along the one curve C through
 //! where the motion left them. The law's null-space return then slides along
-//! C and stops at its point nearest home, the displacement that `rns_return`
-//! leaves on ETS-VII. Home is reachable only if the motion ends on the curve
+//! C and stops where C is locally nearest home: the displacement that
+//! `rns_return` without a plan leaves on ETS-VII. Home is reachable only if the motion ends on the curve
 //! C_home through home (at the driven joints' final pose). During the motion
 //! the field n(q_c, q_r(t)) turns with the driven joints, so the speed
 //! profile s(t) moves the end point across curves: this is the holonomy of
@@ -43,8 +43,9 @@
 //! accelerations (central differences).
 //!
 //! The plan is kinematic (no torque, speed or joint limits) and open loop on
-//! the model the law believes in; the law tracks it in the null space (see
-//! rns_return.rs) and lets eq. (7) keep the range part reactionless.
+//! the model the law believes in; in the window the law's reference is the
+//! plan (see rns_return.rs), and after it the law's own null-space return
+//! does what the flow above predicts.
 #![allow(non_snake_case)]
 
 use nalgebra::{DMatrix, DVector};

@@ -113,6 +113,9 @@ struct Kinematics<'a> {
     q: Vec<f64>,
     /// The previous null vector (its sign is kept continuous).
     n_prev: DVector<f64>,
+    /// The first singular matrix met (H_FF, or Ĥ_Nc Ĥ_Ncᵀ: rank lost), if any:
+    /// the plan is then an error, never a silently wrong path.
+    singular: Option<String>,
 }
 
 impl<'a> Kinematics<'a> {
@@ -126,6 +129,14 @@ impl<'a> Kinematics<'a> {
             ind: IndependentData::new(input.model),
             q: input.q0.to_vec(),
             n_prev: DVector::zeros(input.partition.c.len()),
+            singular: None,
+        }
+    }
+
+    fn singular_at(&mut self, what: &str) {
+        if self.singular.is_none() {
+            let q: Vec<String> = self.q.iter().map(|x| format!("{x:.4}")).collect();
+            self.singular = Some(format!("{what} is singular on the planned path, at q = [{}]", q.join(", ")));
         }
     }
 
@@ -141,19 +152,25 @@ impl<'a> Kinematics<'a> {
         crba_independent(self.input.model, &mut self.data, &mut self.ind, &self.q);
         let H = &self.ind.H;
         let rows = self.input.rows;
+        let F = &self.free;
+        // H_FF's factor once for both blocks.
+        let H_FF = DMatrix::from_fn(F.len(), F.len(), |a, b| H[(F[a], F[b])]);
+        let factor = if F.is_empty() { None } else { H_FF.cholesky() };
+        let singular = !F.is_empty() && factor.is_none();
         let block = |cols: &[usize]| {
             let mut out = DMatrix::from_fn(rows.len(), cols.len(), |a, j| H[(rows[a], cols[j])]);
-            if !self.free.is_empty() {
-                let F = &self.free;
-                let H_FF = DMatrix::from_fn(F.len(), F.len(), |a, b| H[(F[a], F[b])]);
+            if let Some(f) = &factor {
                 let H_Fx = DMatrix::from_fn(F.len(), cols.len(), |a, j| H[(F[a], cols[j])]);
                 let H_NF = DMatrix::from_fn(rows.len(), F.len(), |a, b| H[(rows[a], F[b])]);
-                let y = H_FF.cholesky().map(|c| c.solve(&H_Fx)).unwrap_or(H_Fx);
-                out -= H_NF * y;
+                out -= H_NF * f.solve(&H_Fx);
             }
             out
         };
-        (block(&p.c), block(&p.r))
+        let blocks = (block(&p.c), block(&p.r));
+        if singular {
+            self.singular_at("H_FF of the free base coordinates");
+        }
+        blocks
     }
 
     /// q̇_c = −Ĥ_Nc⁺ Ĥ_Nr q̇_r + n s, and n.
@@ -176,7 +193,13 @@ impl<'a> Kinematics<'a> {
         self.n_prev.copy_from(&n);
         let b = B * DVector::from_column_slice(qd_r);
         let AAt = &A * A.transpose();
-        let y = AAt.cholesky().map(|c| c.solve(&b)).unwrap_or_else(|| DVector::zeros(b.len()));
+        let y = match AAt.cholesky() {
+            Some(c) => c.solve(&b),
+            None => {
+                self.singular_at("Ĥ_Nc Ĥ_Ncᵀ (the compensating joints lost rank)");
+                DVector::zeros(b.len())
+            }
+        };
         (-(A.transpose() * y) + &n * s, n)
     }
 }
@@ -329,7 +352,12 @@ pub fn plan(input: &PlanInput) -> Result<Plan, String> {
     }
     let residual_planned = eval(&best.1, &mut kin).norm();
     let period = input.preview.period;
+    // Only the chosen path must avoid singular matrices (a trial may cross one).
+    kin.singular = None;
     let (path, peak) = kin.rollout(&best.1, t0, t1, period);
+    if let Some(why) = kin.singular {
+        return Err(why);
+    }
     let qd: Vec<DVector<f64>> = (0..path.len())
         .map(|k| {
             let (a, b) = (k.saturating_sub(1), (k + 1).min(path.len() - 1));

@@ -591,7 +591,9 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
     d.line(
         "`beyond-return-ets7`: joints 1–4 compensate the three attitude rows (one redundant direction), the wrist \
          is driven; rns_return without a range return, with its momentum hold k_m = 10 1/s; then the same with \
-         its holonomy plan (`beyond-return-ets7-plan`, its speed weight μ swept, run to 6 s). Below them, \
+         its holonomy plan (`beyond-return-ets7-plan`, run to 6 s, compensating Kp 3000 Nm/rad: on the RK4 \
+         reference plant with and without the plan, on rapier at dt 5e-4 and 1e-4 s, and with the soft Kp of \
+         100 Nm/rad on the reference plant). Below them, \
          `beyond-return-ets7-momentum`: rns_return with the hold off (k_m = 0, the first version) and at 2 and \
          30 1/s, on the spec's rapier plant and on the RK4 reference plant. Peak attitude change (rad) with the cut \
          against off of the same case, and the compensating displacement over the last 0.5 s.",
@@ -605,8 +607,8 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
         .into_iter()
         .map(|m| ("k_m = 10, rapier".to_string(), ets.to_string(), m))
         .collect();
-    for (mu, sc) in cases(&d, "beyond-return-ets7-plan@plan_speed_weight=")? {
-        rows.push((format!("k_m = 10, rapier, holonomy plan μ = {mu} s² (6 s run)"), sc, "rns_return"));
+    for (case, sc) in cases(&d, "beyond-return-ets7-plan@")? {
+        rows.push((format!("k_m = 10, holonomy plan (6 s run): {case}"), sc, "rns_return"));
     }
     for (case, sc) in cases(&d, "beyond-return-ets7-momentum@momentum_gain=")? {
         let case = case.replace(",kind=", ", ");

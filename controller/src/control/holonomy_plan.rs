@@ -32,7 +32,7 @@
 //! driven reference moves), zero at both ends. On the law's own model, the
 //! kinematic path above is integrated (RK4, `STEP`), then the null-space
 //! return after it, as the flow q̇_c = −n nᵀ(q_c − home) at the final driven
-//! pose (`RETURN_TIME` at `RETURN_STEP`; it never increases the distance from
+//! pose (for `RETURN_TIME`, in steps of at most `RETURN_ARC` along the curve; it never increases the distance from
 //! home, and stops where the curve through the end point is nearest home).
 //! The residual is where that flow ends, minus home. The plan minimises
 //! |residual|² + μ |a|² (μ = `plan_speed_weight`: the null-space speed costs)
@@ -62,11 +62,16 @@ use crate::{Data, IndependentData};
 /// RK4 step of the planning rollouts, s.
 const STEP: f64 = 5e-3;
 /// The null-space return after the motion, as the plan predicts it: unit
-/// rate, this long, in RK4 steps of this size (s).
+/// rate, this long (s), in RK4 steps that move at most `RETURN_ARC` (rad)
+/// along the curve and last at most `RETURN_STEP` (s).
 const RETURN_TIME: f64 = 12.0;
-const RETURN_STEP: f64 = 0.04;
+const RETURN_STEP: f64 = 0.5;
+const RETURN_ARC: f64 = 0.04;
 /// Levenberg–Marquardt iterations per start, finite-difference step.
 const ITERATIONS: usize = 60;
+/// A start has converged when an accepted step improves its objective by
+/// less than this fraction.
+const STALL: f64 = 1e-6;
 const FD: f64 = 1e-5;
 
 /// The planned compensating path over [t0, t1], sampled every control period.
@@ -254,19 +259,24 @@ impl Kinematics<'_> {
 impl Kinematics<'_> {
     /// Where the null-space return takes `x` at the final driven pose: the
     /// flow q̇_c = −n nᵀ(q_c − home) (which never increases the distance from
-    /// home), RK4 over `RETURN_TIME` at `RETURN_STEP`; returns q_c − home.
+    /// home), RK4 over `RETURN_TIME` (steps of at most `RETURN_ARC` rad and
+    /// `RETURN_STEP` s); returns q_c − home.
     fn returned(&mut self, x: &DVector<f64>, q_r_end: &[f64]) -> DVector<f64> {
         let p = self.input.partition;
         let home = DVector::from_iterator(p.c.len(), p.c.iter().map(|&i| self.input.q0[i]));
         let zero = vec![0.0; q_r_end.len()];
         let mut x = x.clone();
-        let h = RETURN_STEP;
         let f = |y: &DVector<f64>, this: &mut Self| {
             let n = this.rate(y, q_r_end, &zero, 0.0).1;
             -(&n * n.dot(&(y - &home)))
         };
-        for _ in 0..(RETURN_TIME / h) as usize {
+        let mut t = 0.0;
+        while t < RETURN_TIME {
             let k1 = f(&x, self);
+            // Short steps where the return moves fast, long ones on its
+            // exponential tail (RK4's factor at h = 0.5 is e^-0.5 to 3e-4).
+            let h = (RETURN_ARC / k1.norm().max(f64::MIN_POSITIVE)).min(RETURN_STEP).min(RETURN_TIME - t);
+            t += h;
             let k2 = f(&(&x + &k1 * (h / 2.0)), self);
             let k3 = f(&(&x + &k2 * (h / 2.0)), self);
             let k4 = f(&(&x + &k3 * h), self);
@@ -336,9 +346,14 @@ pub fn plan(input: &PlanInput) -> Result<Plan, String> {
             let scale = (2.0 / step.amax().max(f64::MIN_POSITIVE)).min(1.0);
             let trial: Vec<f64> = a.iter().zip(step.iter()).map(|(x, s)| x + scale * s).collect();
             let et = stacked(&eval(&trial, &mut kin), &trial);
-            if et.norm() < e.norm() {
+            let before = e.norm();
+            if et.norm() < before {
                 (a, e) = (trial, et);
                 lambda = (lambda * 0.3).max(1e-9);
+                // Converged: an accepted step that no longer improves.
+                if before - e.norm() < STALL * before {
+                    break;
+                }
             } else {
                 lambda *= 10.0;
             }

@@ -212,7 +212,7 @@ impl Default for Params {
             momentum_gain: 0.0,
             plan: PathPlan::None,
             plan_basis: 6,
-            plan_starts: 12,
+            plan_starts: 24,
             plan_speed_weight: 1e-3,
         }
     }

@@ -8,7 +8,7 @@ mod common;
 use common::*;
 use nalgebra::{DMatrix, DVector};
 use rns_controller::control::{Controller, CouplingInverse, Measured, Reference};
-use rns_controller::model::Group;
+use rns_controller::model::{Group, Model};
 use rns_controller::partition::{Partition, Set};
 
 const DRIVEN: &[&str] = &["right_arm"];
@@ -32,14 +32,30 @@ fn reference(q_r0: &[f64], mid: bool) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     (q, qd, qdd)
 }
 
-#[test]
-fn rns_feedforward_gives_zero_base_reaction_and_off_does_not() {
+/// Justin at `arms_extended`: the model, its base size, the full pose, the
+/// actuated pose, and the driven joints' actuated indices and pose.
+struct Start {
+    m: Model,
+    nb: usize,
+    q0: DVector<f64>,
+    q_a0: Vec<f64>,
+    r_idx: Vec<usize>,
+    q_r0: Vec<f64>,
+}
+
+fn start() -> Start {
     let m = justin();
     let nb = m.nb();
     let q0 = m.pose("arms_extended").unwrap().clone();
     let q_a0: Vec<f64> = q0.as_slice()[nb..].to_vec();
     let r_idx = actuated_of(&m, DRIVEN);
     let q_r0: Vec<f64> = r_idx.iter().map(|&k| q_a0[k]).collect();
+    Start { m, nb, q0, q_a0, r_idx, q_r0 }
+}
+
+#[test]
+fn rns_feedforward_gives_zero_base_reaction_and_off_does_not() {
+    let Start { m, q_a0, r_idx, q_r0, .. } = start();
     for comp in COMP_SETS {
         for mid in [false, true] {
             let (q_r, qd_r, qdd_r) = reference(&q_r0, mid);
@@ -116,12 +132,7 @@ fn rns_projector_is_a_projector_onto_the_kernel_of_H_bc() {
 
 #[test]
 fn eqs_13_14_from_reduced_matrices_equal_eq_11_on_the_full_system() {
-    let m = justin();
-    let nb = m.nb();
-    let q0 = m.pose("arms_extended").unwrap().clone();
-    let q_a0: Vec<f64> = q0.as_slice()[nb..].to_vec();
-    let r_idx = actuated_of(&m, DRIVEN);
-    let q_r0: Vec<f64> = r_idx.iter().map(|&k| q_a0[k]).collect();
+    let Start { m, nb, q_a0, q_r0, .. } = start();
     let (q_r, qd_r, qdd_r) = reference(&q_r0, true);
     // A measured state off the reference everywhere (so every PD term acts),
     // base deflected and moving (BaseState::Measured).
@@ -262,12 +273,7 @@ fn singular_H_bc_is_detected_and_damped_not_inverted() {
 #[test]
 fn weighted_pseudo_inverses_still_cancel_the_reaction_and_minimise_their_norm() {
     use rns_controller::control::PinvWeights;
-    let m = justin();
-    let nb = m.nb();
-    let q0 = m.pose("arms_extended").unwrap().clone();
-    let q_a0: Vec<f64> = q0.as_slice()[nb..].to_vec();
-    let r_idx = actuated_of(&m, DRIVEN);
-    let q_r: Vec<f64> = r_idx.iter().map(|&k| q_a0[k]).collect();
+    let Start { m, nb, q0, q_a0, q_r0: q_r, .. } = start();
     let (_, qd_r, qdd_r) = reference(&q_r, false);
     let comp = ["torso", "left_arm"];
     let p = Partition::new(&m, DRIVEN, &comp).unwrap();

@@ -30,19 +30,24 @@ pub fn robot(body: &str) -> String {
     format!("<robot name=\"t\">\n  <link name=\"world\"/>\n{body}</robot>\n")
 }
 
+/// The links a, b, c, d.
+fn links() -> String {
+    ["a", "b", "c", "d"].map(link).concat()
+}
+
+/// a → j1(b) → j2(c) → j3(d)
+fn arm_joints() -> String {
+    [("j1", "a", "b"), ("j2", "b", "c"), ("j3", "c", "d")].map(|(j, p, c)| joint(j, "revolute", p, c)).concat()
+}
+
 /// world → base(a) → j1(b) → j2(c) → j3(d)
 pub fn chain() -> String {
-    robot(&format!(
-        "{}{}{}{}{}{}{}{}",
-        link("a"),
-        link("b"),
-        link("c"),
-        link("d"),
-        joint("base", "revolute", "world", "a"),
-        joint("j1", "revolute", "a", "b"),
-        joint("j2", "revolute", "b", "c"),
-        joint("j3", "revolute", "c", "d"),
-    ))
+    chain_of(&links())
+}
+
+/// The chain with these four links (a, b, c, d).
+fn chain_of(links: &str) -> String {
+    robot(&format!("{links}{}{}", joint("base", "revolute", "world", "a"), arm_joints()))
 }
 
 pub const VARIANT: &str = r#"name = "t"
@@ -58,16 +63,7 @@ other = ["j3"]
 
 /// A URDF without base joints: root `a` → j1(b) → j2(c) → j3(d).
 pub fn floating_chain() -> String {
-    format!(
-        "<robot name=\"t\">\n{}{}{}{}{}{}{}</robot>\n",
-        link("a"),
-        link("b"),
-        link("c"),
-        link("d"),
-        joint("j1", "revolute", "a", "b"),
-        joint("j2", "revolute", "b", "c"),
-        joint("j3", "revolute", "c", "d"),
-    )
+    format!("<robot name=\"t\">\n{}{}</robot>\n", links(), arm_joints())
 }
 
 pub const DECLARED: &str = r#"name = "t"
@@ -171,17 +167,15 @@ pub fn urdf_cases() -> Vec<Case> {
         ),
         (
             "inertias_all_at_once",
-            robot(&format!(
-                "{}{}{}{}{}{}{}{}",
-                link_with("a", "1", ["-0.1", "0.1", "0.1"]),
-                link_with("b", "1", ["0.1", "0.1", "0.5"]),
-                link_with("c", "0", ["0.1", "0.1", "0.1"]),
-                link_with("d", "-2", ["0.1", "0.1", "0.1"]),
-                joint("base", "revolute", "world", "a"),
-                joint("j1", "revolute", "a", "b"),
-                joint("j2", "revolute", "b", "c"),
-                joint("j3", "revolute", "c", "d"),
-            )),
+            chain_of(
+                &[
+                    link_with("a", "1", ["-0.1", "0.1", "0.1"]),
+                    link_with("b", "1", ["0.1", "0.1", "0.5"]),
+                    link_with("c", "0", ["0.1", "0.1", "0.1"]),
+                    link_with("d", "-2", ["0.1", "0.1", "0.1"]),
+                ]
+                .concat(),
+            ),
             VARIANT.into(),
             none(),
         ),
@@ -197,17 +191,7 @@ pub fn urdf_cases() -> Vec<Case> {
         ),
         (
             "roundoff_beyond_tolerance",
-            robot(&format!(
-                "{}{}{}{}{}{}{}{}",
-                link("a"),
-                link("b"),
-                link("c"),
-                link_with("d", "1", ["0.1", "0.1", "-0.001"]),
-                joint("base", "revolute", "world", "a"),
-                joint("j1", "revolute", "a", "b"),
-                joint("j2", "revolute", "b", "c"),
-                joint("j3", "revolute", "c", "d"),
-            )),
+            chain_of(&[link("a"), link("b"), link("c"), link_with("d", "1", ["0.1", "0.1", "-0.001"])].concat()),
             VARIANT.into(),
             none(),
         ),

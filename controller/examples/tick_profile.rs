@@ -1,6 +1,6 @@
 //! Run many control ticks of one configuration, for a profiler:
 //! `valgrind --tool=callgrind --toggle-collect='*Controller::tick*'
-//! target/release/examples/tick_profile <constant|dd|dynamics> [ticks]`
+//! target/release/examples/tick_profile <constant|dd|dynamics|crba|velocity> [ticks]`
 //! (instruction counts are repeatable on a shared machine; divide by the
 //! tick count). The states are those of the tick bench: a 3 kHz path.
 
@@ -38,7 +38,23 @@ fn main() {
         let q: Vec<f64> = (0..na).map(|k| q0[k] + 0.3 * (2.0 * t + 0.3 * k as f64).sin()).collect();
         let qd: Vec<f64> = (0..na).map(|k| 0.6 * (2.0 * t + 0.3 * k as f64).cos()).collect();
         let q_r: Vec<f64> = (3..10).map(|k| q0[k] + 0.3 * (2.0 * t).sin()).collect();
-        if what == "dynamics" {
+        if what == "crba" || what == "velocity" {
+            // The dynamics bench's separate full-coordinate passes (for the fused call's ratio).
+            let n = m.nq_full();
+            let mut qf = vec![0.0; n];
+            let mut qdf = vec![0.0; n];
+            for k in 0..n.min(na) {
+                qf[n - na + k] = q[k];
+                qdf[n - na + k] = qd[k];
+            }
+            if what == "crba" {
+                rns_controller::crba::crba(&m, &mut d, black_box(&qf));
+                acc += d.H[(0, 0)];
+            } else {
+                rns_controller::velocity_term::velocity_term(&m, &mut d, black_box(&qf), &qdf, &qdf);
+                acc += d.c[0];
+            }
+        } else if what == "dynamics" {
             let mut qi = vec![0.0; nb + na];
             let mut qdi = vec![0.0; nb + na];
             qi[nb..].copy_from_slice(&q);

@@ -47,11 +47,68 @@ pub fn factor(A: &DMatrix<f64>, U: &mut DMatrix<f64>, inv_diag: &mut DVector<f64
 pub fn factor_in_place(U: &mut DMatrix<f64>, inv_diag: &mut DVector<f64>) -> Result<(), usize> {
     let n = U.nrows();
     assert!(U.ncols() == n && inv_diag.len() == n, "LTL factor of another size");
-    let u = U.as_mut_slice();
-    // Two rows k, k − 1 per pass over the columns before them (one load and
-    // store of each column per two updates).
+    factor_rows(U.as_mut_slice(), n, 0, inv_diag.as_mut_slice())
+}
+
+/// The trailing part of the factor of the symmetric `A = [A_bb A_ba; A_ab A_aa]`
+/// already in `U` (upper triangle read; b the first `nb` rows): rows
+/// `n−1 … nb` of L only, i.e. the columns `nb..` of `U = Lᵀ`, which hold
+/// `U_aa` (the factor of `A_aa`: these rows of L do not depend on the rows
+/// before them) and `U_ba = L_abᵀ`, with `A_ba = U_ba U_aaᵀ`. The columns
+/// before `nb` (`L_bb`) are left unfinished. The reciprocals of the diagonal
+/// go to `inv_diag[nb..]`. Errors with the first non-positive pivot, counted
+/// in `A_aa` (from its last row): `A_aa` is not positive definite.
+///
+/// With [`solve_trailing`], `A_ba A_aa⁻¹ x = U_ba U_aa⁻¹ x` (`A_aa⁻¹ =
+/// U_aa⁻ᵀ U_aa⁻¹`): the coupling of `x` into the first rows costs one
+/// triangular pass and no factor of `A_aa` apart.
+pub fn factor_trailing(U: &mut DMatrix<f64>, inv_diag: &mut DVector<f64>, nb: usize) -> Result<(), usize> {
+    let n = U.nrows();
+    assert!(U.ncols() == n && inv_diag.len() == n && nb <= n, "LTL factor of another size");
+    factor_rows(U.as_mut_slice(), n, nb, inv_diag.as_mut_slice()).map_err(|k| k - nb)
+}
+
+/// Rows `n−1 … nb` of the factor of the n × n column-major `u`, updating
+/// only the columns from `nb` on (all their rows).
+fn factor_rows(u: &mut [f64], n: usize, nb: usize, inv_diag: &mut [f64]) -> Result<(), usize> {
+    // Four rows k+3 … k per pass over the columns before them (one load and
+    // store of each column per four updates), then pairs, then one row.
+    // Each column still takes the rows' updates in the order of one row at
+    // a time (k+3 first): `x − c₃a₃ − c₂a₂ − c₁a₁ − c₀a₀` from the left.
     let mut k = n;
-    while k >= 2 {
+    while k >= nb + 4 {
+        k -= 4;
+        let (before, rows) = u.split_at_mut(k * n);
+        let (c0, rest) = rows.split_at_mut(n);
+        let (c1, rest) = rest.split_at_mut(n);
+        let (c2, c3) = rest.split_at_mut(n);
+        let (c0, c1, c2, c3) = (&mut c0[..=k], &mut c1[..=k + 1], &mut c2[..=k + 2], &mut c3[..=k + 3]);
+        // The block's own rows, one after the other; a column takes the
+        // updates of all the block's rows after it in one pass.
+        pivot(c3, k + 3, inv_diag)?;
+        let a3 = c3[k + 2];
+        update(&mut c2[..=k + 2], &c3[..=k + 2], a3);
+        pivot(c2, k + 2, inv_diag)?;
+        let (a3, a2) = (c3[k + 1], c2[k + 1]);
+        update2(&mut c1[..k + 2], &c3[..k + 2], a3, &c2[..k + 2], a2);
+        pivot(c1, k + 1, inv_diag)?;
+        let (a3, a2, a1) = (c3[k], c2[k], c1[k]);
+        update3(&mut c0[..=k], [&c3[..=k], &c2[..=k], &c1[..=k]], [a3, a2, a1]);
+        pivot(c0, k, inv_diag)?;
+        // The four rows' updates of the columns nb ≤ j < k, nearest first
+        // (a zero factor of a row that has one is multiplied out: it
+        // changes at most the sign of a zero).
+        let (c0, c1, c2, c3) = (&c0[..k], &c1[..k], &c2[..k], &c3[..k]);
+        for j in (nb..k).rev() {
+            let (a3, a2, a1, a0) = (c3[j], c2[j], c1[j], c0[j]);
+            if a3 == 0.0 && a2 == 0.0 && a1 == 0.0 && a0 == 0.0 {
+                continue;
+            }
+            let m = j + 1;
+            update4(&mut before[j * n..j * n + m], [&c3[..m], &c2[..m], &c1[..m], &c0[..m]], [a3, a2, a1, a0]);
+        }
+    }
+    while k >= nb + 2 {
         k -= 2;
         let (before, rows) = u.split_at_mut(k * n);
         let (lower, upper) = rows.split_at_mut(n);
@@ -60,29 +117,25 @@ pub fn factor_in_place(U: &mut DMatrix<f64>, inv_diag: &mut DVector<f64>) -> Res
         pivot(hi, k + 1, inv_diag)?;
         let u_k = hi[k];
         if u_k != 0.0 {
-            for (x, &y) in lo.iter_mut().zip(hi.iter()) {
-                *x -= y * u_k;
-            }
+            update(lo, hi, u_k);
         }
         pivot(lo, k, inv_diag)?;
-        // Both rows' updates of the columns j < k, nearest first.
+        // Both rows' updates of the columns nb ≤ j < k, nearest first.
         let (hi, lo) = (&hi[..k], &lo[..k]);
-        for (j, dst) in before.chunks_exact_mut(n).enumerate().rev() {
+        for j in (nb..k).rev() {
             let (a, b) = (hi[j], lo[j]);
+            let dst = &mut before[j * n..j * n + j + 1];
             match (a != 0.0, b != 0.0) {
-                (true, true) => {
-                    for ((x, &y), &z) in dst[..=j].iter_mut().zip(hi).zip(lo) {
-                        *x = *x - y * a - z * b;
-                    }
-                }
-                (true, false) => update(&mut dst[..=j], hi, a),
-                (false, true) => update(&mut dst[..=j], lo, b),
+                (true, true) => update2(dst, &hi[..=j], a, &lo[..=j], b),
+                (true, false) => update(dst, hi, a),
+                (false, true) => update(dst, lo, b),
                 (false, false) => {}
             }
         }
     }
-    if k == 1 {
-        pivot(&mut u[..1], 0, inv_diag)?;
+    if k == nb + 1 {
+        // The last row: no column from nb on is left to update.
+        pivot(&mut u[nb * n..nb * n + nb + 1], nb, inv_diag)?;
     }
     Ok(())
 }
@@ -90,7 +143,7 @@ pub fn factor_in_place(U: &mut DMatrix<f64>, inv_diag: &mut DVector<f64>) -> Res
 /// Row k of L from column k of U (`col = U[..=k, k]`, updated by every
 /// row after k): `U_kk = √H_kk`, `U_jk = H_jk / U_kk`, and `1 / U_kk`.
 #[inline(always)]
-fn pivot(col: &mut [f64], k: usize, inv_diag: &mut DVector<f64>) -> Result<(), usize> {
+fn pivot(col: &mut [f64], k: usize, inv_diag: &mut [f64]) -> Result<(), usize> {
     let d = col[k];
     if !(d > 0.0 && d.is_finite()) {
         return Err(k);
@@ -107,11 +160,44 @@ fn pivot(col: &mut [f64], k: usize, inv_diag: &mut DVector<f64>) -> Result<(), u
     Ok(())
 }
 
+// The updates, as functions of their own: their slice arguments do not
+// alias, so the loops vectorise without run-time overlap checks.
+
 /// `dst −= col · u`.
-#[inline(always)]
+#[inline(never)]
 fn update(dst: &mut [f64], col: &[f64], u: f64) {
     for (x, &y) in dst.iter_mut().zip(col) {
         *x -= y * u;
+    }
+}
+
+/// `dst = dst − y · a − z · b` (`dst`, `y`, `z` of one length).
+#[inline(never)]
+fn update2(dst: &mut [f64], y: &[f64], a: f64, z: &[f64], b: f64) {
+    let m = dst.len();
+    let (y, z) = (&y[..m], &z[..m]);
+    for i in 0..m {
+        dst[i] = dst[i] - y[i] * a - z[i] * b;
+    }
+}
+
+/// `dst = dst − y₀ a₀ − y₁ a₁ − y₂ a₂` (from the left; one length).
+#[inline(never)]
+fn update3(dst: &mut [f64], y: [&[f64]; 3], a: [f64; 3]) {
+    let m = dst.len();
+    let (y0, y1, y2) = (&y[0][..m], &y[1][..m], &y[2][..m]);
+    for i in 0..m {
+        dst[i] = dst[i] - y0[i] * a[0] - y1[i] * a[1] - y2[i] * a[2];
+    }
+}
+
+/// `dst = dst − y₀ a₀ − y₁ a₁ − y₂ a₂ − y₃ a₃` (from the left; one length).
+#[inline(never)]
+fn update4(dst: &mut [f64], y: [&[f64]; 4], a: [f64; 4]) {
+    let m = dst.len();
+    let (y0, y1, y2, y3) = (&y[0][..m], &y[1][..m], &y[2][..m], &y[3][..m]);
+    for i in 0..m {
+        dst[i] = dst[i] - y0[i] * a[0] - y1[i] * a[1] - y2[i] * a[2] - y3[i] * a[3];
     }
 }
 
@@ -139,6 +225,21 @@ pub fn solve(U: &DMatrix<f64>, inv_diag: &DVector<f64>, b: &mut DVector<f64>) {
             s -= y * x;
         }
         rest[0] = s * inv[k];
+    }
+}
+
+/// After [`factor_trailing`]: `x[nb..] ← U_aa⁻¹ x[nb..]` and
+/// `x[..nb] ← x[..nb] − U_ba U_aa⁻¹ x[nb..]`, the first triangular pass of
+/// [`solve`] stopped before the first rows. With `x = [0; t]`, `−x[..nb]`
+/// is `A_ba A_aa⁻¹ t`.
+pub fn solve_trailing(U: &DMatrix<f64>, inv_diag: &DVector<f64>, x: &mut DVector<f64>, nb: usize) {
+    let n = U.nrows();
+    assert!(U.ncols() == n && x.len() == n && inv_diag.len() == n && nb <= n, "LTL solve of another size");
+    let (u, inv, b) = (U.as_slice(), inv_diag.as_slice(), x.as_mut_slice());
+    for k in (nb..n).rev() {
+        let yk = b[k] * inv[k];
+        b[k] = yk;
+        update(&mut b[..k], &u[k * n..k * n + k], yk);
     }
 }
 
@@ -209,5 +310,58 @@ mod tests {
         A[(1, 1)] = -1.0;
         let (mut U, mut inv) = (DMatrix::zeros(3, 3), DVector::zeros(3));
         assert_eq!(factor(&A, &mut U, &mut inv), Err(1));
+    }
+
+    /// The trailing factor gives `A_ba A_aa⁻¹ t` (against nalgebra's
+    /// Cholesky of A_aa), its U_aa is bitwise the factor of A_aa alone, and
+    /// a non-positive-definite A_aa fails at its pivot (A_aa's index).
+    #[test]
+    fn trailing_factor_couples_into_the_first_rows() {
+        let mut seed = 7_u64;
+        let mut rand = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        // Justin's independent coordinates: two base rows on top of a torso
+        // chain of 3 and two arms of 7; a chain; and nb = 0, 1, 3.
+        let mut justin = vec![NONE, 0, 1, 2, 3];
+        for arm in 0..2 {
+            for k in 0..7 {
+                justin.push(if k == 0 { 4 } else { 5 + 7 * arm + k - 1 });
+            }
+        }
+        let chain: Vec<usize> = (0..7).map(|i| if i == 0 { NONE } else { i - 1 }).collect();
+        for (parent, nb) in [(justin, 2), (chain.clone(), 0), (chain.clone(), 1), (chain, 3)] {
+            let n = parent.len();
+            let na = n - nb;
+            let A = tree_spd(&parent, &mut rand);
+            let t = DVector::from_fn(na, |_, _| rand());
+            let (mut U, mut inv) = (A.clone(), DVector::zeros(n));
+            factor_trailing(&mut U, &mut inv, nb).unwrap();
+            let mut x = DVector::zeros(n);
+            x.rows_mut(nb, na).copy_from(&t);
+            solve_trailing(&U, &inv, &mut x, nb);
+            let A_aa = A.view((nb, nb), (na, na)).clone_owned();
+            let w = A_aa.clone().cholesky().unwrap().solve(&t);
+            let coupled = A.view((0, nb), (nb, na)) * &w;
+            let got = -x.rows(0, nb);
+            assert!((&got - &coupled).amax() <= 1e-12 * coupled.amax().max(1.0), "{got} vs {coupled}");
+            let (mut U_aa, mut inv_aa) = (DMatrix::zeros(na, na), DVector::zeros(na));
+            factor(&A_aa, &mut U_aa, &mut inv_aa).unwrap();
+            for j in 0..na {
+                for i in 0..=j {
+                    assert_eq!(U[(nb + i, nb + j)].to_bits(), U_aa[(i, j)].to_bits(), "U_aa ({i}, {j})");
+                }
+                assert_eq!(inv[nb + j].to_bits(), inv_aa[j].to_bits());
+            }
+        }
+        // A_aa not positive definite: its pivot, in A_aa's numbering; the first rows are not factored.
+        let mut A = DMatrix::identity(4, 4);
+        A[(2, 2)] = -1.0;
+        A[(0, 0)] = -1.0;
+        let mut inv = DVector::zeros(4);
+        assert_eq!(factor_trailing(&mut A.clone(), &mut inv, 1), Err(1));
+        A[(2, 2)] = 1.0;
+        assert_eq!(factor_trailing(&mut A, &mut inv, 1), Ok(()));
     }
 }

@@ -46,10 +46,13 @@ pub struct Workspace {
     H_aa: DMatrix<f64>,
     /// The Cholesky factor of H_aa (double diagonalisation, `rns_feedback`).
     L_aa: DMatrix<f64>,
-    /// The LTL factor of H_aa (`U = Lᵀ`, [`ltl`]), for the diagnostics when
-    /// no law needed the Cholesky one: H_aa's branch-induced zeros make it cheaper.
-    U_aa: DMatrix<f64>,
-    U_aa_inv_diag: DVector<f64>,
+    /// The trailing LTL factor of H (`U = Lᵀ`, columns from nb: U_aa and
+    /// U_ba, [`ltl::factor_trailing`]) and a scratch vector (nq), for the
+    /// diagnostics when no law needed the Cholesky factor of H_aa: H's
+    /// branch-induced zeros make it cheaper.
+    U: DMatrix<f64>,
+    U_inv_diag: DVector<f64>,
+    x: DVector<f64>,
     dd: DoubleDiagonalization,
     H_bc: DMatrix<f64>,
     pub(crate) pinv: CouplingInverse,
@@ -107,8 +110,9 @@ impl Workspace {
             Kd,
             H_aa: DMatrix::zeros(na, na),
             L_aa: DMatrix::zeros(na, na),
-            U_aa: DMatrix::zeros(na, na),
-            U_aa_inv_diag: DVector::zeros(na),
+            U: DMatrix::zeros(nq, nq),
+            U_inv_diag: DVector::zeros(nq),
+            x: DVector::zeros(nq),
             dd: DoubleDiagonalization::new(na),
             H_bc: DMatrix::zeros(rows.len(), nc),
             pinv: CouplingInverse::new(rows.len()),
@@ -621,33 +625,45 @@ impl Tick<'_> {
         for ((t, &ff), &fb) in out.tau.as_mut_slice().iter_mut().zip(out.tau_ff.as_slice()).zip(out.tau_fb.as_slice()) {
             *t = ff + fb;
         }
-        ws.qdd_a.as_mut_slice().copy_from_slice(out.tau_fb.as_slice());
-        if ws.dense {
-            cholesky::solve(&ws.L_aa, &mut ws.qdd_a);
-        } else {
-            // No law needed a factor of H_aa: the cheaper LTL one.
-            gather_aa(&ws.ind.H, nb, &mut ws.U_aa);
-            if let Err(pivot) = ltl::factor_in_place(&mut ws.U_aa, &mut ws.U_aa_inv_diag) {
-                return Err(runtime(self.t, format!("H_aa is not positive definite (LTL pivot {pivot})")));
-            }
-            ltl::solve(&ws.U_aa, &ws.U_aa_inv_diag, &mut ws.qdd_a);
-        }
         let (H, c, nq) = (ws.ind.H.as_slice(), &ws.ind.c.as_slice()[..nb], nb + na);
         let d = &mut out.diagnostics;
-        // Rows b of H_ba by columns (contiguous), each row still summing over k in order.
         let (ff, fb) = (d.base_reaction_ff.as_mut_slice(), d.predicted_base_reaction.as_mut_slice());
+        // H_ba q̈ᵈ_a + c_b: rows b of H_ba by columns (contiguous), each row
+        // still summing over k in order.
         ff.copy_from_slice(c);
-        fb.fill(0.0);
-        for ((col, &qdd_des), &qdd_a) in
-            H[nb * nq..].chunks_exact(nq).zip(&ws.qdd_des.as_slice()[nb..]).zip(ws.qdd_a.as_slice())
-        {
-            for ((ff, fb), &h) in ff.iter_mut().zip(fb.iter_mut()).zip(&col[..nb]) {
+        for (col, &qdd_des) in H[nb * nq..].chunks_exact(nq).zip(&ws.qdd_des.as_slice()[nb..]) {
+            for (ff, &h) in ff.iter_mut().zip(&col[..nb]) {
                 *ff += h * qdd_des;
-                *fb += h * qdd_a;
             }
         }
-        for (fb, &ff) in fb.iter_mut().zip(ff.iter()) {
-            *fb += ff;
+        if ws.dense {
+            ws.qdd_a.as_mut_slice().copy_from_slice(out.tau_fb.as_slice());
+            cholesky::solve(&ws.L_aa, &mut ws.qdd_a);
+            fb.fill(0.0);
+            for (col, &qdd_a) in H[nb * nq..].chunks_exact(nq).zip(ws.qdd_a.as_slice()) {
+                for (fb, &h) in fb.iter_mut().zip(&col[..nb]) {
+                    *fb += h * qdd_a;
+                }
+            }
+            for (fb, &ff) in fb.iter_mut().zip(ff.iter()) {
+                *fb += ff;
+            }
+        } else {
+            // No law needed a factor of H_aa: the LTL one of all of H, its
+            // rows from the last up to the first actuated one (U_aa and
+            // U_ba, H_ba = U_ba U_aaᵀ), so that H_ba H_aa⁻¹ τ_fb = U_ba U_aa⁻¹
+            // τ_fb is one triangular pass ([`ltl::solve_trailing`]).
+            ws.U.as_mut_slice().copy_from_slice(H);
+            if let Err(pivot) = ltl::factor_trailing(&mut ws.U, &mut ws.U_inv_diag, nb) {
+                return Err(runtime(self.t, format!("H_aa is not positive definite (LTL pivot {pivot})")));
+            }
+            let x = ws.x.as_mut_slice();
+            x[..nb].fill(0.0);
+            x[nb..].copy_from_slice(out.tau_fb.as_slice());
+            ltl::solve_trailing(&ws.U, &ws.U_inv_diag, &mut ws.x, nb);
+            for ((fb, &ff), &x) in fb.iter_mut().zip(ff.iter()).zip(&ws.x.as_slice()[..nb]) {
+                *fb = ff - x;
+            }
         }
         d.sigma_min = ws.pinv.sigma_min;
         d.sigma_max = ws.pinv.sigma_max;

@@ -285,7 +285,7 @@ pub fn gravity_independent(model: &Model, data: &mut Data, ind: &mut Independent
 }
 
 /// Check the lengths, then `S q + q_offset`, `S q̇`, `S q̇_ref` into `ind`
-/// (the start of the velocity-term and the fused calls).
+/// (the start of the velocity-term call).
 fn expand_state(model: &Model, data: &Data, ind: &mut IndependentData, q: &[f64], qd: &[f64], qd_ref: &[f64]) {
     check(model, data, ind, &[("q", q.len()), ("qd", qd.len()), ("qd_ref", qd_ref.len())]);
     ind.S.expand(q, Some(&model.q_offset), &mut ind.q_full);
@@ -328,7 +328,28 @@ pub fn dynamics_independent(
     qd: &[f64],
     qd_ref: &[f64],
 ) {
-    expand_state(model, data, ind, q, qd, qd_ref);
+    check(model, data, ind, &[("q", q.len()), ("qd", qd.len()), ("qd_ref", qd_ref.len())]);
+    dynamics_independent_prechecked(model, data, ind, q, qd, qd_ref);
+}
+
+/// [`dynamics_independent`] for a caller that owns workspaces built for
+/// this (immutable) model and inputs of its sizes (the controller: its
+/// `Arc<Model>`, `Data` and `IndependentData` are private and built
+/// together), so the checks of every call are left out. Wrong sizes still
+/// panic at the slices; a workspace of another model of the same shape
+/// would not be caught, which such a caller rules out by construction.
+pub(crate) fn dynamics_independent_prechecked(
+    model: &Model,
+    data: &mut Data,
+    ind: &mut IndependentData,
+    q: &[f64],
+    qd: &[f64],
+    qd_ref: &[f64],
+) {
+    debug_assert!(data.fits(model) && ind.fits(model));
+    ind.S.expand(q, Some(&model.q_offset), &mut ind.q_full);
+    ind.S.expand(qd, None, &mut ind.qd_full);
+    ind.S.expand(qd_ref, None, &mut ind.qdr_full);
     update_joint_transforms(model, data, ind.q_full.as_slice());
     crba_reduced(model, data, ind);
     gravity_from_composite(model, data);

@@ -98,15 +98,7 @@ fn factor_rows(u: &mut [f64], n: usize, nb: usize, inv_diag: &mut [f64]) -> Resu
         // The four rows' updates of the columns nb ≤ j < k, nearest first
         // (a zero factor of a row that has one is multiplied out: it
         // changes at most the sign of a zero).
-        let (c0, c1, c2, c3) = (&c0[..k], &c1[..k], &c2[..k], &c3[..k]);
-        for j in (nb..k).rev() {
-            let (a3, a2, a1, a0) = (c3[j], c2[j], c1[j], c0[j]);
-            if a3 == 0.0 && a2 == 0.0 && a1 == 0.0 && a0 == 0.0 {
-                continue;
-            }
-            let m = j + 1;
-            update4(&mut before[j * n..j * n + m], [&c3[..m], &c2[..m], &c1[..m], &c0[..m]], [a3, a2, a1, a0]);
-        }
+        update_block4(before, n, nb, [&c3[..k], &c2[..k], &c1[..k], &c0[..k]]);
     }
     while k >= nb + 2 {
         k -= 2;
@@ -191,13 +183,25 @@ fn update3(dst: &mut [f64], y: [&[f64]; 3], a: [f64; 3]) {
     }
 }
 
-/// `dst = dst − y₀ a₀ − y₁ a₁ − y₂ a₂ − y₃ a₃` (from the left; one length).
+/// The columns nb ≤ j < k of `before` (n rows each) take the updates of
+/// the four rows whose columns (rows ..k) are `y`, nearest column first:
+/// `x = x − y₀ a₀ − y₁ a₁ − y₂ a₂ − y₃ a₃` from the left, `a = y[..][j]`
+/// (a zero `a` of a row that has another multiplied out: it changes at most
+/// the sign of a zero).
 #[inline(never)]
-fn update4(dst: &mut [f64], y: [&[f64]; 4], a: [f64; 4]) {
-    let m = dst.len();
-    let (y0, y1, y2, y3) = (&y[0][..m], &y[1][..m], &y[2][..m], &y[3][..m]);
-    for i in 0..m {
-        dst[i] = dst[i] - y0[i] * a[0] - y1[i] * a[1] - y2[i] * a[2] - y3[i] * a[3];
+fn update_block4(before: &mut [f64], n: usize, nb: usize, y: [&[f64]; 4]) {
+    let k = y[0].len();
+    let (y0, y1, y2, y3) = (y[0], &y[1][..k], &y[2][..k], &y[3][..k]);
+    for j in (nb..k).rev() {
+        let a = [y0[j], y1[j], y2[j], y3[j]];
+        if a == [0.0; 4] {
+            continue;
+        }
+        let m = j + 1;
+        let (x, y0, y1, y2, y3) = (&mut before[j * n..j * n + m], &y0[..m], &y1[..m], &y2[..m], &y3[..m]);
+        for i in 0..m {
+            x[i] = x[i] - y0[i] * a[0] - y1[i] * a[1] - y2[i] * a[2] - y3[i] * a[3];
+        }
     }
 }
 
@@ -235,11 +239,20 @@ pub fn solve(U: &DMatrix<f64>, inv_diag: &DVector<f64>, b: &mut DVector<f64>) {
 pub fn solve_trailing(U: &DMatrix<f64>, inv_diag: &DVector<f64>, x: &mut DVector<f64>, nb: usize) {
     let n = U.nrows();
     assert!(U.ncols() == n && x.len() == n && inv_diag.len() == n && nb <= n, "LTL solve of another size");
-    let (u, inv, b) = (U.as_slice(), inv_diag.as_slice(), x.as_mut_slice());
+    back_substitute(U.as_slice(), inv_diag.as_slice(), x.as_mut_slice(), nb);
+}
+
+/// [`solve_trailing`] on the slices (function arguments do not alias, so
+/// the loops vectorise without run-time overlap checks).
+#[inline(never)]
+fn back_substitute(u: &[f64], inv: &[f64], b: &mut [f64], nb: usize) {
+    let n = b.len();
     for k in (nb..n).rev() {
         let yk = b[k] * inv[k];
         b[k] = yk;
-        update(&mut b[..k], &u[k * n..k * n + k], yk);
+        for (x, &y) in b[..k].iter_mut().zip(&u[k * n..k * n + k]) {
+            *x -= y * yk;
+        }
     }
 }
 

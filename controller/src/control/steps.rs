@@ -15,7 +15,7 @@ use super::{
     BaseState, ControlError, ControllerConfig, KdFrom, KdPolicy, Measured, Output, PinvWeights, Reference, VelocityTerm,
 };
 use crate::cholesky;
-use crate::coupling::dynamics_independent;
+use crate::coupling::dynamics_independent_prechecked;
 use crate::data::Data;
 use crate::independent_data::IndependentData;
 use crate::ltl;
@@ -287,7 +287,15 @@ impl Tick<'_> {
                     VelocityTerm::Measured => ws.qd.as_slice(),
                     VelocityTerm::Desired => ws.qd_des.as_slice(),
                 };
-                dynamics_independent(&ws.model, &mut ws.data, &mut ws.ind, ws.q.as_slice(), ws.qd.as_slice(), qd_ref);
+                // The workspace was built for this model (`Workspace::new`).
+                dynamics_independent_prechecked(
+                    &ws.model,
+                    &mut ws.data,
+                    &mut ws.ind,
+                    ws.q.as_slice(),
+                    ws.qd.as_slice(),
+                    qd_ref,
+                );
                 ws.dynamics = Some(v);
             }
         }
@@ -506,12 +514,7 @@ impl Tick<'_> {
         for ((t, &c), &g) in tau.iter_mut().zip(c).zip(g) {
             *t = c + g;
         }
-        // By columns of H (contiguous), each row still summing over j in order.
-        for (j, &qdd) in ws.qdd_des.as_slice().iter().enumerate() {
-            for (t, &h) in tau.iter_mut().zip(&H[j * nq + nb..(j + 1) * nq]) {
-                *t += h * qdd;
-            }
-        }
+        add_columns(tau, H, nq, nb, ws.qdd_des.as_slice());
         Ok(())
     }
 
@@ -807,6 +810,19 @@ impl Weighting {
                     out[i] = s / self.L_cc[(i, i)];
                 }
             }
+        }
+    }
+}
+
+/// `dst += H[nb.., :] x` for the column-major `H` (nq rows), by columns of
+/// H (contiguous), each row still summing over j in order. A function of
+/// its own: its slices do not alias, so the loops vectorise without
+/// run-time overlap checks.
+#[inline(never)]
+fn add_columns(dst: &mut [f64], H: &[f64], nq: usize, nb: usize, x: &[f64]) {
+    for (col, &s) in H.chunks_exact(nq).zip(x) {
+        for (d, &h) in dst.iter_mut().zip(&col[nb..]) {
+            *d += h * s;
         }
     }
 }

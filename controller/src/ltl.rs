@@ -47,7 +47,7 @@ pub fn factor(A: &DMatrix<f64>, U: &mut DMatrix<f64>, inv_diag: &mut DVector<f64
 pub fn factor_in_place(U: &mut DMatrix<f64>, inv_diag: &mut DVector<f64>) -> Result<(), usize> {
     let n = U.nrows();
     assert!(U.ncols() == n && inv_diag.len() == n, "LTL factor of another size");
-    factor_rows(U.as_mut_slice(), n, 0, inv_diag.as_mut_slice())
+    factor_rows(U.as_mut_slice(), n, 0, inv_diag.as_mut_slice(), None)
 }
 
 /// The trailing part of the factor of the symmetric `A = [A_bb A_ba; A_ab A_aa]`
@@ -65,12 +65,26 @@ pub fn factor_in_place(U: &mut DMatrix<f64>, inv_diag: &mut DVector<f64>) -> Res
 pub fn factor_trailing(U: &mut DMatrix<f64>, inv_diag: &mut DVector<f64>, nb: usize) -> Result<(), usize> {
     let n = U.nrows();
     assert!(U.ncols() == n && inv_diag.len() == n && nb <= n, "LTL factor of another size");
-    factor_rows(U.as_mut_slice(), n, nb, inv_diag.as_mut_slice()).map_err(|k| k - nb)
+    factor_rows(U.as_mut_slice(), n, nb, inv_diag.as_mut_slice(), None).map_err(|k| k - nb)
 }
 
 /// Rows `n−1 … nb` of the factor of the n × n column-major `u`, updating
 /// only the columns from `nb` on (all their rows).
-fn factor_rows(u: &mut [f64], n: usize, nb: usize, inv_diag: &mut [f64]) -> Result<(), usize> {
+fn factor_rows(
+    u: &mut [f64],
+    n: usize,
+    nb: usize,
+    inv_diag: &mut [f64],
+    mut rhs: Option<&mut [f64]>,
+) -> Result<(), usize> {
+    // With a right-hand side, each row's step of the back substitution
+    // right after its pivot (its column of U is final then; the steps run
+    // in the order of `back_substitute`, so the same values).
+    let mut step = |col: &[f64], k: usize, inv_diag: &[f64]| {
+        if let Some(b) = rhs.as_deref_mut() {
+            substitute_step(col, k, inv_diag[k], b);
+        }
+    };
     // Four rows k+3 … k per pass over the columns before them (one load and
     // store of each column per four updates), then pairs, then one row.
     // Each column still takes the rows' updates in the order of one row at
@@ -86,15 +100,19 @@ fn factor_rows(u: &mut [f64], n: usize, nb: usize, inv_diag: &mut [f64]) -> Resu
         // The block's own rows, one after the other; a column takes the
         // updates of all the block's rows after it in one pass.
         pivot(c3, k + 3, inv_diag)?;
+        step(c3, k + 3, inv_diag);
         let a3 = c3[k + 2];
         update(&mut c2[..=k + 2], &c3[..=k + 2], a3);
         pivot(c2, k + 2, inv_diag)?;
+        step(c2, k + 2, inv_diag);
         let (a3, a2) = (c3[k + 1], c2[k + 1]);
         update2(&mut c1[..k + 2], &c3[..k + 2], a3, &c2[..k + 2], a2);
         pivot(c1, k + 1, inv_diag)?;
+        step(c1, k + 1, inv_diag);
         let (a3, a2, a1) = (c3[k], c2[k], c1[k]);
         update3(&mut c0[..=k], [&c3[..=k], &c2[..=k], &c1[..=k]], [a3, a2, a1]);
         pivot(c0, k, inv_diag)?;
+        step(c0, k, inv_diag);
         // The four rows' updates of the columns nb ≤ j < k, nearest first
         // (a zero factor of a row that has one is multiplied out: it
         // changes at most the sign of a zero).
@@ -107,11 +125,13 @@ fn factor_rows(u: &mut [f64], n: usize, nb: usize, inv_diag: &mut [f64]) -> Resu
         let (lo, hi) = (&mut lower[..=k], &mut upper[..=k + 1]);
         // Row k + 1, and its update of column k.
         pivot(hi, k + 1, inv_diag)?;
+        step(hi, k + 1, inv_diag);
         let u_k = hi[k];
         if u_k != 0.0 {
             update(lo, hi, u_k);
         }
         pivot(lo, k, inv_diag)?;
+        step(lo, k, inv_diag);
         // Both rows' updates of the columns nb ≤ j < k, nearest first.
         let (hi, lo) = (&hi[..k], &lo[..k]);
         for j in (nb..k).rev() {
@@ -128,6 +148,7 @@ fn factor_rows(u: &mut [f64], n: usize, nb: usize, inv_diag: &mut [f64]) -> Resu
     if k == nb + 1 {
         // The last row: no column from nb on is left to update.
         pivot(&mut u[nb * n..nb * n + nb + 1], nb, inv_diag)?;
+        step(&u[nb * n..nb * n + nb + 1], nb, inv_diag);
     }
     Ok(())
 }
@@ -242,6 +263,31 @@ pub fn solve_trailing(U: &DMatrix<f64>, inv_diag: &DVector<f64>, x: &mut DVector
     back_substitute(U.as_slice(), inv_diag.as_slice(), x.as_mut_slice(), nb);
 }
 
+/// One step of [`back_substitute`]: `y_k = b_k / U_kk`, `b[..k] −= U[..k, k] y_k`
+/// (`col` = column k of U from row 0, at least k long).
+#[inline(never)]
+fn substitute_step(col: &[f64], k: usize, inv: f64, b: &mut [f64]) {
+    let yk = b[k] * inv;
+    b[k] = yk;
+    for (x, &y) in b[..k].iter_mut().zip(&col[..k]) {
+        *x -= y * yk;
+    }
+}
+
+/// [`factor_trailing`] and then [`solve_trailing`] of `x`, with each row's
+/// step of the solve made as soon as its column is factored (the same
+/// values; the solve's chain of steps overlaps the factorisation's).
+pub fn factor_solve_trailing(
+    U: &mut DMatrix<f64>,
+    inv_diag: &mut DVector<f64>,
+    nb: usize,
+    x: &mut DVector<f64>,
+) -> Result<(), usize> {
+    let n = U.nrows();
+    assert!(U.ncols() == n && inv_diag.len() == n && x.len() == n && nb <= n, "LTL factor of another size");
+    factor_rows(U.as_mut_slice(), n, nb, inv_diag.as_mut_slice(), Some(x.as_mut_slice())).map_err(|k| k - nb)
+}
+
 /// [`solve_trailing`] on the slices (function arguments do not alias, so
 /// the loops vectorise without run-time overlap checks).
 #[inline(never)]
@@ -354,6 +400,14 @@ mod tests {
             let mut x = DVector::zeros(n);
             x.rows_mut(nb, na).copy_from(&t);
             solve_trailing(&U, &inv, &mut x, nb);
+            // The fused factor and solve: the same bits.
+            let (mut U2, mut inv2, mut x2) = (A.clone(), DVector::zeros(n), DVector::zeros(n));
+            x2.rows_mut(nb, na).copy_from(&t);
+            factor_solve_trailing(&mut U2, &mut inv2, nb, &mut x2).unwrap();
+            assert_eq!(
+                x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                x2.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            );
             let A_aa = A.view((nb, nb), (na, na)).clone_owned();
             let w = A_aa.clone().cholesky().unwrap().solve(&t);
             let coupled = A.view((0, nb), (nb, na)) * &w;

@@ -655,15 +655,15 @@ impl Tick<'_> {
             // No law needed a factor of H_aa: the LTL one of all of H, its
             // rows from the last up to the first actuated one (U_aa and
             // U_ba, H_ba = U_ba U_aaᵀ), so that H_ba H_aa⁻¹ τ_fb = U_ba U_aa⁻¹
-            // τ_fb is one triangular pass ([`ltl::solve_trailing`]).
+            // τ_fb is one triangular pass ([`ltl::solve_trailing`], made row by row
+            // as the factor's rows are done).
             ws.U.as_mut_slice().copy_from_slice(H);
-            if let Err(pivot) = ltl::factor_trailing(&mut ws.U, &mut ws.U_inv_diag, nb) {
-                return Err(runtime(self.t, format!("H_aa is not positive definite (LTL pivot {pivot})")));
-            }
             let x = ws.x.as_mut_slice();
             x[..nb].fill(0.0);
             x[nb..].copy_from_slice(out.tau_fb.as_slice());
-            ltl::solve_trailing(&ws.U, &ws.U_inv_diag, &mut ws.x, nb);
+            if let Err(pivot) = ltl::factor_solve_trailing(&mut ws.U, &mut ws.U_inv_diag, nb, &mut ws.x) {
+                return Err(runtime(self.t, format!("H_aa is not positive definite (LTL pivot {pivot})")));
+            }
             for ((fb, &ff), &x) in fb.iter_mut().zip(ff.iter()).zip(&ws.x.as_slice()[..nb]) {
                 *fb = ff - x;
             }

@@ -101,16 +101,21 @@ fn factor_rows(
         // updates of all the block's rows after it in one pass.
         pivot(c3, k + 3, inv_diag)?;
         step(c3, k + 3, inv_diag);
+        // Each next pivot's diagonal entry first (the same operations), so
+        // that its root and division need not wait for the rest of its column.
         let a3 = c3[k + 2];
-        update(&mut c2[..=k + 2], &c3[..=k + 2], a3);
+        c2[k + 2] -= c3[k + 2] * a3;
+        update(&mut c2[..k + 2], &c3[..k + 2], a3);
         pivot(c2, k + 2, inv_diag)?;
         step(c2, k + 2, inv_diag);
         let (a3, a2) = (c3[k + 1], c2[k + 1]);
-        update2(&mut c1[..k + 2], &c3[..k + 2], a3, &c2[..k + 2], a2);
+        c1[k + 1] = c1[k + 1] - c3[k + 1] * a3 - c2[k + 1] * a2;
+        update2(&mut c1[..k + 1], &c3[..k + 1], a3, &c2[..k + 1], a2);
         pivot(c1, k + 1, inv_diag)?;
         step(c1, k + 1, inv_diag);
         let (a3, a2, a1) = (c3[k], c2[k], c1[k]);
-        update3(&mut c0[..=k], [&c3[..=k], &c2[..=k], &c1[..=k]], [a3, a2, a1]);
+        c0[k] = c0[k] - c3[k] * a3 - c2[k] * a2 - c1[k] * a1;
+        update3(&mut c0[..k], [&c3[..k], &c2[..k], &c1[..k]], [a3, a2, a1]);
         pivot(c0, k, inv_diag)?;
         step(c0, k, inv_diag);
         // The four rows' updates of the columns nb ≤ j < k, nearest first

@@ -224,6 +224,14 @@ fn update_block4(before: &mut [f64], n: usize, nb: usize, y: [&[f64]; 4]) {
             continue;
         }
         let m = j + 1;
+        if a[..3] == [0.0; 3] {
+            // Only row k (the block's last pivot) reaches column j: e.g. a
+            // block of one branch's last joint and the next branch's first ones.
+            for (x, &y) in before[j * n..j * n + m].iter_mut().zip(&y3[..m]) {
+                *x -= y * a[3];
+            }
+            continue;
+        }
         let (x, y0, y1, y2, y3) = (&mut before[j * n..j * n + m], &y0[..m], &y1[..m], &y2[..m], &y3[..m]);
         for i in 0..m {
             x[i] = x[i] - y0[i] * a[0] - y1[i] * a[1] - y2[i] * a[2] - y3[i] * a[3];

@@ -2,8 +2,10 @@
 //! linearised closed loop M ë + K_d ė + K_p e = 0 has damping ratio ζ,
 //! checked in modal coordinates built independently (nalgebra's Cholesky and
 //! SymmetricEigen) and through the closed loop's eigenvalues; K_d is
-//! symmetric positive definite; the workspace keeps no state (a reused one
-//! gives the bits of a fresh one).
+//! symmetric positive definite; along a smooth path the warm start (no
+//! eigen-decomposition) agrees with an independent construction every
+//! tick, and a jump, a gain change or a reset falls back to the exact path
+//! (which gives the bits of a fresh workspace).
 #![allow(non_snake_case)]
 
 mod common;
@@ -76,7 +78,9 @@ fn every_mode_has_damping_ratio_zeta_cold_and_warm() {
         let mut cold = DoubleDiagonalization::new(na);
         cold.compute(&M, &kp, zeta, &mut Kd_cold).unwrap();
         assert!(warm.converged && cold.converged);
-        // No state between calls: the reused workspace gives the same bits.
+        // These configurations are far apart: the reused workspace's warm
+        // start fails its bound and falls back, to the bits of a fresh one.
+        assert!(!warm.warm, "config {s}: a jump taken warm");
         assert!(Kd.iter().zip(Kd_cold.iter()).all(|(a, b)| a.to_bits() == b.to_bits()), "config {s}");
         let (omega, D) = modal(&M, &kp, &Kd);
         let (ratio, coupling) = modal_errors(&omega, &D, zeta);
@@ -108,8 +112,9 @@ fn every_mode_has_damping_ratio_zeta_cold_and_warm() {
     assert!(worst_ratio > 0.0, "the ratios were computed");
 }
 
-/// Along a 3 kHz path (a new M every tick, as in the controller) every tick
-/// is exact, and Kd agrees with an independent construction,
+/// Along a 3 kHz path (a new M every tick, as in the controller; all ticks
+/// after the first warm) every tick is exact, and Kd agrees with an
+/// independent construction,
 /// `2ζ L W Ω^{1/2} Wᵀ Lᵀ` from nalgebra's Cholesky and SymmetricEigen.
 #[test]
 fn kd_along_a_3khz_path_matches_an_independent_construction() {
@@ -140,10 +145,117 @@ fn kd_along_a_3khz_path_matches_an_independent_construction() {
         max_iter = max_iter.max(dd.iterations);
     }
     println!("3 kHz path: Kd vs independent {worst_kd:.1e}, |zeta_i/zeta - 1| {worst_ratio:.1e}, QL iterations <= {max_iter}");
-    // Measured: Kd 4.1e-14 relative, ratios 2.8e-13; at most 31 QL
-    // iterations for 17 modes.
+    // Measured: Kd 4.9e-14 relative, ratios 3.4e-13 (4.1e-14 and 2.8e-13
+    // with QL on every tick); at most 37 QL iterations for 17 modes (the
+    // first tick), 1 F² product warm.
     assert!(worst_kd < 5e-13 && worst_ratio < 1e-9, "{worst_kd:e} {worst_ratio:e}");
     assert!(max_iter <= 3 * na, "{max_iter} QL iterations");
+}
+
+/// Kd from `2ζ P C^{1/2} P`, `C = P⁻¹ M P⁻¹`, with nalgebra's SymmetricEigen,
+/// and C's eigenvalues and eigenvectors.
+fn independent_kd(M: &DMatrix<f64>, kp: &DVector<f64>, zeta: f64) -> (DMatrix<f64>, DVector<f64>, DMatrix<f64>) {
+    let n = M.nrows();
+    let p = kp.map(f64::sqrt);
+    let C = DMatrix::from_fn(n, n, |i, j| M[(i, j)] / (p[i] * p[j]));
+    let e = nalgebra::SymmetricEigen::new(C);
+    let S = &e.eigenvectors * DMatrix::from_diagonal(&e.eigenvalues.map(f64::sqrt)) * e.eigenvectors.transpose();
+    let P = DMatrix::from_diagonal(&p);
+    (2.0 * zeta * &P * S * &P, e.eigenvalues, e.eigenvectors)
+}
+
+/// The error of Kd in C's modal norm: max |Vᵀ P⁻¹ (Kd − Kd_ref) P⁻¹ V|ᵢⱼ
+/// / (2ζ (λᵢλⱼ)^{1/4}), the relative error of each mode's damping and
+/// coupling (what the warm start's bound controls).
+fn modal_norm_error(
+    Kd: &DMatrix<f64>,
+    reference: &DMatrix<f64>,
+    kp: &DVector<f64>,
+    lambda: &DVector<f64>,
+    V: &DMatrix<f64>,
+    zeta: f64,
+) -> f64 {
+    let Pi = DMatrix::from_diagonal(&kp.map(|k| 1.0 / k.sqrt()));
+    let E = V.transpose() * &Pi * (Kd - reference) * &Pi * V / (2.0 * zeta);
+    let n = lambda.len();
+    let mut worst = 0.0_f64;
+    for i in 0..n {
+        for j in 0..n {
+            worst = worst.max(E[(i, j)].abs() / (lambda[i] * lambda[j]).sqrt().sqrt());
+        }
+    }
+    worst
+}
+
+/// The warm start along the tick bench's 3 kHz path (every joint moving,
+/// up to 0.6 rad/s), with two jumps (0.5 s of path skipped and restored), a
+/// gain change and a reset: every tick's Kd against [`independent_kd`],
+/// and the modal damping ratios through the independent modal coordinates.
+#[test]
+fn warm_start_along_a_3khz_path_with_jumps_matches_an_independent_construction() {
+    let m = justin();
+    let nb = m.nb();
+    let na = m.nq() - nb;
+    let q0 = m.pose("arms_extended").unwrap().clone();
+    for kp0 in [DVector::from_element(na, 300.0), DVector::from_vec(justin_kp(&m))] {
+        let mut dd = DoubleDiagonalization::new(na);
+        let mut Kd = DMatrix::zeros(na, na);
+        let (mut worst_warm, mut worst_cold, mut worst_kd, mut worst_ratio, mut worst_bound) =
+            (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+        let (mut warm_ticks, mut max_products) = (0, 0);
+        let ticks = 3000;
+        for i in 0..ticks {
+            let jumped = (1000..1010).contains(&i);
+            let t = i as f64 / 3000.0 + if jumped { 0.5 } else { 0.0 };
+            let kp = if i >= 2000 { &kp0 * 1.1 } else { kp0.clone() };
+            if i == 2500 {
+                dd.reset();
+            }
+            let q = q0.map_with_location(
+                |k, _, x| if k >= nb { x + 0.3 * (2.0 * t + 0.3 * (k - nb) as f64).sin() } else { x },
+            );
+            let M = H_of(&m, &q).view((nb, nb), (na, na)).into_owned();
+            dd.compute(&M, &kp, 0.7, &mut Kd).unwrap();
+            // The first tick, the jumps, the gain change and the reset are cold.
+            if matches!(i, 0 | 1000 | 1010 | 2000 | 2500) {
+                assert!(!dd.warm, "tick {i} taken warm (bound {:.1e})", dd.error_bound);
+            }
+            let (reference, lambda, V) = independent_kd(&M, &kp, 0.7);
+            let err = modal_norm_error(&Kd, &reference, &kp, &lambda, &V, 0.7);
+            if dd.warm {
+                warm_ticks += 1;
+                worst_warm = worst_warm.max(err);
+                worst_bound = worst_bound.max(dd.error_bound);
+                max_products = max_products.max(dd.iterations);
+            } else {
+                worst_cold = worst_cold.max(err);
+            }
+            worst_kd = worst_kd.max((&Kd - &reference).amax() / reference.amax());
+            assert_eq!((&Kd - Kd.transpose()).amax(), 0.0, "Kd exactly symmetric");
+            if i % 50 == 0 {
+                let (omega, D) = modal(&M, &kp, &Kd);
+                worst_ratio = worst_ratio.max(modal_errors(&omega, &D, 0.7).0);
+            }
+        }
+        println!(
+            "3 kHz path, kp {:.0}..{:.0}: {warm_ticks}/{ticks} ticks warm (at most {max_products} F² products, bound <= {worst_bound:.1e}); \
+             modal-norm error warm {worst_warm:.1e}, cold {worst_cold:.1e}; Kd vs independent {worst_kd:.1e}; |zeta_i/zeta - 1| {worst_ratio:.1e}",
+            kp0.min(),
+            kp0.max()
+        );
+        // The test exercises the warm start: all but a few ticks after each
+        // cold one are warm.
+        assert!(warm_ticks >= ticks - 20, "{warm_ticks} warm ticks");
+        // Measured (uniform kp; Justin's gains): modal-norm error warm
+        // 1.5e-13; 4.4e-13 (rounding of the construction: the iteration's
+        // own bound is <= 1e-14), cold 8.4e-13; 3.3e-13 (QL's ε·κ, up to
+        // 1.3e-12 over 6000 ticks); Kd 1.2e-14; 1.9e-14 of max |Kd|; damping
+        // ratios 8.2e-13; 3.0e-13. Bounds about 10× above, the ratios' the
+        // requirement.
+        assert!(worst_bound <= 1e-14, "{worst_bound:e}");
+        assert!(worst_warm < 5e-12 && worst_cold < 2e-11, "{worst_warm:e} {worst_cold:e}");
+        assert!(worst_kd < 3e-13 && worst_ratio < 1e-9, "{worst_kd:e} {worst_ratio:e}");
+    }
 }
 
 #[test]

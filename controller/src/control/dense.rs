@@ -103,3 +103,118 @@ pub fn mul_aat(alpha: f64, a: &[f64], c: &mut [f64], n: usize) {
         }
     }
 }
+
+/// How much longer than n × n a matrix passed as `a` to [`gemm`] must be:
+/// one more column (its last row block may run over; those rows are
+/// computed and dropped).
+pub fn gemm_len(n: usize) -> usize {
+    n * n + n
+}
+
+/// Which part of a product [`gemm`] computes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// Every entry.
+    Full,
+    /// Rows from the column's own pair on (the lower triangle and a little
+    /// of the upper: a mirrored or symmetric use reads the lower one).
+    Lower,
+}
+
+/// `C = A B` for n × n column-major matrices; `a` holds [`gemm_len`]
+/// entries (the extra ones any values). With `b_lower`, B is lower
+/// triangular (its upper part is not read). Two columns of C at a time and
+/// eight, four or two rows in registers (pairs or quadruples of rows are
+/// SIMD lanes): each load of A serves two columns, no sum is horizontal, no
+/// row block has a scalar tail. Inlined, so that a caller compiled for AVX
+/// ([`has_avx`]) gets four lanes.
+/// Needs n ≥ 8 (a row block must fit in a column).
+#[inline(always)]
+pub fn gemm(a: &[f64], b: &[f64], c: &mut [f64], n: usize, part: Part, b_lower: bool) {
+    assert!(a.len() >= gemm_len(n) && b.len() >= n * n && c.len() >= n * n && n >= 8);
+    let mut j = 0;
+    while j < n {
+        let two = j + 1 < n;
+        let b0 = col(b, n, j);
+        let b1 = if two { col(b, n, j + 1) } else { b0 };
+        let mut r0 = if part == Part::Lower { j } else { 0 };
+        while r0 < n {
+            let rows = n - r0;
+            let r = if rows > 4 {
+                store::<8>(block::<8>(a, n, r0, j, b0, b1, b_lower), c, n, r0, j, rows, two)
+            } else if rows > 2 {
+                store::<4>(block::<4>(a, n, r0, j, b0, b1, b_lower), c, n, r0, j, rows, two)
+            } else {
+                store::<2>(block::<2>(a, n, r0, j, b0, b1, b_lower), c, n, r0, j, rows, two)
+            };
+            r0 += r;
+        }
+        j += 2;
+    }
+}
+
+/// Whether this CPU runs the AVX version of code compiled twice (the
+/// double diagonalisation's): the same code for four lanes instead of
+/// SSE2's two. Lanes are independent entries, each its own chain of
+/// multiplies and adds (Rust neither fuses nor reorders them), so both
+/// versions give the same bits.
+#[inline]
+pub fn has_avx() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// Rows r0.. (at most `rows`) of columns j and (if `two`) j + 1 of C; returns R.
+#[inline(always)]
+fn store<const R: usize>(
+    (x, y): ([f64; R], [f64; R]),
+    c: &mut [f64],
+    n: usize,
+    r0: usize,
+    j: usize,
+    rows: usize,
+    two: bool,
+) -> usize {
+    for (t, (&x, &y)) in x.iter().zip(&y).enumerate().take(rows) {
+        c[j * n + r0 + t] = x;
+        if two {
+            c[(j + 1) * n + r0 + t] = y;
+        }
+    }
+    R
+}
+
+/// Rows r0..r0+R of columns j, j+1 of `A B` (see [`gemm`]).
+#[inline(always)]
+fn block<const R: usize>(
+    a: &[f64],
+    n: usize,
+    r0: usize,
+    j: usize,
+    b0: &[f64],
+    b1: &[f64],
+    b_lower: bool,
+) -> ([f64; R], [f64; R]) {
+    let (mut x, mut y) = ([0.0; R], [0.0; R]);
+    let mut k0 = 0;
+    if b_lower {
+        // Column j + 1 starts one row lower.
+        let ak: &[f64; R] = a[j * n + r0..][..R].try_into().unwrap();
+        for t in 0..R {
+            x[t] += ak[t] * b0[j];
+        }
+        k0 = j + 1;
+    }
+    // Column k of A from row r0 on (running into column k + 1 or the padding).
+    let a_k0 = a.get(k0 * n + r0..).unwrap_or(&[]);
+    for ((ak, &p), &q) in a_k0.chunks_exact(n).zip(&b0[k0..]).zip(&b1[k0..]) {
+        let ak: &[f64; R] = ak[..R].try_into().unwrap();
+        for t in 0..R {
+            x[t] += ak[t] * p;
+            y[t] += ak[t] * q;
+        }
+    }
+    (x, y)
+}

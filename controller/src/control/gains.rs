@@ -25,14 +25,59 @@
 //! semi-definite by construction. M's Cholesky factor is computed in both
 //! forms: the caller reuses it.
 //!
-//! **The eigen-solver.** C (or B) is decomposed by Householder
+//! **The cold path.** C (or B) is decomposed by Householder
 //! tridiagonalisation and implicit QL ([`super::eigen::SymmetricEigenQl`]),
-//! about 5n³ flops every tick, cold or warm alike. The warm-started Jacobi
-//! used before needed two or three sweeps even along a smooth 3 kHz path
-//! (6n³ flops each, plus the 2n³ of turning the previous eigenvectors into
-//! a start), so it cost more warm than QL costs cold, and eight sweeps after
-//! a reset. QL's cost is mostly latency: each sweep is a recurrence of
-//! dependent square roots and divisions (about 250 of them on Justin).
+//! about 5n³ flops (~150 k instructions on Justin, mostly latency: each QL
+//! sweep is a recurrence of dependent square roots and divisions). It runs
+//! on the first tick, after [`DoubleDiagonalization::reset`], after a
+//! change of kp, when the warm start's bound fails, and always in the
+//! factor form (some kp = 0) or below 8 joints.
+//!
+//! **The warm start.** Kd needs C^{1/2}, not C's eigenvectors, and C moves
+//! little from one 3 kHz tick to the next. The workspace keeps an
+//! orthonormal basis W that follows C's eigenvectors; in it
+//! `Ĉ = Wᵀ C W = Bᵀ B`, `B = Lᵀ P⁻¹ W` (M's Cholesky factor L, computed
+//! anyway), is diagonal up to a small relative coupling
+//! δ = maxᵢⱼ |Ĉᵢⱼ| / √(ĈᵢᵢĈⱼⱼ). With D = diag(Ĉ), s = √diag(Ĉ) and
+//! `X = diag(s) + F`, X² = Ĉ is the fixed point
+//!
+//! ```text
+//! F = L_D⁻¹(Ĉ − D − F²),   L_D⁻¹(Z)ᵢⱼ = Zᵢⱼ / (sᵢ + sⱼ)
+//! ```
+//!
+//! (L_D(E) = D^{1/2}E + E D^{1/2}, the square root's Sylvester operator at
+//! the diagonal). From F₀ = 0, F₁ = L_D⁻¹(Ĉ − D) is first order in δ and
+//! each step costs one symmetric product F² (n³/2) and gains a factor ρ
+//! (below). The denominators are sums sᵢ + sⱼ, not differences: unlike
+//! eigenvector updates, the iteration does not care about close or
+//! crossing eigenvalues. Then `Kd = 2ζ P W X Wᵀ P`. Per warm tick: n³/2
+//! (Lᵀ P⁻¹ W, triangular) + n³/2 (Bᵀ B) + n³/2 (F²) + 3n³/2 (W X Wᵀ) flops,
+//! in [`dense::gemm`]'s register blocks, against QL's latency-bound 5n³.
+//!
+//! *Following the eigenvectors.* After each warm tick every basis pair (p,
+//! q) is turned by the Jacobi rotation that zeroes Ĉ_pq, plus the rotation
+//! the pair needed the tick before (a constant-rate prediction, dropped
+//! for rotations above 0.05, i.e. near-degenerate pairs and jumps). On the
+//! tick bench's path (all 17 joints moving, up to 0.6 rad/s) this leaves
+//! δ ≈ 1e-6 at the next tick (1e-3 without the prediction, which needs four
+//! products instead of one). The rotations are exact to rounding, and one
+//! column per tick is re-orthogonalised against the others (modified
+//! Gram–Schmidt, 2n² flops), so W's loss of orthogonality cannot
+//! accumulate over a long run: every pair of columns is re-orthogonalised
+//! at least every n ticks.
+//!
+//! *The a-posteriori check.* In the modal norm ‖Z‖ = maxᵢⱼ |Zᵢⱼ|/√(sᵢsⱼ)
+//! (relative to each mode's √λ: the relative error of a mode's damping
+//! and of its coupling to another), the fixed-point map contracts by
+//! ρ ≤ r(F) + r(G) between two iterates F, G, where
+//! r(F) = maxᵢ Σₖ |Fᵢₖ| √sₖ / sᵢ^{3/2} (bound each term of
+//! L_D⁻¹(F Z + Z G) with sᵢ + sⱼ ≥ sᵢ); it is evaluated at the latest iterate,
+//! times 2 × 1.25 for the ball around it. The iterate's error is then at
+//! most ρ/(1 − ρ) ‖Fₖ − Fₖ₋₁‖, and the tick is accepted when that is
+//! ≤ [`WARM_TOLERANCE`] (1e-14) with ρ < 0.5, after at most
+//! [`MAX_WARM_PRODUCTS`] products; otherwise it falls back to the cold
+//! path, which also restarts the basis. The check costs O(n²): no X² − C
+//! residual product.
 //!
 //! **Precision budget.** QL's eigenvalues carry an absolute error of a few
 //! ε‖C‖ and its eigenvectors are orthonormal to a few ε, so Kd is exact to
@@ -40,33 +85,346 @@
 //! (κ = ω²_max/ω²_min, about 10⁴ on Justin): far inside the 1e-9 the tests
 //! ask for (measured 3e-13). Jacobi's better relative accuracy for the tiny
 //! eigenvalues of graded matrices is not needed: the spread here is the
-//! spread of the squared modal frequencies, not 10¹⁵.
+//! spread of the squared modal frequencies, not 10¹⁵. The warm path's
+//! iteration error is bounded by 1e-14 in the modal norm (measured bounds
+//! 1e-17 .. 1e-14 along the bench path, one product on all but a few ticks
+//! after a cold one); what is left is the rounding of the products,
+//! ε √κ relative in the modal norm: measured 1.5e-13 .. 4.4e-13 against an
+//! independent construction (cold: 3e-13 .. 1.3e-12), Kd within 2e-14 of
+//! max |Kd|, damping ratios 3e-13 .. 8e-13 (`tests/control_gains.rs`).
+//! Kd's rounding differs from the cold path's at the 1e-14 level, so a
+//! scenario's trajectory moves at that level and whatever its dynamics
+//! amplify it to.
+//!
+//! **Instruction set.** [`DoubleDiagonalization::compute`] is compiled
+//! twice and picks AVX at run time when the CPU has it
+//! ([`dense::has_avx`]): the same code, four lanes instead of two, the
+//! same bits (lanes are independent entries; Rust neither fuses multiplies
+//! and adds nor reorders them).
 #![allow(non_snake_case)]
 
 use nalgebra::{DMatrix, DVector};
 
-use super::dense;
+use super::dense::{self, Part};
 use super::eigen::SymmetricEigenQl;
 use crate::cholesky;
+
+/// Most F² products of a warm call before it falls back to the
+/// eigen-decomposition (one is the rule along a smooth path).
+pub const MAX_WARM_PRODUCTS: usize = 4;
+
+/// The warm path's acceptance bound on the error of C^{1/2} (modal norm):
+/// below the eigen-decomposition's own rounding (a few 1e-14).
+pub const WARM_TOLERANCE: f64 = 1e-14;
+
+/// Safety factor on the contraction bound, for evaluating it at the
+/// iterate instead of over the ball around it.
+const CONTRACTION_MARGIN: f64 = 1.25;
+
+/// A pair rotation (tangent) larger than this is not extrapolated to the
+/// next tick (near-degenerate pairs, or a jump).
+const MAX_TRACKED_RATE: f64 = 0.05;
+
+/// Columns p < q of an n-row column-major matrix: (x_p, x_q) ← (c x_p − s x_q, s x_p + c x_q).
+#[inline(always)]
+fn rotate_columns(m: &mut [f64], n: usize, p: usize, q: usize, c: f64, s: f64) {
+    let (left, right) = m.split_at_mut(q * n);
+    let xp = &mut left[p * n..(p + 1) * n];
+    let xq = &mut right[..n];
+    for (u, w) in xp.iter_mut().zip(xq.iter_mut()) {
+        let (a, b) = (*u, *w);
+        *u = c * a - s * b;
+        *w = s * a + c * b;
+    }
+}
 
 /// Workspace of the double diagonalisation for an n × n inertia block.
 #[derive(Clone, Debug)]
 pub struct DoubleDiagonalization {
     /// Cholesky factor of the last M (lower triangle), reusable by the caller.
     pub L: DMatrix<f64>,
-    /// Modal frequencies squared, ωᵢ² (unsorted).
+    /// Modal frequencies squared, ωᵢ² (unsorted; warm: 1/Ĉᵢᵢ, exact to
+    /// second order in the basis' coupling δ).
     pub omega_sq: DVector<f64>,
-    /// QL iterations of the last call (about 1.8 per mode on Justin).
+    /// QL iterations of the last cold call (about 1.8 per mode on Justin),
+    /// or F² products of the last warm one (one along a smooth path).
     pub iterations: usize,
     /// Whether the last QL iteration converged (always observed so; if not,
     /// Kd is still symmetric positive semi-definite, from a near-diagonal
     /// similarity).
     pub converged: bool,
+    /// Whether the last call took the warm path (no eigen-decomposition).
+    pub warm: bool,
+    /// The warm path's a-posteriori bound on the error of C^{1/2} in the
+    /// modal norm (0 after a cold call).
+    pub error_bound: f64,
     B: DMatrix<f64>,
     Y: DMatrix<f64>,
     /// √kp.
     p: DVector<f64>,
     eig: SymmetricEigenQl,
+    track: Tracking,
+}
+
+/// The warm start's state and scratch: an orthonormal basis W that follows
+/// C's eigenvectors from tick to tick, each basis pair's rotation rate, and
+/// the buffers of one warm call (column-major n × n, [`dense::gemm_len`]
+/// long where [`dense::gemm`] reads them as its left factor).
+#[derive(Clone, Debug)]
+struct Tracking {
+    n: usize,
+    /// Whether `W` and `rate` describe the previous call (same kp).
+    valid: bool,
+    /// The kp the basis was made for, and 1/√kp.
+    kp: DVector<f64>,
+    inv_p: Vec<f64>,
+    W: Vec<f64>,
+    /// Per basis pair (p < q, at `[p + q n]`): the tangent of the rotation
+    /// the pair needed last tick (its rotation rate, for the prediction).
+    rate: Vec<f64>,
+    /// `(P⁻¹ W)ᵀ`, then `Wᵀ`.
+    T: Vec<f64>,
+    /// `Bᵀ = (P⁻¹ W)ᵀ L`, then `G = W X`.
+    G: Vec<f64>,
+    /// `B = Lᵀ P⁻¹ W`.
+    B: Vec<f64>,
+    /// C in the basis, `Ĉ = Wᵀ C W = Bᵀ B` (lower triangle).
+    C_hat: Vec<f64>,
+    /// X = diag(s) + F ≈ Ĉ^{1/2}: the off-diagonal part F and its square.
+    F: Vec<f64>,
+    F2: Vec<f64>,
+    /// `1/(sᵢ + sⱼ)`, the inverse of the Sylvester operator at diag(s).
+    h: Vec<f64>,
+    s: Vec<f64>,
+    /// `√sᵢ`, `1/√sᵢ` and `sᵢ^{-3/2}`, for the norms and the contraction bound.
+    root_s: Vec<f64>,
+    inv_root_s: Vec<f64>,
+    inv_s32: Vec<f64>,
+    /// The column re-orthogonalised next (one per tick, in turn).
+    next_column: usize,
+}
+
+impl Tracking {
+    fn new(n: usize) -> Tracking {
+        let padded = || vec![0.0; dense::gemm_len(n)];
+        Tracking {
+            n,
+            valid: false,
+            kp: DVector::zeros(n),
+            inv_p: vec![0.0; n],
+            W: padded(),
+            rate: vec![0.0; n * n],
+            T: padded(),
+            G: padded(),
+            B: padded(),
+            C_hat: padded(),
+            F: padded(),
+            F2: padded(),
+            h: vec![0.0; n * n],
+            s: vec![0.0; n],
+            root_s: vec![0.0; n],
+            inv_root_s: vec![0.0; n],
+            inv_s32: vec![0.0; n],
+            next_column: 0,
+        }
+    }
+
+    /// Start from an exact eigenbasis (after a cold call).
+    fn restart(&mut self, W: &DMatrix<f64>, kp: &DVector<f64>, valid: bool) {
+        let nn = self.n * self.n;
+        self.W[..nn].copy_from_slice(W.as_slice());
+        self.rate.fill(0.0);
+        self.kp.copy_from(kp);
+        for (ip, &k) in self.inv_p.iter_mut().zip(kp.iter()) {
+            *ip = 1.0 / k.sqrt();
+        }
+        // Below 8 joints the eigen-decomposition is cheap, and [`dense::gemm`]
+        // needs a row block to fit in a column: always cold.
+        self.valid = valid && self.n >= 8;
+        self.next_column = 0;
+    }
+
+    /// The warm square root `X = diag(s) + F ≈ Ĉ^{1/2}`, `Ĉ = Wᵀ C W`, from
+    /// the Cholesky factor L of M and p = √kp. Returns the number of F²
+    /// products and the error bound, or None when the bound fails (the
+    /// caller then decomposes C).
+    #[inline(always)]
+    fn square_root(&mut self, L: &[f64], omega_sq: &mut [f64]) -> Option<(usize, f64)> {
+        let n = self.n;
+        let nn = n * n;
+        // T = (P⁻¹ W)ᵀ, Bᵀ = T L, Ĉ = Bᵀ B (lower triangle).
+        let (t, w, ip) = (&mut self.T[..nn], &self.W[..nn], &self.inv_p[..n]);
+        for j in 0..n {
+            for i in 0..n {
+                t[j + i * n] = w[i + j * n] * ip[i];
+            }
+        }
+        dense::gemm(&self.T, L, &mut self.G, n, Part::Full, true);
+        transpose(&self.G[..nn], &mut self.B[..nn], n);
+        dense::gemm(&self.G, &self.B, &mut self.C_hat, n, Part::Lower, false);
+        let c = &self.C_hat[..nn];
+        for i in 0..n {
+            let d = c[i + i * n];
+            if !(d > 0.0 && d.is_finite()) {
+                return None;
+            }
+            let s = d.sqrt();
+            self.s[i] = s;
+            let rs = s.sqrt();
+            self.root_s[i] = rs;
+            self.inv_root_s[i] = 1.0 / rs;
+            self.inv_s32[i] = 1.0 / (s * rs);
+            omega_sq[i] = 1.0 / d;
+        }
+        // F₁ = L_D⁻¹(Ĉ − D) (zero diagonal), then F ← L_D⁻¹(Ĉ − D − F²).
+        let s = &self.s;
+        for (j, ((fj, hj), cj)) in
+            self.F.chunks_exact_mut(n).zip(self.h.chunks_exact_mut(n)).zip(c.chunks_exact(n)).enumerate()
+        {
+            fj[j] = 0.0;
+            hj[j] = 0.5 / s[j];
+            for (((f, h), &c), &si) in fj[j + 1..].iter_mut().zip(&mut hj[j + 1..]).zip(&cj[j + 1..]).zip(&s[j + 1..]) {
+                *h = 1.0 / (si + s[j]);
+                *f = c * *h;
+            }
+        }
+        mirror_lower(&mut self.F[..nn], n);
+        for k in 0..MAX_WARM_PRODUCTS {
+            // F² = F F (F symmetric; lower triangle).
+            dense::gemm(&self.F, &self.F[..nn], &mut self.F2, n, Part::Lower, false);
+            let (f, f2, h, rs) = (&mut self.F, &self.F2[..nn], &self.h[..nn], &self.inv_root_s);
+            // F_new = L_D⁻¹(Ĉ − D − F²); Δ = F_new − F in the modal norm.
+            let mut delta = 0.0_f64;
+            let cols = f.chunks_exact_mut(n).zip(f2.chunks_exact(n)).zip(h.chunks_exact(n)).zip(c.chunks_exact(n));
+            for (j, (((fj, f2j), hj), cj)) in cols.enumerate() {
+                let x = -f2j[j] * hj[j];
+                delta = delta.max((x - fj[j]).abs() * (rs[j] * rs[j]));
+                fj[j] = x;
+                let rsj = rs[j];
+                let rest =
+                    fj[j + 1..].iter_mut().zip(&f2j[j + 1..]).zip(&hj[j + 1..]).zip(&cj[j + 1..]).zip(&rs[j + 1..]);
+                for ((((f, &f2), &h), &c), &rsi) in rest {
+                    let x = (c - f2) * h;
+                    delta = delta.max((x - *f).abs() * (rsi * rsj));
+                    *f = x;
+                }
+            }
+            mirror_lower(&mut f[..nn], n);
+            // Contraction bound ρ ≤ 2 maxᵢ Σₖ |Fᵢₖ| √sₖ / sᵢ^{3/2} (module doc).
+            let (mut r, rs) = (0.0_f64, &self.root_s);
+            for i in 0..n {
+                let sum: f64 = dense::col(f, n, i).iter().zip(rs).map(|(&x, &q)| x.abs() * q).sum();
+                r = r.max(sum * self.inv_s32[i]);
+            }
+            let rho = 2.0 * CONTRACTION_MARGIN * r;
+            if rho >= 0.5 {
+                return None;
+            }
+            let bound = rho / (1.0 - rho) * delta;
+            if bound <= WARM_TOLERANCE {
+                return Some((k + 1, bound));
+            }
+        }
+        None
+    }
+
+    /// `Kd = 2ζ P W X Wᵀ P` from [`Tracking::square_root`]'s X.
+    #[inline(always)]
+    fn kd(&mut self, p: &[f64], zeta: f64, Kd: &mut [f64]) {
+        let n = self.n;
+        let nn = n * n;
+        for i in 0..n {
+            self.F[i + i * n] += self.s[i];
+        }
+        // G = W X, S = G Wᵀ (lower triangle) into Kd, then Kd = 2ζ P S P mirrored.
+        dense::gemm(&self.W, &self.F[..nn], &mut self.G, n, Part::Full, false);
+        transpose(&self.W[..nn], &mut self.T[..nn], n);
+        dense::gemm(&self.G, &self.T[..nn], Kd, n, Part::Lower, false);
+        for (j, kj) in Kd.chunks_exact_mut(n).enumerate() {
+            let pj = 2.0 * zeta * p[j];
+            for (x, &pi) in kj[j..].iter_mut().zip(&p[j..]) {
+                *x *= pi * pj;
+            }
+        }
+        mirror_lower(Kd, n);
+    }
+
+    /// Move the basis towards the next tick's eigenvectors: for every pair
+    /// the Jacobi rotation that zeroes this tick's `Ĉ_pq`, plus the rotation
+    /// the pair needed last tick (constant rate); then re-orthogonalise one
+    /// column against the others (each column in turn).
+    /// One warm tick: [`Tracking::square_root`]; when it holds, Kd
+    /// ([`Tracking::kd`]) and the basis for the next tick
+    /// ([`Tracking::advance`]).
+    #[inline(always)]
+    fn step(&mut self, L: &[f64], omega_sq: &mut [f64], p: &[f64], zeta: f64, Kd: &mut [f64]) -> Option<(usize, f64)> {
+        let r = self.square_root(L, omega_sq)?;
+        self.kd(p, zeta, Kd);
+        self.advance();
+        Some(r)
+    }
+
+    #[inline(always)]
+    fn advance(&mut self) {
+        let n = self.n;
+        let (c, rate, w) = (&self.C_hat, &mut self.rate, &mut self.W[..n * n]);
+        for p in 0..n {
+            for q in (p + 1)..n {
+                let f = c[q + p * n];
+                let mut t = 0.0;
+                if f != 0.0 {
+                    let theta = (c[q + q * n] - c[p + p * n]) / (2.0 * f);
+                    t = if theta.abs() > 1e3 {
+                        0.5 / theta
+                    } else {
+                        theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
+                    };
+                }
+                let r = &mut rate[p + q * n];
+                *r = if t.abs() > MAX_TRACKED_RATE { 0.0 } else { *r + t };
+                let tau = t + *r;
+                if tau == 0.0 {
+                    continue;
+                }
+                // cos and sin of atan τ; the series is exact to rounding for |τ| < 1e-3.
+                let tau2 = tau * tau;
+                let cs = if tau.abs() < 1e-3 { 1.0 - tau2 * (0.5 - 0.375 * tau2) } else { 1.0 / (1.0 + tau2).sqrt() };
+                rotate_columns(w, n, p, q, cs, tau * cs);
+            }
+        }
+        let j = self.next_column;
+        self.next_column = (j + 1) % n;
+        let (left, rest) = w.split_at_mut(j * n);
+        let (wj, right) = rest.split_at_mut(n);
+        for k in left.chunks_exact(n).chain(right.chunks_exact(n)) {
+            let d = dense::dot(k, wj);
+            dense::axpy(-d, k, wj);
+        }
+        let norm = dense::dot(wj, wj).sqrt();
+        wj.iter_mut().for_each(|x| *x /= norm);
+    }
+}
+
+/// `t = aᵀ` (n × n).
+#[inline(always)]
+fn transpose(a: &[f64], t: &mut [f64], n: usize) {
+    let (a, t) = (&a[..n * n], &mut t[..n * n]);
+    for j in 0..n {
+        for i in 0..n {
+            t[j + i * n] = a[i + j * n];
+        }
+    }
+}
+
+/// Copy the strict lower triangle of the n × n `a` onto its upper one.
+#[inline(always)]
+fn mirror_lower(a: &mut [f64], n: usize) {
+    let a = &mut a[..n * n];
+    for j in 0..n {
+        for i in (j + 1)..n {
+            a[j + i * n] = a[i + j * n];
+        }
+    }
 }
 
 impl DoubleDiagonalization {
@@ -80,16 +438,51 @@ impl DoubleDiagonalization {
             Y: DMatrix::zeros(n, n),
             p: DVector::zeros(n),
             eig: SymmetricEigenQl::new(n),
+            warm: false,
+            error_bound: 0.0,
+            track: Tracking::new(n),
         }
     }
 
-    /// Nothing to forget: the decomposition keeps no state between calls
-    /// (kept so that a controller reset need not know which method runs).
-    pub fn reset(&mut self) {}
+    /// Forget the tracked basis: the next call is cold (an eigen-decomposition).
+    pub fn reset(&mut self) {
+        self.track.valid = false;
+    }
 
     /// `Kd = 2ζ Qᵀ Ω Q` for inertia `M` and stiffness `diag(kp)`.
     /// Errors with the Cholesky pivot when M is not positive definite.
+    ///
+    /// Compiled for AVX when the CPU has it ([`dense::has_avx`]: the same
+    /// bits, four lanes instead of SSE2's two).
     pub fn compute(
+        &mut self,
+        M: &DMatrix<f64>,
+        kp: &DVector<f64>,
+        zeta: f64,
+        Kd: &mut DMatrix<f64>,
+    ) -> Result<(), usize> {
+        if dense::has_avx() {
+            // SAFETY: the CPU has AVX, the only requirement of `compute_avx`.
+            #[cfg(target_arch = "x86_64")]
+            return unsafe { self.compute_avx(M, kp, zeta, Kd) };
+        }
+        self.compute_lanes(M, kp, zeta, Kd)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn compute_avx(
+        &mut self,
+        M: &DMatrix<f64>,
+        kp: &DVector<f64>,
+        zeta: f64,
+        Kd: &mut DMatrix<f64>,
+    ) -> Result<(), usize> {
+        self.compute_lanes(M, kp, zeta, Kd)
+    }
+
+    #[inline(always)]
+    fn compute_lanes(
         &mut self,
         M: &DMatrix<f64>,
         kp: &DVector<f64>,
@@ -98,12 +491,29 @@ impl DoubleDiagonalization {
     ) -> Result<(), usize> {
         let n = M.nrows();
         cholesky::factor(M, &mut self.L)?;
-        if kp.iter().all(|&k| k > 0.0) {
-            self.stiffness_form(M, kp)
-        } else {
-            self.factor_form(kp)
+        self.error_bound = 0.0;
+        self.warm = false;
+        if !kp.iter().all(|&k| k > 0.0) {
+            self.track.valid = false;
+            self.factor_form(kp);
+            dense::mul_aat(2.0 * zeta, self.Y.as_slice(), Kd.as_mut_slice(), n);
+            return Ok(());
         }
-        dense::mul_aat(2.0 * zeta, self.Y.as_slice(), Kd.as_mut_slice(), n);
+        let warm = if self.track.valid && self.track.kp == *kp {
+            let (L, omega_sq) = (self.L.as_slice(), self.omega_sq.as_mut_slice());
+            self.track.step(L, omega_sq, self.p.as_slice(), zeta, Kd.as_mut_slice())
+        } else {
+            None
+        };
+        if let Some((products, bound)) = warm {
+            self.warm = true;
+            self.iterations = products;
+            self.error_bound = bound;
+        } else {
+            self.stiffness_form(M, kp);
+            dense::mul_aat(2.0 * zeta, self.Y.as_slice(), Kd.as_mut_slice(), n);
+            self.track.restart(&self.eig.vectors, kp, self.converged);
+        }
         Ok(())
     }
 

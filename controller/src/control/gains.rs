@@ -196,6 +196,9 @@ struct Tracking {
     /// `1/(sᵢ + sⱼ)`, the inverse of the Sylvester operator at diag(s).
     h: Vec<f64>,
     s: Vec<f64>,
+    /// `diag(Ĉ)`, and the pairs' rotation tangents of one basis column.
+    d: Vec<f64>,
+    turn: Vec<f64>,
     /// `√sᵢ`, `1/√sᵢ` and `sᵢ^{-3/2}`, for the norms and the contraction bound.
     root_s: Vec<f64>,
     inv_root_s: Vec<f64>,
@@ -222,6 +225,8 @@ impl Tracking {
             F2: padded(),
             h: vec![0.0; n * n],
             s: vec![0.0; n],
+            d: vec![0.0; n],
+            turn: vec![0.0; n],
             root_s: vec![0.0; n],
             inv_root_s: vec![0.0; n],
             inv_s32: vec![0.0; n],
@@ -269,6 +274,7 @@ impl Tracking {
                 return None;
             }
             let s = d.sqrt();
+            self.d[i] = d;
             self.s[i] = s;
             let rs = s.sqrt();
             self.root_s[i] = rs;
@@ -367,19 +373,24 @@ impl Tracking {
     #[inline(always)]
     fn advance(&mut self) {
         let n = self.n;
-        let (c, rate, w) = (&self.C_hat, &mut self.rate, &mut self.W[..n * n]);
+        let (c, d, rate, w) = (&self.C_hat, &self.d, &mut self.rate, &mut self.W[..n * n]);
         for p in 0..n {
-            for q in (p + 1)..n {
+            // First order, t = Ĉ_pq / (Ĉ_qq − Ĉ_pp) (a vector of divisions);
+            // the exact Jacobi tangent where that is not small.
+            let turn = &mut self.turn[p + 1..n];
+            for ((t, &f), &dq) in turn.iter_mut().zip(&c[p * n + p + 1..(p + 1) * n]).zip(&d[p + 1..]) {
+                *t = f / (dq - d[p]);
+            }
+            for (q, &t) in (p + 1..n).zip(turn.iter()) {
                 let f = c[q + p * n];
-                let mut t = 0.0;
-                if f != 0.0 {
-                    let theta = (c[q + q * n] - c[p + p * n]) / (2.0 * f);
-                    t = if theta.abs() > 1e3 {
-                        0.5 / theta
-                    } else {
-                        theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
-                    };
-                }
+                let t = if t.abs() <= 1e-3 {
+                    t
+                } else if f == 0.0 {
+                    0.0
+                } else {
+                    let theta = (d[q] - d[p]) / (2.0 * f);
+                    theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
+                };
                 let r = &mut rate[p + q * n];
                 *r = if t.abs() > MAX_TRACKED_RATE { 0.0 } else { *r + t };
                 let tau = t + *r;
@@ -400,8 +411,8 @@ impl Tracking {
             let d = dense::dot(k, wj);
             dense::axpy(-d, k, wj);
         }
-        let norm = dense::dot(wj, wj).sqrt();
-        wj.iter_mut().for_each(|x| *x /= norm);
+        let inv_norm = 1.0 / dense::dot(wj, wj).sqrt();
+        wj.iter_mut().for_each(|x| *x *= inv_norm);
     }
 }
 

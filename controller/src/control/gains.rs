@@ -355,10 +355,6 @@ impl Tracking {
         mirror_lower(Kd, n);
     }
 
-    /// Move the basis towards the next tick's eigenvectors: for every pair
-    /// the Jacobi rotation that zeroes this tick's `Ĉ_pq`, plus the rotation
-    /// the pair needed last tick (constant rate); then re-orthogonalise one
-    /// column against the others (each column in turn).
     /// One warm tick: [`Tracking::square_root`]; when it holds, Kd
     /// ([`Tracking::kd`]) and the basis for the next tick
     /// ([`Tracking::advance`]).
@@ -370,6 +366,10 @@ impl Tracking {
         Some(r)
     }
 
+    /// Move the basis towards the next tick's eigenvectors: for every pair
+    /// the Jacobi rotation that zeroes this tick's `Ĉ_pq`, plus the rotation
+    /// the pair needed last tick (constant rate); then re-orthogonalise one
+    /// column against the others (each column in turn).
     #[inline(always)]
     fn advance(&mut self) {
         let n = self.n;

@@ -218,3 +218,17 @@ fn block<const R: usize>(
     }
     (x, y)
 }
+
+/// Columns p < q of an n-row column-major matrix: (x_p, x_q) ← (c x_p − s x_q, s x_p + c x_q).
+/// Always inlined, so that an AVX caller compiles it for AVX too.
+#[inline(always)]
+pub fn rotate_columns(m: &mut [f64], n: usize, p: usize, q: usize, c: f64, s: f64) {
+    let (left, right) = m.split_at_mut(q * n);
+    let xp = &mut left[p * n..(p + 1) * n];
+    let xq = &mut right[..n];
+    for (u, w) in xp.iter_mut().zip(xq.iter_mut()) {
+        let (a, b) = (*u, *w);
+        *u = c * a - s * b;
+        *w = s * a + c * b;
+    }
+}

@@ -21,7 +21,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::dense;
+use super::dense::{self, rotate_columns};
 
 /// Most sweeps before giving up (a cold start on 17×17 needs about 8).
 pub const MAX_SWEEPS: usize = 60;
@@ -354,19 +354,6 @@ fn pythag(a: f64, b: f64) -> f64 {
         s.sqrt()
     } else {
         a.hypot(b)
-    }
-}
-
-/// Columns p < q of an n-row column-major matrix: (x_p, x_q) ← (c x_p − s x_q, s x_p + c x_q).
-#[inline]
-fn rotate_columns(m: &mut [f64], n: usize, p: usize, q: usize, c: f64, s: f64) {
-    let (left, right) = m.split_at_mut(q * n);
-    let xp = &mut left[p * n..(p + 1) * n];
-    let xq = &mut right[..n];
-    for (u, w) in xp.iter_mut().zip(xq.iter_mut()) {
-        let (a, b) = (*u, *w);
-        *u = c * a - s * b;
-        *w = s * a + c * b;
     }
 }
 

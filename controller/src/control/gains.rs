@@ -105,7 +105,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::dense::{self, Part};
+use super::dense::{self, rotate_columns, Part};
 use super::eigen::SymmetricEigenQl;
 use crate::cholesky;
 
@@ -124,19 +124,6 @@ const CONTRACTION_MARGIN: f64 = 1.25;
 /// A pair rotation (tangent) larger than this is not extrapolated to the
 /// next tick (near-degenerate pairs, or a jump).
 const MAX_TRACKED_RATE: f64 = 0.05;
-
-/// Columns p < q of an n-row column-major matrix: (x_p, x_q) ← (c x_p − s x_q, s x_p + c x_q).
-#[inline(always)]
-fn rotate_columns(m: &mut [f64], n: usize, p: usize, q: usize, c: f64, s: f64) {
-    let (left, right) = m.split_at_mut(q * n);
-    let xp = &mut left[p * n..(p + 1) * n];
-    let xq = &mut right[..n];
-    for (u, w) in xp.iter_mut().zip(xq.iter_mut()) {
-        let (a, b) = (*u, *w);
-        *u = c * a - s * b;
-        *w = s * a + c * b;
-    }
-}
 
 /// Workspace of the double diagonalisation for an n × n inertia block.
 #[derive(Clone, Debug)]

@@ -32,8 +32,9 @@
 //! driven reference moves), zero at both ends. On the law's own model, the
 //! kinematic path above is integrated (RK4, `STEP`), then the null-space
 //! return after it, as the flow q̇_c = −n nᵀ(q_c − home) at the final driven
-//! pose (for `RETURN_TIME`, in steps of at most `RETURN_ARC` along the curve; it never increases the distance from
-//! home, and stops where the curve through the end point is nearest home).
+//! pose (for `RETURN_TIME`, in steps of at most `RETURN_ARC` along the
+//! curve; it never increases the distance from home, and stops where the
+//! curve through the end point is nearest home).
 //! The residual is where that flow ends, minus home. The plan minimises
 //! |residual|² + μ |a|² (μ = `plan_speed_weight`: the null-space speed costs)
 //! by Levenberg–Marquardt on a (finite-difference Jacobian) from `starts`
@@ -274,7 +275,7 @@ impl Kinematics<'_> {
         while t < RETURN_TIME {
             let k1 = f(&x, self);
             // Short steps where the return moves fast, long ones on its
-            // exponential tail (RK4's factor at h = 0.5 is e^-0.5 to 3e-4).
+            // exponential tail (RK4's factor at h = 0.5 is e^-0.5 to 4e-4).
             let h = (RETURN_ARC / k1.norm().max(f64::MIN_POSITIVE)).min(RETURN_STEP).min(RETURN_TIME - t);
             t += h;
             let k2 = f(&(&x + &k1 * (h / 2.0)), self);

@@ -142,11 +142,7 @@ mod tests {
     /// (an independent implementation), on random SPD matrices of 1..24.
     #[test]
     fn column_forms_are_the_row_forms_bit_for_bit_and_match_nalgebra() {
-        let mut seed = 11_u64;
-        let mut rand = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rand = crate::test_rand::uniform(11);
         let mut worst = 0.0_f64;
         for n in [1, 2, 3, 5, 8, 17, 19, 24] {
             let X = DMatrix::from_fn(n, n, |_, _| rand());

@@ -48,6 +48,8 @@ pub mod overrides;
 pub mod partition;
 pub mod rnea;
 pub mod spatial;
+#[cfg(test)]
+mod test_rand;
 pub mod urdf;
 pub mod urdf_source;
 pub mod variant;

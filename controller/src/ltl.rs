@@ -344,11 +344,7 @@ mod tests {
     /// Cholesky), and fills in none of a tree's zeros.
     #[test]
     fn solves_tree_sparse_and_dense_systems() {
-        let mut seed = 5_u64;
-        let mut rand = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rand = crate::test_rand::uniform(5);
         // Justin's actuated joints: a torso chain of 3 and two arms of 7 on it;
         // a chain (dense); a star.
         let mut justin = vec![NONE, 0, 1];
@@ -389,11 +385,7 @@ mod tests {
     /// a non-positive-definite A_aa fails at its pivot (A_aa's index).
     #[test]
     fn trailing_factor_couples_into_the_first_rows() {
-        let mut seed = 7_u64;
-        let mut rand = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rand = crate::test_rand::uniform(7);
         // Justin's independent coordinates: two base rows on top of a torso
         // chain of 3 and two arms of 7; a chain; and nb = 0, 1, 3.
         let mut justin = vec![NONE, 0, 1, 2, 3];

@@ -381,11 +381,7 @@ mod tests {
     /// clustered, diagonal, tiny and zero matrices.
     #[test]
     fn ql_matches_nalgebra_symmetric_eigen() {
-        let mut seed = 7_u64;
-        let mut rand = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rand = crate::test_rand::uniform(7);
         let mut cases: Vec<DMatrix<f64>> = Vec::new();
         for n in [1, 2, 3, 5, 9, 17, 24] {
             let X = DMatrix::from_fn(n, n, |_, _| rand());

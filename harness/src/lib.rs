@@ -11,6 +11,7 @@
 //! [`pipeline`] strings them together for the command line.
 
 pub mod claims;
+pub mod convergence;
 pub mod criteria;
 pub mod diagnostic;
 pub mod docs;

@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod ci;
+mod converge;
 mod dynamics;
 mod fuzz;
 mod git;
@@ -42,6 +43,8 @@ enum Command {
     Fuzz(fuzz::Args),
     /// Everything CI runs, in order: format, clippy, the tests, model checks, fuzz, verify.
     Ci(ci::Args),
+    /// Plant convergence of one spec: rapier at several plant steps against the reference plant.
+    Converge(converge::Args),
     /// Regenerate docs/paper-reproduction.md from the last verify's results (`--check`: only compare).
     Report(report::Args),
 }
@@ -59,6 +62,7 @@ fn main() -> ExitCode {
         Command::Fuzz(args) => fuzz::run(args),
         Command::Ci(args) => ci::run(args),
         Command::Report(args) => report::run(args),
+        Command::Converge(args) => converge::run(args),
     }
 }
 

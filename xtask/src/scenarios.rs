@@ -67,7 +67,7 @@ impl Limits {
     }
 
     /// Load options with this confinement.
-    fn load_options<'a>(
+    pub(crate) fn load_options<'a>(
         &self,
         reg: &'a rns_controller::control::Registry,
         confine: &'a Option<PathBuf>,
@@ -98,7 +98,7 @@ fn out_dir(out: &Option<PathBuf>) -> PathBuf {
     out.clone().unwrap_or_else(|| crate::workspace_root().join("target").join("rns"))
 }
 
-fn parse_sets(sets: &[String]) -> Result<Vec<Set>, ExitCode> {
+pub(crate) fn parse_sets(sets: &[String]) -> Result<Vec<Set>, ExitCode> {
     sets.iter().map(|s| Set::parse(s)).collect::<Result<Vec<_>, _>>().map_err(|e| {
         eprintln!("error: {e}");
         ExitCode::from(2)

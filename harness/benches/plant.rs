@@ -5,7 +5,7 @@
 //!   `arms_extended` by a joint PD around the start pose's gravity torque:
 //!   rapier at 1 and 4 substeps, the RK4 reference.
 //! - `paper_mode/*`: one 1.5 s paper-set-like mode at a 1 kHz control rate
-//!   (4 plant steps per tick): right_arm_joint_2 moves +30° in 0.55 s from
+//!   (4 plant steps per tick; `rapier_dt5e-4`: 2, the suite's default dt): right_arm_joint_2 moves +30° in 0.55 s from
 //!   0.1 s on (cubic), the other joints held by a PD with gravity
 //!   compensation from the model (a few µs per tick, cheaper than the RNS
 //!   law, so this is mostly plant). Plant construction is not timed.
@@ -30,7 +30,7 @@ use criterion::{criterion_group, BatchSize, Criterion};
 use rns_controller::coupling::{crba_independent, gravity_independent};
 use rns_controller::variant::{BaseSpec, VariantFile};
 use rns_controller::{Data, IndependentData, Model, ModelOverrides};
-use rns_harness::plant::{build, Plant, PlantKind, PlantOptions};
+use rns_harness::plant::{build, Plant, PlantKind, PlantOptions, DEFAULT_DT};
 
 /// The paper-set specs' plant step and control period.
 const DT: f64 = 2.5e-4;
@@ -190,10 +190,17 @@ fn paper_modes(c: &mut Criterion<CpuTime>) {
     let (mut data, mut ind) = (Data::new(&model), IndependentData::new(&model));
     let mut group = c.benchmark_group("paper_mode");
     group.sample_size(10).measurement_time(Duration::from_secs(8));
-    for (name, kind) in [("rapier", PlantKind::Rapier), ("reference_rk4", PlantKind::Reference)] {
+    // The paper-set specs' dt, and the scenario suite's default (issue 9's
+    // 0.25 s target; its accuracy is the paper-set table in plant/mod.rs).
+    let cases = [
+        ("rapier", PlantKind::Rapier, DT),
+        ("rapier_dt5e-4", PlantKind::Rapier, DEFAULT_DT),
+        ("reference_rk4", PlantKind::Reference, DT),
+    ];
+    for (name, kind, dt) in cases {
         group.bench_function(name, |b| {
             b.iter_batched(
-                || build(&model, &options(kind, DT, 1), &q0).expect("plant builds"),
+                || build(&model, &options(kind, dt, 1), &q0).expect("plant builds"),
                 |mut plant| paper_mode(&model, (&mut data, &mut ind), &hold, plant.as_mut()),
                 BatchSize::PerIteration,
             )

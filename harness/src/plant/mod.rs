@@ -52,22 +52,26 @@
 //! [`DEFAULT_DT`] = 5e-4 s with [`DEFAULT_SUBSTEPS`] = 1: peak within 0.24 %
 //! (bound 1 %), two plant steps per 1 kHz control period.
 //!
-//! On the paper-set scenarios themselves (every mode of `specs/paper-set*.toml`;
-//! `cargo xtask run <spec> --set plant.kind=… --set plant.dt=…`), the peaks of
-//! τ_b and of its change (roll and pitch, every phase) against the reference
-//! plant at dt = 1.25e-4:
+//! On the paper-set scenarios themselves: `cargo xtask converge
+//! specs/<spec>.toml --dt 5e-4 --dt 2.5e-4 --dt 1.25e-4 --reference-dt
+//! 1.25e-4` ([`crate::convergence`]) on the four 1.5 s paper-set specs (set 1
+//! left arm + torso, set 1 track, set 2, set 3; 14 modes), comparing the
+//! peaks of τ_b and of its change (roll and pitch; whole run, acceleration,
+//! deceleration, settling) with the reference plant at dt = 1.25e-4 (which
+//! moves by at most 2.5e-6 Nm from 2.5e-4). Worst over the four specs:
 //!
-//! | rapier dt | steps per 1 ms | worst Δ peak | ÷ the `off` mode's peak τ_roll (140 Nm) | `off` modes, ÷ own peak | ÷ own peak, any mode |
-//! |---|---|---|---|---|---|
-//! | 5e-4    | 2 | 0.176 Nm | 0.126 % | 0.047 % | 1.01 % |
-//! | 3.33e-4 | 3 | 0.117 Nm | 0.084 % | 0.031 % | 0.67 % |
-//! | 2.5e-4  | 4 | 0.088 Nm | 0.063 % | 0.024 % | 0.50 % |
-//! | 1.25e-4 | 8 | 0.044 Nm | 0.031 % | 0.012 % | 0.25 % |
+//! | rapier dt | steps per 1 ms | worst Δ peak | ÷ the `off` mode's peak τ_roll (140 Nm) | `off` modes' whole-run peak τ_roll | compensated modes' whole-run peak τ_roll, ÷ own | any peak ÷ own | observed order | wall per mode (median of each spec) |
+//! |---|---|---|---|---|---|---|---|---|
+//! | 5e-4    | 2 | 0.244 Nm | 0.174 % | 0.024 % | 0.92 % | 4.3 % | — | 0.21-0.25 s |
+//! | 2.5e-4  | 4 | 0.122 Nm | 0.087 % | 0.011 % | 0.46 % | 1.7 % | 0.87-1.11 | 0.40-0.47 s |
+//! | 1.25e-4 | 8 | 0.061 Nm | 0.044 % | 0.0055 % | 0.23 % | 0.77 % | 1.00 | 0.76-0.98 s |
 //!
-//! The absolute error is about the same in every mode, so relative to a
-//! compensated mode's own peak, which can be small (down to 3.7 Nm: set 1
-//! track, rns, acceleration phase), it is up to 40× larger than relative to
-//! the motion's uncompensated peak.
+//! (2026-12-15, the other core busy with a build.) The absolute error is
+//! about the same in every mode (0.15-0.24 Nm at 5e-4), so relative to a
+//! compensated mode's own peak, which can be small (3.7 Nm: set 3 rns,
+//! settling), it is up to 25× larger than relative to the motion's
+//! uncompensated peak. The order is 1 throughout: a given own-peak accuracy
+//! costs proportionally more rapier steps.
 //!
 //! Justin's stiffest mode is the torso cable at ~450 rad/s (not the 16 Hz
 //! the variant's comment estimates: the cable's effective inertia is ~0.5

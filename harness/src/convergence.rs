@@ -139,14 +139,11 @@ fn median(mut x: Vec<f64>) -> f64 {
     }
 }
 
-/// The cases of a spec run at one plant setting, by case name, and the
-/// cases left out because they set the plant themselves.
-type Runs = (Vec<(Scenario, Vec<ModeResult>)>, Vec<String>);
+/// The cases of a spec run at one plant setting, by case name.
+type Runs = Vec<(Scenario, Vec<ModeResult>)>;
 
-/// Load the spec with the plant set to (`kind`, `dt`) on top of `sets`, and
-/// run every case (no log, no goldens) but those whose own sweep or cases
-/// set the plant (the case's value wins over `sets`, so its plant cannot be
-/// varied here).
+/// Load the spec with the plant set to (`kind`, `dt`) after `sets` and after
+/// each case's own overrides, and run every case (no log, no goldens).
 fn run_at(
     spec: &Path,
     sets: &[Set],
@@ -159,23 +156,20 @@ fn run_at(
         PlantKind::Rapier => "rapier",
         PlantKind::Reference => "reference",
     };
-    let mut with = sets.to_vec();
-    with.push(Set { path: "plant.kind".into(), value: toml::Value::String(name.into()) });
-    with.push(Set { path: "plant.dt".into(), value: toml::Value::Float(dt) });
-    let scenarios = validate::load_with_options(spec, &with, opts).map_err(|e| e.to_string())?;
-    let (kept, left): (Vec<Scenario>, Vec<Scenario>) =
-        scenarios.into_iter().partition(|sc| sc.plant.kind == kind && sc.plant.dt == dt);
+    let plant = [
+        Set { path: "plant.kind".into(), value: toml::Value::String(name.into()) },
+        Set { path: "plant.dt".into(), value: toml::Value::Float(dt) },
+    ];
+    let opts = LoadOptions { last: &plant, ..*opts };
+    let scenarios = validate::load_with_options(spec, sets, &opts).map_err(|e| e.to_string())?;
     let outcomes =
-        pipeline::run_watched(kept, jobs, opts.registry, Goldens::Skip("convergence study"), &Watch::quiet());
-    Ok((
-        outcomes.into_iter().map(|o| (o.scenario, o.evaluated.modes)).collect(),
-        left.into_iter().map(|s| s.name).collect(),
-    ))
+        pipeline::run_watched(scenarios, jobs, opts.registry, Goldens::Skip("convergence study"), &Watch::quiet());
+    Ok(outcomes.into_iter().map(|o| (o.scenario, o.evaluated.modes)).collect())
 }
 
 /// The modes of case `name` in `runs` (empty when it was left out).
 fn case<'r>(runs: &'r Runs, name: &str) -> &'r [ModeResult] {
-    runs.0.iter().find(|(sc, _)| sc.name == name).map_or(&[], |(_, m)| m.as_slice())
+    runs.iter().find(|(sc, _)| sc.name == name).map_or(&[], |(_, m)| m.as_slice())
 }
 
 /// The relative error of each mode's whole-run peak of `metric` at each dt.
@@ -199,10 +193,11 @@ fn peak_errors(reference: &[ModeResult], runs: &[&[ModeResult]], metric: &str) -
 }
 
 /// Run the study: rapier at each of `dts`, the reference at `reference_dt`
-/// and at twice it. Returns the studies and the cases left out (they set the
-/// plant themselves). Errors: the spec does not load at one of the steps (a
-/// step that does not divide the control period, say), or the reference
-/// fails in a mode; each a whole message.
+/// and at twice it. Cases that differ only in the plant (a sweep over
+/// `plant.kind`) are one case here: the study is of the first, and the
+/// second list names the others. Errors, each a whole message: the spec
+/// does not load at one of the steps (one that does not divide the control
+/// period, say), or the reference fails in a mode.
 pub fn study(
     spec: &Path,
     sets: &[Set],
@@ -215,26 +210,23 @@ pub fn study(
     let coarse = run_at(spec, sets, opts, PlantKind::Reference, 2.0 * reference_dt, jobs)?;
     let rapier =
         dts.iter().map(|&dt| run_at(spec, sets, opts, PlantKind::Rapier, dt, jobs)).collect::<Result<Vec<_>, _>>()?;
-    let mut out = Vec::new();
-    for (sc, ref_modes) in &reference.0 {
+    let (mut out, mut same) = (Vec::new(), Vec::new());
+    for (k, (sc, ref_modes)) in reference.iter().enumerate() {
+        if let Some((first, _)) = reference[..k].iter().find(|(f, _)| f.spec_hash == sc.spec_hash) {
+            same.push(format!("case `{}` is case `{}` once the plant is set", sc.name, first.name));
+            continue;
+        }
         if let Some(m) = ref_modes.iter().find(|m| m.error.is_some()) {
             let why = m.error.as_deref().unwrap_or("");
+            let (name, mode) = (&sc.name, &m.mode);
             return Err(format!(
-                "{}: the reference plant at dt {reference_dt} fails in mode `{}`: {why}",
-                sc.name, m.mode
+                "error: {name}: the reference plant at dt {reference_dt} fails in mode `{mode}`: {why}"
             ));
         }
         let runs: Vec<&[ModeResult]> = rapier.iter().map(|r| case(r, &sc.name)).collect();
-        if runs.iter().any(|r| r.is_empty()) {
-            continue;
-        }
         out.push(study_of(sc, ref_modes, case(&coarse, &sc.name), dts, &runs, reference_dt));
     }
-    let mut left = reference.1;
-    left.extend(rapier.iter().flat_map(|r| r.1.iter().cloned()));
-    left.sort();
-    left.dedup();
-    Ok((out, left))
+    Ok((out, same))
 }
 
 /// One case's study from its runs.

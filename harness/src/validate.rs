@@ -110,12 +110,15 @@ pub struct LoadOptions<'a> {
     /// symlinks, inside this folder (the repository).
     pub confine_to: Option<&'a Path>,
     pub models: &'a dyn Models,
+    /// Overrides applied last, after a sweep case's own: a study that varies
+    /// a field the cases also set (`xtask converge` sets the plant).
+    pub last: &'a [Set],
 }
 
 impl<'a> LoadOptions<'a> {
     /// Models from disk, paths anywhere.
     pub fn new(registry: &'a Registry) -> LoadOptions<'a> {
-        LoadOptions { registry, confine_to: None, models: &FromDisk }
+        LoadOptions { registry, confine_to: None, models: &FromDisk, last: &[] }
     }
 }
 
@@ -154,11 +157,18 @@ pub fn load_str_with_options(
         .parse()
         .map_err(|e: toml::de::Error| SpecErrors(vec![src.error_at(e.span(), e.message().trim().to_string())]))?;
     check_numbers(&src, &table, sets)?;
+    check_numbers(&src, &table, opts.last)?;
     for s in sets {
         overrides::apply(&mut table, s).map_err(|e| SpecErrors(vec![SpecError::plain(file, &s.path, e)]))?;
     }
-    let base = type_spec(&src, &table, !sets.is_empty())?;
-    let set_strs: Vec<String> = sets.iter().map(Set::display).collect();
+    let mut set_strs: Vec<String> = sets.iter().map(Set::display).collect();
+    if table.get("sweep").is_none() {
+        for s in opts.last {
+            overrides::apply(&mut table, s).map_err(|e| SpecErrors(vec![SpecError::plain(file, &s.path, e)]))?;
+        }
+        set_strs.extend(opts.last.iter().map(Set::display));
+    }
+    let base = type_spec(&src, &table, !sets.is_empty() || !opts.last.is_empty())?;
     match &base.sweep {
         None => Ok(vec![check(&src, &table, base, set_strs, opts).map_err(SpecErrors)?]),
         Some(sweep) => expand_sweep(&src, &table, &base, sweep, &set_strs, opts),
@@ -281,6 +291,7 @@ fn expand_sweep(
         let case_errors: Vec<SpecError> = case
             .sets
             .iter()
+            .chain(opts.last)
             .flat_map(|s| {
                 let not_finite = crate::numbers::out_of_range(&s.value, &s.path).into_iter().map(|(p, x)| {
                     src.key_error("sweep", format!("case `{}`: {p}: {}", case.suffix, crate::numbers::message(x)))
@@ -299,7 +310,7 @@ fn expand_sweep(
             sc.insert("name".into(), toml::Value::String(name.clone()));
         }
         let mut all_sets = set_strs.to_vec();
-        all_sets.extend(case.sets.iter().map(Set::display));
+        all_sets.extend(case.sets.iter().chain(opts.last).map(Set::display));
         match type_spec(src, &t, true) {
             Ok(spec) => match check(src, &t, spec, all_sets, opts) {
                 Ok(s) => out.push(s),

@@ -84,8 +84,8 @@ pub fn run(a: Args) -> ExitCode {
     for s in &studies {
         println!("{}", convergence::render(s));
     }
-    for name in &left {
-        println!("left out: case `{name}` sets the plant itself (its sweep or cases), so its plant cannot be varied");
+    for line in &left {
+        println!("{line}: shown once");
     }
     if studies.is_empty() {
         eprintln!("error: {}: no case to compare", a.spec.display());

@@ -173,7 +173,7 @@ fn the_holonomy_plan_is_reactionless_and_returns_nearer_home() {
         qdd[0] = if inside { by * (6.0 - 12.0 * s) / (dur * dur) } else { 0.0 };
         (q[1], qd[1], qdd[1]) = (q6, 0.0, 0.0);
     };
-    let preview = Preview { period: 1e-3, ticks: 3000, reference: &reference };
+    let preview = Preview { period: 1e-3, ticks: 3000, reference: &reference, identity: None };
     let rows = [3, 4, 5];
     let input = PlanInput {
         model: &m,

@@ -244,7 +244,8 @@ fn simulate(sc: &Scenario, mode: &str, registry: &Registry, watch: &Watch, start
     // Reset, and let a law that plans see the whole driven reference.
     let trajectory = &sc.trajectory;
     let ahead = |t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]| trajectory.eval(t, q, qd, qdd);
-    let preview = Preview { period: sc.period, ticks: sc.ticks, reference: &ahead };
+    let identity = format!("{trajectory:?}");
+    let preview = Preview { period: sc.period, ticks: sc.ticks, reference: &ahead, identity: Some(&identity) };
     ctrl.plan(&measured(&inputs), &preview).map_err(|e| format!("planning: {e}"))?;
 
     for k in 0..=sc.ticks {

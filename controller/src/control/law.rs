@@ -60,6 +60,12 @@ pub struct Preview<'a> {
     pub ticks: usize,
     /// (q_r, q̇_r, q̈_r) at t into the three slices (driven order).
     pub reference: &'a ReferenceAt<'a>,
+    /// A text that determines `reference` completely (the harness: its
+    /// trajectory, printed exactly), or None. Two previews with the same
+    /// identity are the same function of t, so a law may reuse what it
+    /// planned for one on the other (`rns_return`'s holonomy plan:
+    /// [`crate::control::plan_cache`]).
+    pub identity: Option<&'a str>,
 }
 
 /// What [`ControlLaw::plan`] sees.

@@ -61,6 +61,7 @@ pub mod holonomy_plan;
 pub mod law;
 pub mod off;
 pub mod pinv;
+pub mod plan_cache;
 pub mod range_return;
 pub mod registry;
 pub mod rns;

@@ -107,12 +107,15 @@
 //! purpose (`build` rejects both). Measured: `return-ets7-momentum-hold`.
 #![allow(non_snake_case)]
 
+use std::sync::Arc;
+
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
 use super::config::{non_negative, positive, weights_errors};
-use super::holonomy_plan::{self, Plan, PlanInput};
+use super::holonomy_plan::{Plan, PlanInput};
 use super::law::{BuildContext, ControlLaw, LawSpec, PlanContext};
+use super::plan_cache;
 use super::range_return::RangeReturn;
 use super::rns_feedback::{self, RnsFeedback};
 use super::steps::LawInverse;
@@ -348,7 +351,7 @@ struct RnsReturn {
     /// The driven reference has moved since reset.
     moved: bool,
     /// The holonomy plan (`plan = "holonomy"`), from [`ControlLaw::plan`].
-    planned: Option<Plan>,
+    planned: Option<Arc<Plan>>,
 }
 
 /// The driven reference moves (velocity or acceleration not zero).
@@ -451,7 +454,7 @@ impl ControlLaw for RnsReturn {
             seed: 11,
             speed_weight: self.params.plan_speed_weight,
         };
-        let plan = holonomy_plan::plan(&input).map_err(|message| ControlError::Runtime { t: 0.0, message })?;
+        let plan = plan_cache::plan(&input).map_err(|message| ControlError::Runtime { t: 0.0, message })?;
         self.planned = Some(plan);
         Ok(())
     }

@@ -73,6 +73,15 @@
 //! uncompensated peak. The order is 1 throughout: a given own-peak accuracy
 //! costs proportionally more rapier steps.
 //!
+//! Whether the findings hang on that error: `cargo xtask verify --set
+//! plant.kind=reference --set plant.dt=2.5e-4 --out DIR` runs every spec
+//! (but the cases that set their plant themselves) on the converged
+//! reference plant instead. 2026-12-15: all 118 scenarios pass, and 46 of
+//! the 48 claims keep their verdicts; the two that change,
+//! `return-ets7-plan-rapier` and `return-ets7-momentum-hold`, are claims
+//! about rapier's own integration error (their `source` says so), which
+//! the reference plant does not have.
+//!
 //! Justin's stiffest mode is the torso cable at ~450 rad/s (not the 16 Hz
 //! the variant's comment estimates: the cable's effective inertia is ~0.5
 //! kg·m²); keep `dt · 450 ≪ 1`.

@@ -163,16 +163,7 @@ fn the_holonomy_plan_is_reactionless_and_returns_nearer_home() {
     let q0 = m.pose("ready").unwrap().clone();
     let p = Partition::new(&m, &["arm_wrist"], &["arm_proximal"]).unwrap();
     // Joint 5 by 40° in 1 s from t = 0.1 (cubic), joint 6 at rest.
-    let (t_start, dur, by) = (0.1, 1.0, 40f64.to_radians());
-    let (q5, q6) = (q0[p.r[0]], q0[p.r[1]]);
-    let reference = move |t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]| {
-        let s = ((t - t_start) / dur).clamp(0.0, 1.0);
-        let inside = t > t_start && t < t_start + dur;
-        q[0] = q5 + by * (3.0 * s * s - 2.0 * s * s * s);
-        qd[0] = if inside { by * 6.0 * s * (1.0 - s) / dur } else { 0.0 };
-        qdd[0] = if inside { by * (6.0 - 12.0 * s) / (dur * dur) } else { 0.0 };
-        (q[1], qd[1], qdd[1]) = (q6, 0.0, 0.0);
-    };
+    let reference = common::cubic_then_hold(q0[p.r[0]], q0[p.r[1]], (0.1, 1.0, 40f64.to_radians()));
     let preview = Preview { period: 1e-3, ticks: 3000, reference: &reference, identity: None };
     let rows = [3, 4, 5];
     let input = PlanInput {

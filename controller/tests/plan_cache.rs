@@ -16,15 +16,7 @@ fn a_plan_is_shared_by_equal_inputs_only() {
     let p = Partition::new(&m, &["arm_wrist"], &["arm_proximal"]).unwrap();
     let (q5, q6) = (q0[p.r[0]], q0[p.r[1]]);
     // Joint 5 by 20° in 0.3 s from t = 0.05 (cubic), joint 6 at rest.
-    let reference = move |t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]| {
-        let (t0, dur, by) = (0.05, 0.3, 20f64.to_radians());
-        let s = ((t - t0) / dur).clamp(0.0, 1.0);
-        let inside = t > t0 && t < t0 + dur;
-        q[0] = q5 + by * (3.0 * s * s - 2.0 * s * s * s);
-        qd[0] = if inside { by * 6.0 * s * (1.0 - s) / dur } else { 0.0 };
-        qdd[0] = if inside { by * (6.0 - 12.0 * s) / (dur * dur) } else { 0.0 };
-        (q[1], qd[1], qdd[1]) = (q6, 0.0, 0.0);
-    };
+    let reference = common::cubic_then_hold(q5, q6, (0.05, 0.3, 20f64.to_radians()));
     let identity = format!("cubic 20 deg from {q5:?}, hold {q6:?} (plan_cache test)");
     let preview = Preview { period: 1e-3, ticks: 500, reference: &reference, identity: Some(&identity) };
     let anonymous = Preview { identity: None, ..preview };

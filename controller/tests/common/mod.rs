@@ -118,3 +118,20 @@ pub fn feedback_params(range_return_omega: f64, momentum_gain: f64) -> toml::Tab
     t.insert("momentum_gain".into(), toml::Value::Float(momentum_gain));
     t
 }
+
+/// A two-joint driven reference: the first joint from `q1` by `by` rad in
+/// `dur` s from `t0` (cubic), the second held at `q2`; (q, q̇, q̈) into the slices.
+pub fn cubic_then_hold(
+    q1: f64,
+    q2: f64,
+    (t0, dur, by): (f64, f64, f64),
+) -> impl Fn(f64, &mut [f64], &mut [f64], &mut [f64]) {
+    move |t, q, qd, qdd| {
+        let s = ((t - t0) / dur).clamp(0.0, 1.0);
+        let inside = t > t0 && t < t0 + dur;
+        q[0] = q1 + by * (3.0 * s * s - 2.0 * s * s * s);
+        qd[0] = if inside { by * 6.0 * s * (1.0 - s) / dur } else { 0.0 };
+        qdd[0] = if inside { by * (6.0 - 12.0 * s) / (dur * dur) } else { 0.0 };
+        (q[1], qd[1], qdd[1]) = (q2, 0.0, 0.0);
+    }
+}

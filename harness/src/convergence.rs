@@ -275,9 +275,9 @@ fn percent(x: f64) -> String {
 /// The study as Markdown: the dt table, then the per-mode peak errors.
 pub fn render(s: &Study) -> String {
     let mut md = format!(
-        "## {}: rapier against the reference plant (RK4, dt {})\n\n\
+        "## {}: rapier against the reference plant (RK4, dt {:e})\n\n\
          Compared: the peaks of {} metrics (every base torque and torque change, whole run and the paper's phases).\n\
-         Scale: {} Nm (`{}`, mode `{}`). The reference at dt {} differs from it by at most {} Nm (`{}`, mode `{}`).\n\n\
+         Scale: {} Nm (`{}`, mode `{}`). The reference at dt {:e} differs from it by at most {} Nm (`{}`, mode `{}`).\n\n\
          | rapier dt | steps per period | worst Δ peak (Nm) | ÷ scale | where | worst ÷ own peak | where | observed order | median wall per mode |\n\
          |---|---|---|---|---|---|---|---|---|\n",
         s.scenario,
@@ -293,7 +293,7 @@ pub fn render(s: &Study) -> String {
     );
     for r in &s.rows {
         md.push_str(&format!(
-            "| {} | {} | {} | {} | {} `{}` | {} | {} `{}` | {} | {:.3} s |\n",
+            "| {:e} | {} | {} | {} | {} `{}` | {} | {} `{}` | {} | {:.3} s |\n",
             r.dt,
             r.steps,
             sig4(r.worst_abs.value),
@@ -309,13 +309,13 @@ pub fn render(s: &Study) -> String {
     }
     for r in &s.rows {
         for (mode, e) in &r.failed {
-            md.push_str(&format!("\nrapier at dt {} fails in mode `{mode}`: {e}\n", r.dt));
+            md.push_str(&format!("\nrapier at dt {:e} fails in mode `{mode}`: {e}\n", r.dt));
         }
     }
     if let Some(metric) = s.metrics.first() {
         md.push_str(&format!("\nRelative error of each mode's peak `{metric}`:\n\n| mode |"));
         for r in &s.rows {
-            md.push_str(&format!(" dt {} |", r.dt));
+            md.push_str(&format!(" dt {:e} |", r.dt));
         }
         md.push_str(&format!("\n|---|{}\n", "---|".repeat(s.rows.len())));
         for (mode, errs) in &s.peak_errors {

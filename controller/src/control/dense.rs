@@ -121,31 +121,41 @@ pub enum Part {
     Lower,
 }
 
+/// How [`gemm`] reads its right factor from the stored n × n matrix S.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Factor {
+    /// B = S.
+    Full,
+    /// B = S, lower triangular (S's upper part is not read).
+    Lower,
+    /// B = Sᵀ (read along S's rows: no transposed copy).
+    Transposed,
+}
+
 /// `C = A B` for n × n column-major matrices; `a` holds [`gemm_len`]
-/// entries (the extra ones any values). With `b_lower`, B is lower
-/// triangular (its upper part is not read). Two columns of C at a time and
-/// eight, four or two rows in registers (pairs or quadruples of rows are
-/// SIMD lanes): each load of A serves two columns, no sum is horizontal, no
-/// row block has a scalar tail. Inlined, so that a caller compiled for AVX
-/// ([`has_avx`]) gets four lanes.
+/// entries (the extra ones any values), B is read from `b` as `form` says
+/// (for [`Factor::Transposed`] `b` is [`gemm_len`] long too).
+/// Two columns of C at a time and eight, four or two rows in registers
+/// (pairs or quadruples of rows are SIMD lanes): each load of A serves two
+/// columns, no sum is horizontal, no row block has a scalar tail. Inlined,
+/// so that a caller compiled for AVX ([`has_avx`]) gets four lanes.
 /// Needs n ≥ 8 (a row block must fit in a column).
 #[inline(always)]
-pub fn gemm(a: &[f64], b: &[f64], c: &mut [f64], n: usize, part: Part, b_lower: bool) {
-    assert!(a.len() >= gemm_len(n) && b.len() >= n * n && c.len() >= n * n && n >= 8);
+pub fn gemm(a: &[f64], b: &[f64], c: &mut [f64], n: usize, part: Part, form: Factor) {
+    let b_len = if form == Factor::Transposed { gemm_len(n) } else { n * n };
+    assert!(a.len() >= gemm_len(n) && b.len() >= b_len && c.len() >= n * n && n >= 8);
     let mut j = 0;
     while j < n {
         let two = j + 1 < n;
-        let b0 = col(b, n, j);
-        let b1 = if two { col(b, n, j + 1) } else { b0 };
         let mut r0 = if part == Part::Lower { j } else { 0 };
         while r0 < n {
             let rows = n - r0;
             let r = if rows > 4 {
-                store::<8>(block::<8>(a, n, r0, j, b0, b1, b_lower), c, n, r0, j, rows, two)
+                store::<8>(block::<8>(a, b, n, r0, j, two, form), c, n, r0, j, rows, two)
             } else if rows > 2 {
-                store::<4>(block::<4>(a, n, r0, j, b0, b1, b_lower), c, n, r0, j, rows, two)
+                store::<4>(block::<4>(a, b, n, r0, j, two, form), c, n, r0, j, rows, two)
             } else {
-                store::<2>(block::<2>(a, n, r0, j, b0, b1, b_lower), c, n, r0, j, rows, two)
+                store::<2>(block::<2>(a, b, n, r0, j, two, form), c, n, r0, j, rows, two)
             };
             r0 += r;
         }
@@ -177,46 +187,68 @@ fn store<const R: usize>(
     rows: usize,
     two: bool,
 ) -> usize {
-    for (t, (&x, &y)) in x.iter().zip(&y).enumerate().take(rows) {
-        c[j * n + r0 + t] = x;
-        if two {
-            c[(j + 1) * n + r0 + t] = y;
+    let mut put = |col: usize, v: &[f64; R]| {
+        let dst = &mut c[col * n + r0..(col + 1) * n];
+        if rows >= R {
+            dst[..R].copy_from_slice(v);
+        } else {
+            dst.iter_mut().zip(v).for_each(|(d, &x)| *d = x);
         }
+    };
+    put(j, &x);
+    if two {
+        put(j + 1, &y);
     }
     R
 }
 
-/// Rows r0..r0+R of columns j, j+1 of `A B` (see [`gemm`]).
+/// Rows r0..r0+R of columns j and j+1 (j again unless `two`) of `A B` (see [`gemm`]).
 #[inline(always)]
 fn block<const R: usize>(
     a: &[f64],
+    b: &[f64],
     n: usize,
     r0: usize,
     j: usize,
-    b0: &[f64],
-    b1: &[f64],
-    b_lower: bool,
+    two: bool,
+    form: Factor,
 ) -> ([f64; R], [f64; R]) {
     let (mut x, mut y) = ([0.0; R], [0.0; R]);
+    let j1 = if two { j + 1 } else { j };
     let mut k0 = 0;
-    if b_lower {
+    if form == Factor::Lower {
         // Column j + 1 starts one row lower.
         let ak: &[f64; R] = a[j * n + r0..][..R].try_into().unwrap();
         for t in 0..R {
-            x[t] += ak[t] * b0[j];
+            x[t] += ak[t] * b[j + j * n];
         }
         k0 = j + 1;
     }
     // Column k of A from row r0 on (running into column k + 1 or the padding).
-    let a_k0 = a.get(k0 * n + r0..).unwrap_or(&[]);
-    for ((ak, &p), &q) in a_k0.chunks_exact(n).zip(&b0[k0..]).zip(&b1[k0..]) {
-        let ak: &[f64; R] = ak[..R].try_into().unwrap();
-        for t in 0..R {
-            x[t] += ak[t] * p;
-            y[t] += ak[t] * q;
+    let a_k = a.get(k0 * n + r0..).unwrap_or(&[]).chunks_exact(n);
+    if form == Factor::Transposed {
+        // B's column j is S's row j: S[j, k] at j + k n, the first of the
+        // k-th n-long run from j (S padded: [`gemm_len`]).
+        let rows = b[j..].chunks_exact(n).zip(b[j1..].chunks_exact(n));
+        for (ak, (sj, sj1)) in a_k.zip(rows) {
+            mac(&mut x, &mut y, ak, sj[0], sj1[0]);
+        }
+    } else {
+        for ((ak, &p), &q) in a_k.zip(&col(b, n, j)[k0..]).zip(&col(b, n, j1)[k0..]) {
+            mac(&mut x, &mut y, ak, p, q);
         }
     }
     (x, y)
+}
+
+/// `x += a p`, `y += a q` on the first R entries of `a`.
+#[inline(always)]
+fn mac<const R: usize>(x: &mut [f64; R], y: &mut [f64; R], a: &[f64], p: f64, q: f64) {
+    let a: &[f64; R] = a[..R].try_into().unwrap();
+    for t in 0..R {
+        x[t] += a[t] * p;
+        y[t] += a[t] * q;
+    }
 }
 
 /// Columns p < q of an n-row column-major matrix: (x_p, x_q) ← (c x_p − s x_q, s x_p + c x_q).

@@ -105,7 +105,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::dense::{self, rotate_columns, Part};
+use super::dense::{self, rotate_columns, Factor, Part};
 use super::eigen::SymmetricEigenQl;
 use crate::cholesky;
 
@@ -169,12 +169,10 @@ struct Tracking {
     /// Per basis pair (p < q, at `[p + q n]`): the tangent of the rotation
     /// the pair needed last tick (its rotation rate, for the prediction).
     rate: Vec<f64>,
-    /// `(P⁻¹ W)ᵀ`, then `Wᵀ`.
+    /// `(P⁻¹ W)ᵀ`, then `S = W X Wᵀ` (lower triangle).
     T: Vec<f64>,
     /// `Bᵀ = (P⁻¹ W)ᵀ L`, then `G = W X`.
     G: Vec<f64>,
-    /// `B = Lᵀ P⁻¹ W`.
-    B: Vec<f64>,
     /// C in the basis, `Ĉ = Wᵀ C W = Bᵀ B` (lower triangle).
     C_hat: Vec<f64>,
     /// X = diag(s) + F ≈ Ĉ^{1/2}: the off-diagonal part F and its square.
@@ -206,7 +204,6 @@ impl Tracking {
             rate: vec![0.0; n * n],
             T: padded(),
             G: padded(),
-            B: padded(),
             C_hat: padded(),
             F: padded(),
             F2: padded(),
@@ -244,16 +241,16 @@ impl Tracking {
     fn square_root(&mut self, L: &[f64], omega_sq: &mut [f64]) -> Option<(usize, f64)> {
         let n = self.n;
         let nn = n * n;
-        // T = (P⁻¹ W)ᵀ, Bᵀ = T L, Ĉ = Bᵀ B (lower triangle).
-        let (t, w, ip) = (&mut self.T[..nn], &self.W[..nn], &self.inv_p[..n]);
-        for j in 0..n {
-            for i in 0..n {
-                t[j + i * n] = w[i + j * n] * ip[i];
+        // T = (P⁻¹ W)ᵀ, Bᵀ = T L, Ĉ = Bᵀ (Bᵀ)ᵀ (lower triangle).
+        let (t, ip) = (&mut self.T[..nn], &self.inv_p[..n]);
+        for (i, (ti, &ip)) in t.chunks_exact_mut(n).zip(ip).enumerate() {
+            // Row i of W: the first of each n-long run from i (W is padded).
+            for (x, wk) in ti.iter_mut().zip(self.W[i..].chunks_exact(n)) {
+                *x = wk[0] * ip;
             }
         }
-        dense::gemm(&self.T, L, &mut self.G, n, Part::Full, true);
-        transpose(&self.G[..nn], &mut self.B[..nn], n);
-        dense::gemm(&self.G, &self.B, &mut self.C_hat, n, Part::Lower, false);
+        dense::gemm(&self.T, L, &mut self.G, n, Part::Full, Factor::Lower);
+        dense::gemm(&self.G, &self.G, &mut self.C_hat, n, Part::Lower, Factor::Transposed);
         let c = &self.C_hat[..nn];
         for i in 0..n {
             let d = c[i + i * n];
@@ -281,10 +278,10 @@ impl Tracking {
                 *f = c * *h;
             }
         }
-        mirror_lower(&mut self.F[..nn], n);
+        mirror_lower(&mut self.F, n);
         for k in 0..MAX_WARM_PRODUCTS {
             // F² = F F (F symmetric; lower triangle).
-            dense::gemm(&self.F, &self.F[..nn], &mut self.F2, n, Part::Lower, false);
+            dense::gemm(&self.F, &self.F[..nn], &mut self.F2, n, Part::Lower, Factor::Full);
             let (f, f2, h, rs) = (&mut self.F, &self.F2[..nn], &self.h[..nn], &self.inv_root_s);
             // F_new = L_D⁻¹(Ĉ − D − F²); Δ = F_new − F in the modal norm.
             let mut delta = 0.0_f64;
@@ -302,7 +299,7 @@ impl Tracking {
                     *f = x;
                 }
             }
-            mirror_lower(&mut f[..nn], n);
+            mirror_lower(f, n);
             // Contraction bound ρ ≤ 2 maxᵢ Σₖ |Fᵢₖ| √sₖ / sᵢ^{3/2} (module doc).
             let (mut r, rs) = (0.0_f64, &self.root_s);
             for i in 0..n {
@@ -329,17 +326,20 @@ impl Tracking {
         for i in 0..n {
             self.F[i + i * n] += self.s[i];
         }
-        // G = W X, S = G Wᵀ (lower triangle) into Kd, then Kd = 2ζ P S P mirrored.
-        dense::gemm(&self.W, &self.F[..nn], &mut self.G, n, Part::Full, false);
-        transpose(&self.W[..nn], &mut self.T[..nn], n);
-        dense::gemm(&self.G, &self.T[..nn], Kd, n, Part::Lower, false);
+        // G = W X, S = G Wᵀ (lower triangle), Kd = 2ζ P S P: column j from
+        // S's column j on and below the diagonal, from S's row j above it.
+        dense::gemm(&self.W, &self.F[..nn], &mut self.G, n, Part::Full, Factor::Full);
+        dense::gemm(&self.G, &self.W, &mut self.T, n, Part::Lower, Factor::Transposed);
         for (j, kj) in Kd.chunks_exact_mut(n).enumerate() {
+            let (upper, lower) = kj.split_at_mut(j);
+            for ((x, sj), &pi) in upper.iter_mut().zip(self.T[j..].chunks_exact(n)).zip(p) {
+                *x = sj[0] * (p[j] * (2.0 * zeta * pi));
+            }
             let pj = 2.0 * zeta * p[j];
-            for (x, &pi) in kj[j..].iter_mut().zip(&p[j..]) {
-                *x *= pi * pj;
+            for ((x, &s), &pi) in lower.iter_mut().zip(&self.T[j + j * n..]).zip(&p[j..]) {
+                *x = s * (pi * pj);
             }
         }
-        mirror_lower(Kd, n);
     }
 
     /// One warm tick: [`Tracking::square_root`]; when it holds, Kd
@@ -403,24 +403,16 @@ impl Tracking {
     }
 }
 
-/// `t = aᵀ` (n × n).
-#[inline(always)]
-fn transpose(a: &[f64], t: &mut [f64], n: usize) {
-    let (a, t) = (&a[..n * n], &mut t[..n * n]);
-    for j in 0..n {
-        for i in 0..n {
-            t[j + i * n] = a[i + j * n];
-        }
-    }
-}
-
-/// Copy the strict lower triangle of the n × n `a` onto its upper one.
+/// Copy the strict lower triangle of the n × n `a` onto its upper one
+/// (`a` padded, [`dense::gemm_len`]).
 #[inline(always)]
 fn mirror_lower(a: &mut [f64], n: usize) {
-    let a = &mut a[..n * n];
     for j in 0..n {
-        for i in (j + 1)..n {
-            a[j + i * n] = a[i + j * n];
+        // Column j below the diagonal onto row j right of it: j + i n for
+        // i > j, the first of each n-long run from j + (j + 1) n.
+        let (head, right) = a[..dense::gemm_len(n)].split_at_mut((j + 1) * n);
+        for (x, &v) in right[j..].chunks_exact_mut(n).zip(&head[j * n + j + 1..]) {
+            x[0] = v;
         }
     }
 }

@@ -259,8 +259,47 @@ pub fn rotate_columns(m: &mut [f64], n: usize, p: usize, q: usize, c: f64, s: f6
     let xp = &mut left[p * n..(p + 1) * n];
     let xq = &mut right[..n];
     for (u, w) in xp.iter_mut().zip(xq.iter_mut()) {
-        let (a, b) = (*u, *w);
-        *u = c * a - s * b;
-        *w = s * a + c * b;
+        (*u, *w) = rotate(c, s, *u, *w);
     }
+}
+
+/// The rotations of columns (p, q) of an n-row column-major matrix for
+/// q = p + 1, p + 2, … in turn, with cosine `c[q − p − 1]` and sine
+/// `s[q − p − 1]`: what [`rotate_columns`] gives one pair after the other
+/// (each entry the same operations in the same order), with a block of
+/// column p's rows kept in registers across all q. Always inlined.
+#[inline(always)]
+pub fn rotate_columns_from(m: &mut [f64], n: usize, p: usize, c: &[f64], s: &[f64]) {
+    let (left, right) = m[..n * n].split_at_mut((p + 1) * n);
+    let xp = &mut left[p * n..];
+    let mut r0 = 0;
+    while r0 < n {
+        r0 += match n - r0 {
+            8.. => rotate_rows::<8>(xp, right, n, r0, c, s),
+            4.. => rotate_rows::<4>(xp, right, n, r0, c, s),
+            2.. => rotate_rows::<2>(xp, right, n, r0, c, s),
+            _ => rotate_rows::<1>(xp, right, n, r0, c, s),
+        };
+    }
+}
+
+/// Rows r0..r0+R of [`rotate_columns_from`] (`right`: the columns after p).
+#[inline(always)]
+fn rotate_rows<const R: usize>(xp: &mut [f64], right: &mut [f64], n: usize, r0: usize, c: &[f64], s: &[f64]) -> usize {
+    let xp: &mut [f64; R] = (&mut xp[r0..r0 + R]).try_into().unwrap();
+    let mut u = *xp;
+    for ((xq, &c), &s) in right.chunks_exact_mut(n).zip(c).zip(s) {
+        let v: &mut [f64; R] = (&mut xq[r0..r0 + R]).try_into().unwrap();
+        for (a, b) in u.iter_mut().zip(v.iter_mut()) {
+            (*a, *b) = rotate(c, s, *a, *b);
+        }
+    }
+    *xp = u;
+    R
+}
+
+/// (c a − s b, s a + c b).
+#[inline(always)]
+fn rotate(c: f64, s: f64, a: f64, b: f64) -> (f64, f64) {
+    (c * a - s * b, s * a + c * b)
 }

@@ -105,7 +105,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::dense::{self, rotate_columns, Factor, Part};
+use super::dense::{self, rotate_columns_from, Factor, Part};
 use super::eigen::SymmetricEigenQl;
 use crate::cholesky;
 
@@ -166,7 +166,7 @@ struct Tracking {
     kp: DVector<f64>,
     inv_p: Vec<f64>,
     W: Vec<f64>,
-    /// Per basis pair (p < q, at `[p + q n]`): the tangent of the rotation
+    /// Per basis pair (p < q, at `[q + p n]`): the tangent of the rotation
     /// the pair needed last tick (its rotation rate, for the prediction).
     rate: Vec<f64>,
     /// `(P⁻¹ W)ᵀ`, then `S = W X Wᵀ` (lower triangle).
@@ -184,6 +184,9 @@ struct Tracking {
     /// `diag(Ĉ)`, and the pairs' rotation tangents of one basis column.
     d: Vec<f64>,
     turn: Vec<f64>,
+    /// The rotations of the pairs (p, q) of one basis column p, at q.
+    cos: Vec<f64>,
+    sin: Vec<f64>,
     /// `√sᵢ`, `1/√sᵢ` and `sᵢ^{-3/2}`, for the norms and the contraction bound.
     root_s: Vec<f64>,
     inv_root_s: Vec<f64>,
@@ -211,6 +214,8 @@ impl Tracking {
             s: vec![0.0; n],
             d: vec![0.0; n],
             turn: vec![0.0; n],
+            cos: vec![0.0; n],
+            sin: vec![0.0; n],
             root_s: vec![0.0; n],
             inv_root_s: vec![0.0; n],
             inv_s32: vec![0.0; n],
@@ -360,36 +365,11 @@ impl Tracking {
     #[inline(always)]
     fn advance(&mut self) {
         let n = self.n;
-        let (c, d, rate, w) = (&self.C_hat, &self.d, &mut self.rate, &mut self.W[..n * n]);
-        for p in 0..n {
-            // First order, t = Ĉ_pq / (Ĉ_qq − Ĉ_pp) (a vector of divisions);
-            // the exact Jacobi tangent where that is not small.
-            let turn = &mut self.turn[p + 1..n];
-            for ((t, &f), &dq) in turn.iter_mut().zip(&c[p * n + p + 1..(p + 1) * n]).zip(&d[p + 1..]) {
-                *t = f / (dq - d[p]);
-            }
-            for (q, &t) in (p + 1..n).zip(turn.iter()) {
-                let f = c[q + p * n];
-                let t = if t.abs() <= 1e-3 {
-                    t
-                } else if f == 0.0 {
-                    0.0
-                } else {
-                    let theta = (d[q] - d[p]) / (2.0 * f);
-                    theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
-                };
-                let r = &mut rate[p + q * n];
-                *r = if t.abs() > MAX_TRACKED_RATE { 0.0 } else { *r + t };
-                let tau = t + *r;
-                if tau == 0.0 {
-                    continue;
-                }
-                // cos and sin of atan τ; the series is exact to rounding for |τ| < 1e-3.
-                let tau2 = tau * tau;
-                let cs = if tau.abs() < 1e-3 { 1.0 - tau2 * (0.5 - 0.375 * tau2) } else { 1.0 / (1.0 + tau2).sqrt() };
-                rotate_columns(w, n, p, q, cs, tau * cs);
-            }
+        for p in 0..n - 1 {
+            self.pair_rotations(p);
+            rotate_columns_from(&mut self.W, n, p, &self.cos[p + 1..n], &self.sin[p + 1..n]);
         }
+        let w = &mut self.W[..n * n];
         let j = self.next_column;
         self.next_column = (j + 1) % n;
         let (left, rest) = w.split_at_mut(j * n);
@@ -400,6 +380,40 @@ impl Tracking {
         }
         let inv_norm = 1.0 / dense::dot(wj, wj).sqrt();
         wj.iter_mut().for_each(|x| *x *= inv_norm);
+    }
+
+    /// The rotations of the pairs (p, q > p), as cosines and sines in
+    /// `cos[q]`, `sin[q]`: the tangent t of the Jacobi rotation that zeroes
+    /// `Ĉ_pq` plus the pair's rate, which becomes t (or 0 above
+    /// [`MAX_TRACKED_RATE`]).
+    #[inline(always)]
+    fn pair_rotations(&mut self, p: usize) {
+        let n = self.n;
+        let (c_p, d_q, dp) = (&self.C_hat[p * n + p + 1..(p + 1) * n], &self.d[p + 1..n], self.d[p]);
+        // First order, t = Ĉ_pq / (Ĉ_qq − Ĉ_pp) (a vector of divisions);
+        // the exact Jacobi tangent where that is not small.
+        let turn = &mut self.turn[p + 1..n];
+        for ((t, &f), &dq) in turn.iter_mut().zip(c_p).zip(d_q) {
+            *t = f / (dq - dp);
+        }
+        for ((t, &f), &dq) in turn.iter_mut().zip(c_p).zip(d_q) {
+            let small = t.abs() <= 1e-3; // false for 0/0 too
+            if !small {
+                let theta = (dq - dp) / (2.0 * f);
+                *t = if f == 0.0 { 0.0 } else { theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt()) };
+            }
+        }
+        let rate = &mut self.rate[p * n + p + 1..(p + 1) * n];
+        let out = self.cos[p + 1..n].iter_mut().zip(&mut self.sin[p + 1..n]);
+        for ((r, &t), (cos, sin)) in rate.iter_mut().zip(turn.iter()).zip(out) {
+            *r = if t.abs() > MAX_TRACKED_RATE { 0.0 } else { *r + t };
+            let tau = t + *r;
+            // cos and sin of atan τ; the series is exact to rounding for |τ| < 1e-3.
+            let tau2 = tau * tau;
+            let cs = if tau.abs() < 1e-3 { 1.0 - tau2 * (0.5 - 0.375 * tau2) } else { 1.0 / (1.0 + tau2).sqrt() };
+            *cos = cs;
+            *sin = tau * cs;
+        }
     }
 }
 

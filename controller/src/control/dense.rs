@@ -135,8 +135,9 @@ pub enum Factor {
 /// `C = A B` for n × n column-major matrices; `a` holds [`gemm_len`]
 /// entries (the extra ones any values), B is read from `b` as `form` says
 /// (for [`Factor::Transposed`] `b` is [`gemm_len`] long too).
-/// Two columns of C at a time and eight, four or two rows in registers
-/// (pairs or quadruples of rows are SIMD lanes): each load of A serves two
+/// Two columns of C at a time and sixteen, eight, four or two rows in
+/// registers (pairs or quadruples of rows are SIMD lanes; sixteen fill
+/// AVX's sixteen registers without spills): each load of A serves two
 /// columns, no sum is horizontal, no row block has a scalar tail. Inlined,
 /// so that a caller compiled for AVX ([`has_avx`]) gets four lanes.
 /// Needs n ≥ 8 (a row block must fit in a column).
@@ -150,7 +151,9 @@ pub fn gemm(a: &[f64], b: &[f64], c: &mut [f64], n: usize, part: Part, form: Fac
         let mut r0 = if part == Part::Lower { j } else { 0 };
         while r0 < n {
             let rows = n - r0;
-            let r = if rows > 4 {
+            let r = if rows > 12 {
+                store::<16>(block::<16>(a, b, n, r0, j, two, form), c, n, r0, j, rows, two)
+            } else if rows > 4 {
                 store::<8>(block::<8>(a, b, n, r0, j, two, form), c, n, r0, j, rows, two)
             } else if rows > 2 {
                 store::<4>(block::<4>(a, b, n, r0, j, two, form), c, n, r0, j, rows, two)

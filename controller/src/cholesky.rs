@@ -13,6 +13,10 @@ use nalgebra::{DMatrix, DVector};
 
 /// Factor the symmetric matrix `A` into `L` (lower triangle, `A = L Lᵀ`).
 /// Returns the index of the first non-positive pivot on failure.
+/// Always inlined (as is [`factor_in_place`]), so that a caller compiled
+/// for AVX (the double diagonalisation's) gets four lanes: the same bits,
+/// every lane its own entry.
+#[inline(always)]
 pub fn factor(A: &DMatrix<f64>, L: &mut DMatrix<f64>) -> Result<(), usize> {
     let n = A.nrows();
     assert!(A.ncols() == n && L.shape() == (n, n), "Cholesky factor of another size");
@@ -22,6 +26,7 @@ pub fn factor(A: &DMatrix<f64>, L: &mut DMatrix<f64>) -> Result<(), usize> {
 
 /// [`factor`] of the symmetric matrix already in `L` (only its lower
 /// triangle is read), for a caller that gathered A into `L` itself.
+#[inline(always)]
 pub fn factor_in_place(L: &mut DMatrix<f64>) -> Result<(), usize> {
     let n = L.nrows();
     assert!(L.ncols() == n, "Cholesky factor of a non-square matrix");

@@ -267,38 +267,70 @@ pub fn rotate_columns(m: &mut [f64], n: usize, p: usize, q: usize, c: f64, s: f6
 }
 
 /// The rotations of columns (p, q) of an n-row column-major matrix for
-/// q = p + 1, p + 2, … in turn, with cosine `c[q − p − 1]` and sine
-/// `s[q − p − 1]`: what [`rotate_columns`] gives one pair after the other
-/// (each entry the same operations in the same order), with a block of
-/// column p's rows kept in registers across all q. Always inlined.
+/// the two pivots p = p₀, p₀ + 1 and q = p + 1, p + 2, … in turn, given as
+/// (cos, sin): `within` for (p₀, p₀ + 1), `first[·][q − p₀ − 2]` for
+/// (p₀, q) and `second[·][q − p₀ − 2]` for (p₀ + 1, q). The same bits as
+/// [`rotate_columns`] one pair after the other, pivot after pivot (every
+/// entry sees the same operations in the same order: rotations of
+/// different pivots with different q touch different columns), with a
+/// block of the pivots' rows kept in registers across all q, so that each
+/// column q is loaded and stored once for two rotations. Always inlined.
 #[inline(always)]
-pub fn rotate_columns_from(m: &mut [f64], n: usize, p: usize, c: &[f64], s: &[f64]) {
-    let (left, right) = m[..n * n].split_at_mut((p + 1) * n);
-    let xp = &mut left[p * n..];
+pub fn rotate_columns_from_pair(
+    m: &mut [f64],
+    n: usize,
+    p0: usize,
+    within: [f64; 2],
+    first: [&[f64]; 2],
+    second: [&[f64]; 2],
+) {
+    let (pivots, right) = m[..n * n].split_at_mut((p0 + 2) * n);
+    let (x0, x1) = pivots[p0 * n..].split_at_mut(n);
     let mut r0 = 0;
     while r0 < n {
         r0 += match n - r0 {
-            8.. => rotate_rows::<8>(xp, right, n, r0, c, s),
-            4.. => rotate_rows::<4>(xp, right, n, r0, c, s),
-            2.. => rotate_rows::<2>(xp, right, n, r0, c, s),
-            _ => rotate_rows::<1>(xp, right, n, r0, c, s),
+            8.. => rotate_rows::<8>([x0, x1], right, n, r0, within, first, second),
+            4.. => rotate_rows::<4>([x0, x1], right, n, r0, within, first, second),
+            2.. => rotate_rows::<2>([x0, x1], right, n, r0, within, first, second),
+            _ => rotate_rows::<1>([x0, x1], right, n, r0, within, first, second),
         };
     }
 }
 
-/// Rows r0..r0+R of [`rotate_columns_from`] (`right`: the columns after p).
+/// Rows r0..r0+R of [`rotate_columns_from_pair`] (`pivots`: the two pivot
+/// columns, `right`: the columns after them).
 #[inline(always)]
-fn rotate_rows<const R: usize>(xp: &mut [f64], right: &mut [f64], n: usize, r0: usize, c: &[f64], s: &[f64]) -> usize {
-    let xp: &mut [f64; R] = (&mut xp[r0..r0 + R]).try_into().unwrap();
-    let mut u = *xp;
-    for ((xq, &c), &s) in right.chunks_exact_mut(n).zip(c).zip(s) {
-        let v: &mut [f64; R] = (&mut xq[r0..r0 + R]).try_into().unwrap();
-        for (a, b) in u.iter_mut().zip(v.iter_mut()) {
-            (*a, *b) = rotate(c, s, *a, *b);
-        }
+fn rotate_rows<const R: usize>(
+    [x0, x1]: [&mut [f64]; 2],
+    right: &mut [f64],
+    n: usize,
+    r0: usize,
+    [c, s]: [f64; 2],
+    [c0, s0]: [&[f64]; 2],
+    [c1, s1]: [&[f64]; 2],
+) -> usize {
+    let x0: &mut [f64; R] = (&mut x0[r0..r0 + R]).try_into().unwrap();
+    let x1: &mut [f64; R] = (&mut x1[r0..r0 + R]).try_into().unwrap();
+    let (mut u0, mut u1) = (*x0, *x1);
+    rotate_block(c, s, &mut u0, &mut u1);
+    let angles = c0.iter().zip(s0).zip(c1.iter().zip(s1));
+    for (xq, ((&c0, &s0), (&c1, &s1))) in right.chunks_exact_mut(n).zip(angles) {
+        let xq: &mut [f64; R] = (&mut xq[r0..r0 + R]).try_into().unwrap();
+        let mut v = *xq;
+        rotate_block(c0, s0, &mut u0, &mut v);
+        rotate_block(c1, s1, &mut u1, &mut v);
+        *xq = v;
     }
-    *xp = u;
+    (*x0, *x1) = (u0, u1);
     R
+}
+
+/// (u, v) ← (c u − s v, s u + c v) entry by entry.
+#[inline(always)]
+fn rotate_block<const R: usize>(c: f64, s: f64, u: &mut [f64; R], v: &mut [f64; R]) {
+    for (a, b) in u.iter_mut().zip(v.iter_mut()) {
+        (*a, *b) = rotate(c, s, *a, *b);
+    }
 }
 
 /// (c a − s b, s a + c b).

@@ -105,7 +105,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::dense::{self, rotate_columns_from, Factor, Part};
+use super::dense::{self, rotate_columns, rotate_columns_from_pair, Factor, Part};
 use super::eigen::SymmetricEigenQl;
 use crate::cholesky;
 
@@ -184,7 +184,8 @@ struct Tracking {
     /// `diag(Ĉ)`, and the pairs' rotation tangents of one basis column.
     d: Vec<f64>,
     turn: Vec<f64>,
-    /// The rotations of the pairs (p, q) of one basis column p, at q.
+    /// The rotations of the pairs (p, q) of two basis columns p, at q and
+    /// n + q.
     cos: Vec<f64>,
     sin: Vec<f64>,
     /// `√sᵢ`, `1/√sᵢ` and `sᵢ^{-3/2}`, for the norms and the contraction bound.
@@ -214,8 +215,8 @@ impl Tracking {
             s: vec![0.0; n],
             d: vec![0.0; n],
             turn: vec![0.0; n],
-            cos: vec![0.0; n],
-            sin: vec![0.0; n],
+            cos: vec![0.0; 2 * n],
+            sin: vec![0.0; 2 * n],
             root_s: vec![0.0; n],
             inv_root_s: vec![0.0; n],
             inv_s32: vec![0.0; n],
@@ -365,9 +366,20 @@ impl Tracking {
     #[inline(always)]
     fn advance(&mut self) {
         let n = self.n;
-        for p in 0..n - 1 {
-            self.pair_rotations(p);
-            rotate_columns_from(&mut self.W, n, p, &self.cos[p + 1..n], &self.sin[p + 1..n]);
+        // Two pivot columns at a time (the same bits as one after the other).
+        let mut p = 0;
+        while p + 2 < n {
+            self.pair_rotations(p, 0);
+            self.pair_rotations(p + 1, 1);
+            let (c, s) = (self.cos.split_at(n), self.sin.split_at(n));
+            let within = [c.0[p + 1], s.0[p + 1]];
+            let (first, second) = ([&c.0[p + 2..], &s.0[p + 2..]], [&c.1[p + 2..], &s.1[p + 2..]]);
+            rotate_columns_from_pair(&mut self.W, n, p, within, first, second);
+            p += 2;
+        }
+        if p + 1 < n {
+            self.pair_rotations(p, 0);
+            rotate_columns(&mut self.W, n, p, p + 1, self.cos[p + 1], self.sin[p + 1]);
         }
         let w = &mut self.W[..n * n];
         let j = self.next_column;
@@ -383,11 +395,12 @@ impl Tracking {
     }
 
     /// The rotations of the pairs (p, q > p), as cosines and sines in
-    /// `cos[q]`, `sin[q]`: the tangent t of the Jacobi rotation that zeroes
+    /// `cos[q + slot n]`, `sin[q + slot n]`: the tangent t of the Jacobi
+    /// rotation that zeroes
     /// `Ĉ_pq` plus the pair's rate, which becomes t (or 0 above
     /// [`MAX_TRACKED_RATE`]).
     #[inline(always)]
-    fn pair_rotations(&mut self, p: usize) {
+    fn pair_rotations(&mut self, p: usize, slot: usize) {
         let n = self.n;
         let (c_p, d_q, dp) = (&self.C_hat[p * n + p + 1..(p + 1) * n], &self.d[p + 1..n], self.d[p]);
         // First order, t = Ĉ_pq / (Ĉ_qq − Ĉ_pp) (a vector of divisions);
@@ -404,17 +417,20 @@ impl Tracking {
             }
         }
         let rate = &mut self.rate[p * n + p + 1..(p + 1) * n];
-        let out = self.cos[p + 1..n].iter_mut().zip(&mut self.sin[p + 1..n]);
+        let out = self.cos[slot * n..][p + 1..n].iter_mut().zip(&mut self.sin[slot * n..][p + 1..n]);
         for ((r, &t), (cos, sin)) in rate.iter_mut().zip(turn.iter()).zip(out) {
             *r = if t.abs() > MAX_TRACKED_RATE { 0.0 } else { *r + t };
-            let tau = t + *r;
-            // cos and sin of atan τ; the series is exact to rounding for |τ| < 1e-3.
-            let tau2 = tau * tau;
-            let cs = if tau.abs() < 1e-3 { 1.0 - tau2 * (0.5 - 0.375 * tau2) } else { 1.0 / (1.0 + tau2).sqrt() };
-            *cos = cs;
-            *sin = tau * cs;
+            [*cos, *sin] = cos_sin(t + *r);
         }
     }
+}
+
+/// cos and sin of atan τ; the series is exact to rounding for |τ| < 1e-3.
+#[inline(always)]
+fn cos_sin(tau: f64) -> [f64; 2] {
+    let tau2 = tau * tau;
+    let c = if tau.abs() < 1e-3 { 1.0 - tau2 * (0.5 - 0.375 * tau2) } else { 1.0 / (1.0 + tau2).sqrt() };
+    [c, tau * c]
 }
 
 /// Copy the strict lower triangle of the n × n `a` onto its upper one

@@ -145,12 +145,17 @@ pub enum Factor {
 pub fn gemm(a: &[f64], b: &[f64], c: &mut [f64], n: usize, part: Part, form: Factor) {
     let b_len = if form == Factor::Transposed { gemm_len(n) } else { n * n };
     assert!(a.len() >= gemm_len(n) && b.len() >= b_len && c.len() >= n * n && n >= 8);
+    // With B read along S's rows, an odd last row of a full product is one
+    // pass of its own (see [`last_row`]) instead of a row block with one row
+    // used (a lower part's row blocks mostly cover it anyway).
+    let last_row_apart = form == Factor::Transposed && part == Part::Full && n % 2 == 1;
+    let block_rows = if last_row_apart { n - 1 } else { n };
     let mut j = 0;
     while j < n {
         let two = j + 1 < n;
         let mut r0 = if part == Part::Lower { j } else { 0 };
-        while r0 < n {
-            let rows = n - r0;
+        while r0 < block_rows {
+            let rows = block_rows - r0;
             let r = if rows > 12 {
                 store::<16>(block::<16>(a, b, n, r0, j, two, form), c, n, r0, j, rows, two)
             } else if rows > 4 {
@@ -164,6 +169,36 @@ pub fn gemm(a: &[f64], b: &[f64], c: &mut [f64], n: usize, part: Part, form: Fac
         }
         j += 2;
     }
+    if last_row_apart {
+        let mut j0 = 0;
+        while j0 < n {
+            j0 += match n - j0 {
+                9.. => last_row::<16>(a, b, c, n, j0),
+                5.. => last_row::<8>(a, b, c, n, j0),
+                3.. => last_row::<4>(a, b, c, n, j0),
+                _ => last_row::<2>(a, b, c, n, j0),
+            };
+        }
+    }
+}
+
+/// Columns j0.. (at most R) of the last row r = n − 1 of `C = A Sᵀ`:
+/// `C[r, j] = Σ_k A[r, k] S[j, k]` over k in ascending order (the sums of
+/// [`block`], the same bits), the columns j in lanes: S's column k from
+/// row j0 on (running into the next column or the padding). Returns R.
+#[inline(always)]
+fn last_row<const R: usize>(a: &[f64], b: &[f64], c: &mut [f64], n: usize, j0: usize) -> usize {
+    let mut x = [0.0; R];
+    for (k, ak) in a[n - 1..].chunks_exact(n).enumerate() {
+        let (p, bk): (f64, &[f64; R]) = (ak[0], b[j0 + k * n..][..R].try_into().unwrap());
+        for t in 0..R {
+            x[t] += p * bk[t];
+        }
+    }
+    for (t, &x) in x.iter().enumerate().take(n - j0) {
+        c[n - 1 + (j0 + t) * n] = x;
+    }
+    R
 }
 
 /// Whether this CPU runs the AVX version of code compiled twice (the
@@ -195,7 +230,7 @@ fn store<const R: usize>(
         if rows >= R {
             dst[..R].copy_from_slice(v);
         } else {
-            dst.iter_mut().zip(v).for_each(|(d, &x)| *d = x);
+            dst[..rows].iter_mut().zip(v).for_each(|(d, &x)| *d = x);
         }
     };
     put(j, &x);

@@ -328,13 +328,12 @@ impl Tracking {
     #[inline(always)]
     fn kd(&mut self, p: &[f64], zeta: f64, Kd: &mut [f64]) {
         let n = self.n;
-        let nn = n * n;
         for i in 0..n {
             self.F[i + i * n] += self.s[i];
         }
-        // G = W X, S = G Wᵀ (lower triangle), Kd = 2ζ P S P: column j from
+        // G = W Xᵀ (X symmetric), S = G Wᵀ (lower triangle), Kd = 2ζ P S P: column j from
         // S's column j on and below the diagonal, from S's row j above it.
-        dense::gemm(&self.W, &self.F[..nn], &mut self.G, n, Part::Full, Factor::Full);
+        dense::gemm(&self.W, &self.F, &mut self.G, n, Part::Full, Factor::Transposed);
         dense::gemm(&self.G, &self.W, &mut self.T, n, Part::Lower, Factor::Transposed);
         for (j, kj) in Kd.chunks_exact_mut(n).enumerate() {
             let (upper, lower) = kj.split_at_mut(j);

@@ -26,46 +26,82 @@ pub fn factor(A: &DMatrix<f64>, L: &mut DMatrix<f64>) -> Result<(), usize> {
 
 /// [`factor`] of the symmetric matrix already in `L` (only its lower
 /// triangle is read), for a caller that gathered A into `L` itself.
+/// Two columns at a time: one pass over the finished columns serves both.
 #[inline(always)]
 pub fn factor_in_place(L: &mut DMatrix<f64>) -> Result<(), usize> {
     let n = L.nrows();
     assert!(L.ncols() == n, "Cholesky factor of a non-square matrix");
     let l = L.as_mut_slice();
-    for j in 0..n {
+    let mut j = 0;
+    while j < n {
         let (done, rest) = l.split_at_mut(j * n);
-        // Column j from row j: A[j.., j] − Σ_{k<j} L[j.., k] L[j, k], four
-        // columns k at a time (one load and store of the column per four
-        // terms; each entry still subtracts its terms in ascending k).
-        let len = n - j;
-        let col = &mut rest[j..n];
-        let below = |k: usize| &done[k * n + j..][..len];
-        let mut k = 0;
-        while k + 4 <= j {
-            let (c0, c1, c2, c3) = (below(k), below(k + 1), below(k + 2), below(k + 3));
-            let (l0, l1, l2, l3) = (c0[0], c1[0], c2[0], c3[0]);
-            for ((((x, &y0), &y1), &y2), &y3) in col.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
-                *x = *x - y0 * l0 - y1 * l1 - y2 * l2 - y3 * l3;
+        let (cj, right) = rest.split_at_mut(n);
+        let next: &mut [f64] = if j + 1 < n { &mut right[j + 1..n] } else { &mut [] };
+        subtract_finished(done, n, j, &mut cj[j..], next);
+        finish_column(cj, j)?;
+        if j + 1 < n {
+            // Column j + 1's last term, k = j.
+            let cj1 = &mut right[..n];
+            let l_j1 = cj[j + 1];
+            for (x, &y) in cj1[j + 1..].iter_mut().zip(&cj[j + 1..]) {
+                *x -= y * l_j1;
             }
-            k += 4;
+            finish_column(cj1, j + 1)?;
         }
-        for k in k..j {
-            let c = below(k);
-            let ljk = c[0];
-            for (x, &y) in col.iter_mut().zip(c) {
-                *x -= y * ljk;
-            }
-        }
-        let d = col[0];
-        if !(d > 0.0 && d.is_finite()) {
-            return Err(j);
-        }
-        let d = d.sqrt();
-        col[0] = d;
-        for x in &mut col[1..] {
-            *x /= d;
-        }
-        rest[..j].fill(0.0);
+        j += 2;
     }
+    Ok(())
+}
+
+/// `x = A[j.., j] − Σ_{k<j} L[j.., k] L[j, k]` and `y = A[j+1.., j+1] −
+/// Σ_{k<j} L[j+1.., k] L[j+1, k]` in place (y empty for the last column),
+/// from the finished columns k < j in `done`: four at a time (one load and
+/// store of x and y per four terms), each entry still subtracting its
+/// terms in ascending k.
+#[inline(always)]
+fn subtract_finished(done: &[f64], n: usize, j: usize, x: &mut [f64], y: &mut [f64]) {
+    let len = n - j;
+    let below = |k: usize| &done[k * n + j..][..len];
+    let row_j1 = |c: &[f64]| c.get(1).copied().unwrap_or(0.0);
+    let mut k = 0;
+    while k + 4 <= j {
+        let (c0, c1, c2, c3) = (below(k), below(k + 1), below(k + 2), below(k + 3));
+        let (l0, l1, l2, l3) = (c0[0], c1[0], c2[0], c3[0]);
+        let (m0, m1, m2, m3) = (row_j1(c0), row_j1(c1), row_j1(c2), row_j1(c3));
+        x[0] = x[0] - l0 * l0 - l1 * l1 - l2 * l2 - l3 * l3;
+        let rows = x[1..].iter_mut().zip(y.iter_mut()).zip(&c0[1..]).zip(&c1[1..]).zip(&c2[1..]).zip(&c3[1..]);
+        for (((((x, y), &y0), &y1), &y2), &y3) in rows {
+            *x = *x - y0 * l0 - y1 * l1 - y2 * l2 - y3 * l3;
+            *y = *y - y0 * m0 - y1 * m1 - y2 * m2 - y3 * m3;
+        }
+        k += 4;
+    }
+    for k in k..j {
+        let c = below(k);
+        let (ljk, mjk) = (c[0], row_j1(c));
+        x[0] -= ljk * ljk;
+        for ((x, y), &v) in x[1..].iter_mut().zip(y.iter_mut()).zip(&c[1..]) {
+            *x -= v * ljk;
+            *y -= v * mjk;
+        }
+    }
+}
+
+/// Column j of L from its updated entries: the pivot's square root, the
+/// rows below divided by it, zeros above. Errors with j on a pivot that is
+/// not positive (or not finite).
+#[inline(always)]
+fn finish_column(col: &mut [f64], j: usize) -> Result<(), usize> {
+    let d = col[j];
+    if !(d > 0.0 && d.is_finite()) {
+        return Err(j);
+    }
+    let d = d.sqrt();
+    col[j] = d;
+    for x in &mut col[j + 1..] {
+        *x /= d;
+    }
+    col[..j].fill(0.0);
     Ok(())
 }
 

@@ -181,8 +181,9 @@ struct Tracking {
     /// `1/(sᵢ + sⱼ)`, the inverse of the Sylvester operator at diag(s).
     h: Vec<f64>,
     s: Vec<f64>,
-    /// `diag(Ĉ)`.
+    /// `diag(Ĉ)`, and the pairs' rotation tangents of one basis column.
     d: Vec<f64>,
+    turn: Vec<f64>,
     /// The rotations of the pairs (p, q) of two basis columns p, at q and
     /// n + q.
     cos: Vec<f64>,
@@ -213,6 +214,7 @@ impl Tracking {
             h: vec![0.0; n * n],
             s: vec![0.0; n],
             d: vec![0.0; n],
+            turn: vec![0.0; n],
             cos: vec![0.0; 2 * n],
             sin: vec![0.0; 2 * n],
             root_s: vec![0.0; n],
@@ -400,16 +402,23 @@ impl Tracking {
     fn pair_rotations(&mut self, p: usize, slot: usize) {
         let n = self.n;
         let (c_p, d_q, dp) = (&self.C_hat[p * n + p + 1..(p + 1) * n], &self.d[p + 1..n], self.d[p]);
+        // First order, t = Ĉ_pq / (Ĉ_qq − Ĉ_pp) (a vector of divisions);
+        // the exact Jacobi tangent where that is not small (rare: a branch,
+        // not a vector of square roots and divisions).
+        let turn = &mut self.turn[p + 1..n];
+        for ((t, &f), &dq) in turn.iter_mut().zip(c_p).zip(d_q) {
+            *t = f / (dq - dp);
+        }
+        for ((t, &f), &dq) in turn.iter_mut().zip(c_p).zip(d_q) {
+            let small = t.abs() <= 1e-3; // false for 0/0 too
+            if !small {
+                let theta = (dq - dp) / (2.0 * f);
+                *t = if f == 0.0 { 0.0 } else { theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt()) };
+            }
+        }
         let rate = &mut self.rate[p * n + p + 1..(p + 1) * n];
         let out = self.cos[slot * n..][p + 1..n].iter_mut().zip(&mut self.sin[slot * n..][p + 1..n]);
-        for (((r, &f), &dq), (cos, sin)) in rate.iter_mut().zip(c_p).zip(d_q).zip(out) {
-            // First order, t = Ĉ_pq / (Ĉ_qq − Ĉ_pp); the exact Jacobi tangent
-            // where that is not small (or 0/0). Both are computed and one is
-            // chosen, so that the loop runs in SIMD lanes without branches.
-            let first = f / (dq - dp);
-            let theta = (dq - dp) / (2.0 * f);
-            let exact = if f == 0.0 { 0.0 } else { theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt()) };
-            let t = if first.abs() <= 1e-3 { first } else { exact };
+        for ((r, &t), (cos, sin)) in rate.iter_mut().zip(turn.iter()).zip(out) {
             *r = if t.abs() > MAX_TRACKED_RATE { 0.0 } else { *r + t };
             [*cos, *sin] = cos_sin(t + *r);
         }
@@ -417,6 +426,8 @@ impl Tracking {
 }
 
 /// cos and sin of atan τ; the series is exact to rounding for |τ| < 1e-3.
+/// Both candidates are computed and one chosen: no unpredictable branch,
+/// and a loop over pairs runs in SIMD lanes.
 #[inline(always)]
 fn cos_sin(tau: f64) -> [f64; 2] {
     let tau2 = tau * tau;

@@ -192,6 +192,8 @@ struct Tracking {
     root_s: Vec<f64>,
     inv_root_s: Vec<f64>,
     inv_s32: Vec<f64>,
+    /// `Σₖ |Fᵢₖ| √sₖ`, for the contraction bound.
+    abs_sums: Vec<f64>,
     /// The column re-orthogonalised next (one per tick, in turn).
     next_column: usize,
 }
@@ -220,6 +222,7 @@ impl Tracking {
             root_s: vec![0.0; n],
             inv_root_s: vec![0.0; n],
             inv_s32: vec![0.0; n],
+            abs_sums: vec![0.0; n],
             next_column: 0,
         }
     }
@@ -273,45 +276,12 @@ impl Tracking {
             omega_sq[i] = 1.0 / d;
         }
         // F₁ = L_D⁻¹(Ĉ − D) (zero diagonal), then F ← L_D⁻¹(Ĉ − D − F²).
-        let s = &self.s;
-        for (j, ((fj, hj), cj)) in
-            self.F.chunks_exact_mut(n).zip(self.h.chunks_exact_mut(n)).zip(c.chunks_exact(n)).enumerate()
-        {
-            fj[j] = 0.0;
-            hj[j] = 0.5 / s[j];
-            for (((f, h), &c), &si) in fj[j + 1..].iter_mut().zip(&mut hj[j + 1..]).zip(&cj[j + 1..]).zip(&s[j + 1..]) {
-                *h = 1.0 / (si + s[j]);
-                *f = c * *h;
-            }
-        }
-        mirror_lower(&mut self.F, n);
+        self.first_iterate();
         for k in 0..MAX_WARM_PRODUCTS {
             // F² = F F (F symmetric; lower triangle).
             dense::gemm(&self.F, &self.F[..nn], &mut self.F2, n, Part::Lower, Factor::Full);
-            let (f, f2, h, rs) = (&mut self.F, &self.F2[..nn], &self.h[..nn], &self.inv_root_s);
-            // F_new = L_D⁻¹(Ĉ − D − F²); Δ = F_new − F in the modal norm.
-            let mut delta = 0.0_f64;
-            let cols = f.chunks_exact_mut(n).zip(f2.chunks_exact(n)).zip(h.chunks_exact(n)).zip(c.chunks_exact(n));
-            for (j, (((fj, f2j), hj), cj)) in cols.enumerate() {
-                let x = -f2j[j] * hj[j];
-                delta = delta.max((x - fj[j]).abs() * (rs[j] * rs[j]));
-                fj[j] = x;
-                let rsj = rs[j];
-                let rest =
-                    fj[j + 1..].iter_mut().zip(&f2j[j + 1..]).zip(&hj[j + 1..]).zip(&cj[j + 1..]).zip(&rs[j + 1..]);
-                for ((((f, &f2), &h), &c), &rsi) in rest {
-                    let x = (c - f2) * h;
-                    delta = delta.max((x - *f).abs() * (rsi * rsj));
-                    *f = x;
-                }
-            }
-            mirror_lower(f, n);
-            // Contraction bound ρ ≤ 2 maxᵢ Σₖ |Fᵢₖ| √sₖ / sᵢ^{3/2} (module doc).
-            let (mut r, rs) = (0.0_f64, &self.root_s);
-            for i in 0..n {
-                let sum: f64 = dense::col(f, n, i).iter().zip(rs).map(|(&x, &q)| x.abs() * q).sum();
-                r = r.max(sum * self.inv_s32[i]);
-            }
+            let delta = self.next_iterate();
+            let r = self.contraction();
             let rho = 2.0 * CONTRACTION_MARGIN * r;
             if rho >= 0.5 {
                 return None;
@@ -322,6 +292,63 @@ impl Tracking {
             }
         }
         None
+    }
+
+    /// `F₁ = L_D⁻¹(Ĉ − D)` (both triangles) and `h = 1/(sᵢ + sⱼ)` (lower).
+    #[inline(always)]
+    fn first_iterate(&mut self) {
+        let n = self.n;
+        let (c, s) = (&self.C_hat[..n * n], &self.s[..n]);
+        for (j, (hj, cj)) in self.h.chunks_exact_mut(n).zip(c.chunks_exact(n)).enumerate() {
+            let (fj, upper) = column_and_row(&mut self.F, n, j);
+            fj[j] = 0.0;
+            hj[j] = 0.5 / s[j];
+            let rest = fj[j + 1..].iter_mut().zip(upper).zip(&mut hj[j + 1..]).zip(&cj[j + 1..]).zip(&s[j + 1..]);
+            for ((((f, up), h), &c), &si) in rest {
+                *h = 1.0 / (si + s[j]);
+                *f = c * *h;
+                up[0] = *f;
+            }
+        }
+    }
+
+    /// `F ← L_D⁻¹(Ĉ − D − F²)` (both triangles, from F²'s lower one);
+    /// returns the step's modal norm ‖F_new − F‖.
+    #[inline(always)]
+    fn next_iterate(&mut self) -> f64 {
+        let n = self.n;
+        let (f2, h, c, rs) = (&self.F2[..n * n], &self.h[..n * n], &self.C_hat[..n * n], &self.inv_root_s[..n]);
+        let mut delta = 0.0_f64;
+        for (j, ((f2j, hj), cj)) in f2.chunks_exact(n).zip(h.chunks_exact(n)).zip(c.chunks_exact(n)).enumerate() {
+            let (fj, upper) = column_and_row(&mut self.F, n, j);
+            let x = -f2j[j] * hj[j];
+            delta = delta.max((x - fj[j]).abs() * (rs[j] * rs[j]));
+            fj[j] = x;
+            let rsj = rs[j];
+            let rest = fj[j + 1..].iter_mut().zip(upper).zip(&f2j[j + 1..]).zip(&hj[j + 1..]).zip(&cj[j + 1..]);
+            for (((((f, up), &f2), &h), &c), &rsi) in rest.zip(&rs[j + 1..]) {
+                let x = (c - f2) * h;
+                delta = delta.max((x - *f).abs() * (rsi * rsj));
+                *f = x;
+                up[0] = x;
+            }
+        }
+        delta
+    }
+
+    /// `maxᵢ Σₖ |Fᵢₖ| √sₖ / sᵢ^{3/2}` (the contraction bound's r, module
+    /// doc): the sums as column axpys, each still in ascending k.
+    #[inline(always)]
+    fn contraction(&mut self) -> f64 {
+        let n = self.n;
+        let sums = &mut self.abs_sums[..n];
+        sums.fill(0.0);
+        for (fk, &q) in self.F.chunks_exact(n).zip(&self.root_s[..n]) {
+            for (a, &x) in sums.iter_mut().zip(fk) {
+                *a += x.abs() * q;
+            }
+        }
+        sums.iter().zip(&self.inv_s32).fold(0.0_f64, |r, (&a, &w)| r.max(a * w))
     }
 
     /// `Kd = 2ζ P W X Wᵀ P` from [`Tracking::square_root`]'s X.
@@ -436,18 +463,13 @@ fn cos_sin(tau: f64) -> [f64; 2] {
     [c, tau * c]
 }
 
-/// Copy the strict lower triangle of the n × n `a` onto its upper one
-/// (`a` padded, [`dense::gemm_len`]).
+/// Column j of the n × n `a` (padded, [`dense::gemm_len`]) and, beside it,
+/// row j right of the diagonal: entry i of the row iterator's item 0 is
+/// `a[j, j + 1 + i]`, the first of each n-long run from j + (j + 1) n.
 #[inline(always)]
-fn mirror_lower(a: &mut [f64], n: usize) {
-    for j in 0..n {
-        // Column j below the diagonal onto row j right of it: j + i n for
-        // i > j, the first of each n-long run from j + (j + 1) n.
-        let (head, right) = a[..dense::gemm_len(n)].split_at_mut((j + 1) * n);
-        for (x, &v) in right[j..].chunks_exact_mut(n).zip(&head[j * n + j + 1..]) {
-            x[0] = v;
-        }
-    }
+fn column_and_row(a: &mut [f64], n: usize, j: usize) -> (&mut [f64], std::slice::ChunksExactMut<'_, f64>) {
+    let (left, right) = a[..dense::gemm_len(n)].split_at_mut((j + 1) * n);
+    (&mut left[j * n..], right[j..].chunks_exact_mut(n))
 }
 
 impl DoubleDiagonalization {

@@ -252,10 +252,9 @@ impl Tracking {
         let nn = n * n;
         // T = (P⁻¹ W)ᵀ, Bᵀ = T L, Ĉ = Bᵀ (Bᵀ)ᵀ (lower triangle).
         let (t, ip) = (&mut self.T[..nn], &self.inv_p[..n]);
-        for (i, (ti, &ip)) in t.chunks_exact_mut(n).zip(ip).enumerate() {
-            // Row i of W: the first of each n-long run from i (W is padded).
-            for (x, wk) in ti.iter_mut().zip(self.W[i..].chunks_exact(n)) {
-                *x = wk[0] * ip;
+        for (k, wk) in self.W[..nn].chunks_exact(n).enumerate() {
+            for (i, (&w, &ip)) in wk.iter().zip(ip).enumerate() {
+                t[k + i * n] = w * ip;
             }
         }
         dense::gemm(&self.T, L, &mut self.G, n, Part::Full, Factor::Lower);
@@ -358,18 +357,20 @@ impl Tracking {
         for i in 0..n {
             self.F[i + i * n] += self.s[i];
         }
-        // G = W Xᵀ (X symmetric), S = G Wᵀ (lower triangle), Kd = 2ζ P S P: column j from
-        // S's column j on and below the diagonal, from S's row j above it.
+        // G = W Xᵀ (X symmetric), S = G Wᵀ (lower triangle), Kd = 2ζ P S P
+        // (lower triangle, mirrored).
         dense::gemm(&self.W, &self.F, &mut self.G, n, Part::Full, Factor::Transposed);
         dense::gemm(&self.G, &self.W, &mut self.T, n, Part::Lower, Factor::Transposed);
-        for (j, kj) in Kd.chunks_exact_mut(n).enumerate() {
-            let (upper, lower) = kj.split_at_mut(j);
-            for ((x, sj), &pi) in upper.iter_mut().zip(self.T[j..].chunks_exact(n)).zip(p) {
-                *x = sj[0] * (p[j] * (2.0 * zeta * pi));
-            }
+        for j in 0..n {
+            let (left, right) = Kd[..n * n].split_at_mut((j + 1) * n);
+            let kj = &mut left[j * n + j..];
             let pj = 2.0 * zeta * p[j];
-            for ((x, &s), &pi) in lower.iter_mut().zip(&self.T[j + j * n..]).zip(&p[j..]) {
+            for ((x, &s), &pi) in kj.iter_mut().zip(&self.T[j * n + j..(j + 1) * n]).zip(&p[j..]) {
                 *x = s * (pi * pj);
+            }
+            // Mirrored onto row j right of the diagonal, Kd[j, j + 1 + i].
+            for (i, &x) in kj[1..].iter().enumerate() {
+                right[j + i * n] = x;
             }
         }
     }
@@ -436,9 +437,11 @@ impl Tracking {
         for ((t, &f), &dq) in turn.iter_mut().zip(c_p).zip(d_q) {
             *t = f / (dq - dp);
         }
-        for ((t, &f), &dq) in turn.iter_mut().zip(c_p).zip(d_q) {
-            let small = t.abs() <= 1e-3; // false for 0/0 too
-            if !small {
+        let small = |t: f64| t.abs() <= 1e-3; // false for 0/0 too
+                                              // Whether any is not: a vector of compares, then the rare branch.
+        let any_large = turn.iter().fold(false, |any, &t| any | !small(t));
+        for ((t, &f), &dq) in turn.iter_mut().zip(c_p).zip(d_q).filter(|_| any_large) {
+            if !small(*t) {
                 let theta = (dq - dp) / (2.0 * f);
                 *t = if f == 0.0 { 0.0 } else { theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt()) };
             }

@@ -93,7 +93,8 @@ fn subtract_finished(done: &[f64], n: usize, j: usize, x: &mut [f64], y: &mut [f
 #[inline(always)]
 fn finish_column(col: &mut [f64], j: usize) -> Result<(), usize> {
     let d = col[j];
-    if !(d > 0.0 && d.is_finite()) {
+    // Positive and finite, in two compares (both false for NaN).
+    if !(d > 0.0 && d < f64::INFINITY) {
         return Err(j);
     }
     let d = d.sqrt();

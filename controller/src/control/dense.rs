@@ -145,10 +145,10 @@ pub enum Factor {
 pub fn gemm(a: &[f64], b: &[f64], c: &mut [f64], n: usize, part: Part, form: Factor) {
     let b_len = if form == Factor::Transposed { gemm_len(n) } else { n * n };
     assert!(a.len() >= gemm_len(n) && b.len() >= b_len && c.len() >= n * n && n >= 8);
-    // With B read along S's rows, an odd last row of a full product is one
-    // pass of its own (see [`last_row`]) instead of a row block with one row
-    // used (a lower part's row blocks mostly cover it anyway).
-    let last_row_apart = form == Factor::Transposed && part == Part::Full && n % 2 == 1;
+    // With B read along S's rows, an odd last row is one pass of its own
+    // (see [`last_row`]) instead of row blocks with one row used, and every
+    // column pair's rows are even.
+    let last_row_apart = form == Factor::Transposed && n % 2 == 1;
     let block_rows = if last_row_apart { n - 1 } else { n };
     let mut j = 0;
     while j < n {

@@ -262,7 +262,7 @@ impl Tracking {
         let c = &self.C_hat[..nn];
         for i in 0..n {
             let d = c[i + i * n];
-            if !(d > 0.0 && d.is_finite()) {
+            if !(d > 0.0 && d < f64::INFINITY) {
                 return None;
             }
             let s = d.sqrt();

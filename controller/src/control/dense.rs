@@ -265,11 +265,12 @@ fn block<const R: usize>(
     // Column k of A from row r0 on (running into column k + 1 or the padding).
     let a_k = a.get(k0 * n + r0..).unwrap_or(&[]).chunks_exact(n);
     if form == Factor::Transposed {
-        // B's column j is S's row j: S[j, k] at j + k n, the first of the
-        // k-th n-long run from j (S padded: [`gemm_len`]).
-        let rows = b[j..].chunks_exact(n).zip(b[j1..].chunks_exact(n));
-        for (ak, (sj, sj1)) in a_k.zip(rows) {
-            mac(&mut x, &mut y, ak, sj[0], sj1[0]);
+        // B's columns j, j1 are S's rows: S[j, k] and S[j1, k] at j + k n and
+        // j1 + k n, the first two of the k-th n-long run from j (S padded:
+        // [`gemm_len`]).
+        let o = j1 - j;
+        for (ak, sk) in a_k.zip(b[j..].chunks_exact(n)) {
+            mac(&mut x, &mut y, ak, sk[0], sk[o]);
         }
     } else {
         for ((ak, &p), &q) in a_k.zip(&col(b, n, j)[k0..]).zip(&col(b, n, j1)[k0..]) {

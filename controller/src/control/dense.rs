@@ -3,8 +3,9 @@
 //! matrixmultiply, which allocates packing buffers; `(i, j)` indexing is
 //! bounds-checked and does not vectorise).
 
-/// `Σ aᵢ bᵢ` with four independent accumulators.
-#[inline]
+/// `Σ aᵢ bᵢ` with four independent accumulators. Always inlined, so that
+/// an AVX caller compiles it for AVX too.
+#[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);

@@ -259,20 +259,21 @@ impl Tracking {
         }
         dense::gemm(&self.T, L, &mut self.G, n, Part::Full, Factor::Lower);
         dense::gemm(&self.G, &self.G, &mut self.C_hat, n, Part::Lower, Factor::Transposed);
-        let c = &self.C_hat[..nn];
-        for i in 0..n {
-            let d = c[i + i * n];
-            if !(d > 0.0 && d < f64::INFINITY) {
-                return None;
-            }
-            let s = d.sqrt();
-            self.d[i] = d;
-            self.s[i] = s;
-            let rs = s.sqrt();
-            self.root_s[i] = rs;
-            self.inv_root_s[i] = 1.0 / rs;
-            self.inv_s32[i] = 1.0 / (s * rs);
-            omega_sq[i] = 1.0 / d;
+        for (i, d) in self.d.iter_mut().enumerate() {
+            *d = self.C_hat[i + i * n];
+        }
+        // Every diagonal entry positive and finite (false for NaN), then the
+        // square roots and inverses as vectors.
+        if !self.d.iter().fold(true, |ok, &d| ok & (d > 0.0) & (d < f64::INFINITY)) {
+            return None;
+        }
+        let roots = self.s.iter_mut().zip(&mut self.root_s).zip(&mut self.inv_root_s).zip(&mut self.inv_s32);
+        for ((((s, rs), inv_rs), inv_s32), (&d, w2)) in roots.zip(self.d.iter().zip(omega_sq)) {
+            *s = d.sqrt();
+            *rs = s.sqrt();
+            *inv_rs = 1.0 / *rs;
+            *inv_s32 = 1.0 / (*s * *rs);
+            *w2 = 1.0 / d;
         }
         // F₁ = L_D⁻¹(Ĉ − D) (zero diagonal), then F ← L_D⁻¹(Ĉ − D − F²).
         self.first_iterate();

@@ -448,23 +448,27 @@ impl Tracking {
             }
         }
         let rate = &mut self.rate[p * n + p + 1..(p + 1) * n];
-        let out = self.cos[slot * n..][p + 1..n].iter_mut().zip(&mut self.sin[slot * n..][p + 1..n]);
-        for ((r, &t), (cos, sin)) in rate.iter_mut().zip(turn.iter()).zip(out) {
-            *r = if t.abs() > MAX_TRACKED_RATE { 0.0 } else { *r + t };
-            [*cos, *sin] = cos_sin(t + *r);
+        let (cos, sin) = (&mut self.cos[slot * n..][p + 1..n], &mut self.sin[slot * n..][p + 1..n]);
+        // τ = t + the rate (into `turn`), and cos and sin of atan τ by the
+        // series, exact to rounding for |τ| < 1e-3 (on smooth paths all but
+        // ~0.5 % of the pairs): a vector loop without square roots or
+        // divisions; then exactly where τ is larger (a rare pass).
+        for (((r, t), c), s) in rate.iter_mut().zip(turn.iter_mut()).zip(cos.iter_mut()).zip(sin.iter_mut()) {
+            *r = if t.abs() > MAX_TRACKED_RATE { 0.0 } else { *r + *t };
+            let tau = *t + *r;
+            let tau2 = tau * tau;
+            (*t, *c) = (tau, 1.0 - tau2 * (0.5 - 0.375 * tau2));
+            *s = tau * *c;
+        }
+        let series = |tau: f64| tau.abs() < 1e-3;
+        let any_large = turn.iter().fold(false, |any, &tau| any | !series(tau));
+        for ((&tau, c), s) in turn.iter().zip(cos.iter_mut()).zip(sin.iter_mut()).filter(|_| any_large) {
+            if !series(tau) {
+                *c = 1.0 / (1.0 + tau * tau).sqrt();
+                *s = tau * *c;
+            }
         }
     }
-}
-
-/// cos and sin of atan τ; the series is exact to rounding for |τ| < 1e-3.
-/// Both candidates are computed and one chosen: no unpredictable branch,
-/// and a loop over pairs runs in SIMD lanes.
-#[inline(always)]
-fn cos_sin(tau: f64) -> [f64; 2] {
-    let tau2 = tau * tau;
-    let (series, exact) = (1.0 - tau2 * (0.5 - 0.375 * tau2), 1.0 / (1.0 + tau2).sqrt());
-    let c = if tau.abs() < 1e-3 { series } else { exact };
-    [c, tau * c]
 }
 
 /// Column j of the n × n `a` (padded, [`dense::gemm_len`]) and, beside it,

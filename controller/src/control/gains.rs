@@ -322,13 +322,13 @@ impl Tracking {
         for (j, ((f2j, hj), cj)) in f2.chunks_exact(n).zip(h.chunks_exact(n)).zip(c.chunks_exact(n)).enumerate() {
             let (fj, upper) = column_and_row(&mut self.F, n, j);
             let x = -f2j[j] * hj[j];
-            delta = delta.max((x - fj[j]).abs() * (rs[j] * rs[j]));
+            delta = larger(delta, (x - fj[j]).abs() * (rs[j] * rs[j]));
             fj[j] = x;
             let rsj = rs[j];
             let rest = fj[j + 1..].iter_mut().zip(upper).zip(&f2j[j + 1..]).zip(&hj[j + 1..]).zip(&cj[j + 1..]);
             for (((((f, up), &f2), &h), &c), &rsi) in rest.zip(&rs[j + 1..]) {
                 let x = (c - f2) * h;
-                delta = delta.max((x - *f).abs() * (rsi * rsj));
+                delta = larger(delta, (x - *f).abs() * (rsi * rsj));
                 *f = x;
                 up[0] = x;
             }
@@ -348,7 +348,7 @@ impl Tracking {
                 *a += x.abs() * q;
             }
         }
-        sums.iter().zip(&self.inv_s32).fold(0.0_f64, |r, (&a, &w)| r.max(a * w))
+        sums.iter().zip(&self.inv_s32).fold(0.0_f64, |r, (&a, &w)| larger(r, a * w))
     }
 
     /// `Kd = 2ζ P W X Wᵀ P` from [`Tracking::square_root`]'s X.
@@ -468,6 +468,18 @@ impl Tracking {
                 *s = tau * *c;
             }
         }
+    }
+}
+
+/// `max(m, v)` for a running maximum m that is never NaN: a NaN v is
+/// skipped as by `f64::max`, in one compare-and-select (`f64::max` adds
+/// NaN tests to the chain of dependent maxima).
+#[inline(always)]
+fn larger(m: f64, v: f64) -> f64 {
+    if v > m {
+        v
+    } else {
+        m
     }
 }
 

@@ -53,6 +53,9 @@
 //! crossing eigenvalues. Then `Kd = 2ζ P W X Wᵀ P`. Per warm tick: n³/2
 //! (Lᵀ P⁻¹ W, triangular) + n³/2 (Bᵀ B) + n³/2 (F²) + 3n³/2 (W X Wᵀ) flops,
 //! in [`dense::gemm`]'s register blocks, against QL's latency-bound 5n³.
+//! Transposed factors (Bᵀ's transpose, Wᵀ, the symmetric X) are read along
+//! their rows, not copied; only `(P⁻¹ W)ᵀ`, a left factor, is formed. The
+//! iterates F are written to both triangles as they are made.
 //!
 //! *Following the eigenvectors.* After each warm tick every basis pair (p,
 //! q) is turned by the Jacobi rotation that zeroes Ĉ_pq, plus the rotation
@@ -64,7 +67,14 @@
 //! column per tick is re-orthogonalised against the others (modified
 //! Gram–Schmidt, 2n² flops), so W's loss of orthogonality cannot
 //! accumulate over a long run: every pair of columns is re-orthogonalised
-//! at least every n ticks.
+//! at least every n ticks. The rotations of two pivot columns p, p + 1
+//! with all q are applied in one pass
+//! ([`dense::rotate_columns_from_pair`]: each column q loaded and stored
+//! once for (p, q) and (p + 1, q); the same bits as pair after pair, since
+//! rotations of different pivots with different q touch different
+//! columns), their angles computed first as vectors (the exact Jacobi
+//! tangent and 1/√(1 + τ²) only in passes for the rare pairs that need
+//! them: no vectors of square roots and divisions).
 //!
 //! *The a-posteriori check.* In the modal norm ‖Z‖ = maxᵢⱼ |Zᵢⱼ|/√(sᵢsⱼ)
 //! (relative to each mode's √λ: the relative error of a mode's damping
@@ -100,7 +110,9 @@
 //! twice and picks AVX at run time when the CPU has it
 //! ([`dense::has_avx`]): the same code, four lanes instead of two, the
 //! same bits (lanes are independent entries; Rust neither fuses multiplies
-//! and adds nor reorders them).
+//! and adds nor reorders them). The kernels it calls are always inlined
+//! (the products, the rotations, M's Cholesky factor, `dense::dot`), so
+//! they get the four lanes too.
 #![allow(non_snake_case)]
 
 use nalgebra::{DMatrix, DVector};

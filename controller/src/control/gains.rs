@@ -445,14 +445,14 @@ impl Tracking {
         let (c_p, d_q, dp) = (&self.C_hat[p * n + p + 1..(p + 1) * n], &self.d[p + 1..n], self.d[p]);
         // First order, t = Ĉ_pq / (Ĉ_qq − Ĉ_pp) (a vector of divisions);
         // the exact Jacobi tangent where that is not small (rare: a branch,
-        // not a vector of square roots and divisions).
-        let turn = &mut self.turn[p + 1..n];
+        // not a vector of square roots and divisions; `small` is false for
+        // 0/0 too). Whether any is large is or-ed up in the vector loop.
+        let small = |t: f64| t.abs() <= 1e-3;
+        let (turn, mut any_large) = (&mut self.turn[p + 1..n], false);
         for ((t, &f), &dq) in turn.iter_mut().zip(c_p).zip(d_q) {
             *t = f / (dq - dp);
+            any_large |= !small(*t);
         }
-        let small = |t: f64| t.abs() <= 1e-3; // false for 0/0 too
-                                              // Whether any is not: a vector of compares, then the rare branch.
-        let any_large = turn.iter().fold(false, |any, &t| any | !small(t));
         for ((t, &f), &dq) in turn.iter_mut().zip(c_p).zip(d_q).filter(|_| any_large) {
             if !small(*t) {
                 let theta = (dq - dp) / (2.0 * f);
@@ -465,15 +465,16 @@ impl Tracking {
         // series, exact to rounding for |τ| < 1e-3 (on smooth paths all but
         // ~0.5 % of the pairs): a vector loop without square roots or
         // divisions; then exactly where τ is larger (a rare pass).
+        let series = |tau: f64| tau.abs() < 1e-3;
+        let mut any_large = false;
         for (((r, t), c), s) in rate.iter_mut().zip(turn.iter_mut()).zip(cos.iter_mut()).zip(sin.iter_mut()) {
             *r = if t.abs() > MAX_TRACKED_RATE { 0.0 } else { *r + *t };
             let tau = *t + *r;
             let tau2 = tau * tau;
             (*t, *c) = (tau, 1.0 - tau2 * (0.5 - 0.375 * tau2));
             *s = tau * *c;
+            any_large |= !series(tau);
         }
-        let series = |tau: f64| tau.abs() < 1e-3;
-        let any_large = turn.iter().fold(false, |any, &tau| any | !series(tau));
         for ((&tau, c), s) in turn.iter().zip(cos.iter_mut()).zip(sin.iter_mut()).filter(|_| any_large) {
             if !series(tau) {
                 *c = 1.0 / (1.0 + tau * tau).sqrt();

@@ -3,8 +3,9 @@
 //! matrixmultiply, which allocates packing buffers; `(i, j)` indexing is
 //! bounds-checked and does not vectorise).
 
-/// `Σ aᵢ bᵢ` with four independent accumulators.
-#[inline]
+/// `Σ aᵢ bᵢ` with four independent accumulators. Always inlined, so that
+/// an AVX caller compiles it for AVX too.
+#[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
@@ -121,36 +122,84 @@ pub enum Part {
     Lower,
 }
 
+/// How [`gemm`] reads its right factor from the stored n × n matrix S.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Factor {
+    /// B = S.
+    Full,
+    /// B = S, lower triangular (S's upper part is not read).
+    Lower,
+    /// B = Sᵀ (read along S's rows: no transposed copy).
+    Transposed,
+}
+
 /// `C = A B` for n × n column-major matrices; `a` holds [`gemm_len`]
-/// entries (the extra ones any values). With `b_lower`, B is lower
-/// triangular (its upper part is not read). Two columns of C at a time and
-/// eight, four or two rows in registers (pairs or quadruples of rows are
-/// SIMD lanes): each load of A serves two columns, no sum is horizontal, no
-/// row block has a scalar tail. Inlined, so that a caller compiled for AVX
-/// ([`has_avx`]) gets four lanes.
+/// entries (the extra ones any values), B is read from `b` as `form` says
+/// (for [`Factor::Transposed`] `b` is [`gemm_len`] long too).
+/// Two columns of C at a time and sixteen, eight, four or two rows in
+/// registers (pairs or quadruples of rows are SIMD lanes; sixteen fill
+/// AVX's sixteen registers without spills): each load of A serves two
+/// columns, no sum is horizontal, no row block has a scalar tail. Inlined,
+/// so that a caller compiled for AVX ([`has_avx`]) gets four lanes.
 /// Needs n ≥ 8 (a row block must fit in a column).
 #[inline(always)]
-pub fn gemm(a: &[f64], b: &[f64], c: &mut [f64], n: usize, part: Part, b_lower: bool) {
-    assert!(a.len() >= gemm_len(n) && b.len() >= n * n && c.len() >= n * n && n >= 8);
+pub fn gemm(a: &[f64], b: &[f64], c: &mut [f64], n: usize, part: Part, form: Factor) {
+    let b_len = if form == Factor::Transposed { gemm_len(n) } else { n * n };
+    assert!(a.len() >= gemm_len(n) && b.len() >= b_len && c.len() >= n * n && n >= 8);
+    // With B read along S's rows, an odd last row is one pass of its own
+    // (see [`last_row`]) instead of row blocks with one row used, and every
+    // column pair's rows are even.
+    let last_row_apart = form == Factor::Transposed && n % 2 == 1;
+    let block_rows = if last_row_apart { n - 1 } else { n };
     let mut j = 0;
     while j < n {
         let two = j + 1 < n;
-        let b0 = col(b, n, j);
-        let b1 = if two { col(b, n, j + 1) } else { b0 };
         let mut r0 = if part == Part::Lower { j } else { 0 };
-        while r0 < n {
-            let rows = n - r0;
-            let r = if rows > 4 {
-                store::<8>(block::<8>(a, n, r0, j, b0, b1, b_lower), c, n, r0, j, rows, two)
+        while r0 < block_rows {
+            let rows = block_rows - r0;
+            let r = if rows > 12 {
+                store::<16>(block::<16>(a, b, n, r0, j, two, form), c, n, r0, j, rows, two)
+            } else if rows > 4 {
+                store::<8>(block::<8>(a, b, n, r0, j, two, form), c, n, r0, j, rows, two)
             } else if rows > 2 {
-                store::<4>(block::<4>(a, n, r0, j, b0, b1, b_lower), c, n, r0, j, rows, two)
+                store::<4>(block::<4>(a, b, n, r0, j, two, form), c, n, r0, j, rows, two)
             } else {
-                store::<2>(block::<2>(a, n, r0, j, b0, b1, b_lower), c, n, r0, j, rows, two)
+                store::<2>(block::<2>(a, b, n, r0, j, two, form), c, n, r0, j, rows, two)
             };
             r0 += r;
         }
         j += 2;
     }
+    if last_row_apart {
+        let mut j0 = 0;
+        while j0 < n {
+            j0 += match n - j0 {
+                9.. => last_row::<16>(a, b, c, n, j0),
+                5.. => last_row::<8>(a, b, c, n, j0),
+                3.. => last_row::<4>(a, b, c, n, j0),
+                _ => last_row::<2>(a, b, c, n, j0),
+            };
+        }
+    }
+}
+
+/// Columns j0.. (at most R) of the last row r = n − 1 of `C = A Sᵀ`:
+/// `C[r, j] = Σ_k A[r, k] S[j, k]` over k in ascending order (the sums of
+/// [`block`], the same bits), the columns j in lanes: S's column k from
+/// row j0 on (running into the next column or the padding). Returns R.
+#[inline(always)]
+fn last_row<const R: usize>(a: &[f64], b: &[f64], c: &mut [f64], n: usize, j0: usize) -> usize {
+    let mut x = [0.0; R];
+    for (k, ak) in a[n - 1..].chunks_exact(n).enumerate() {
+        let (p, bk): (f64, &[f64; R]) = (ak[0], b[j0 + k * n..][..R].try_into().unwrap());
+        for t in 0..R {
+            x[t] += p * bk[t];
+        }
+    }
+    for (t, &x) in x.iter().enumerate().take(n - j0) {
+        c[n - 1 + (j0 + t) * n] = x;
+    }
+    R
 }
 
 /// Whether this CPU runs the AVX version of code compiled twice (the
@@ -177,46 +226,69 @@ fn store<const R: usize>(
     rows: usize,
     two: bool,
 ) -> usize {
-    for (t, (&x, &y)) in x.iter().zip(&y).enumerate().take(rows) {
-        c[j * n + r0 + t] = x;
-        if two {
-            c[(j + 1) * n + r0 + t] = y;
+    let mut put = |col: usize, v: &[f64; R]| {
+        let dst = &mut c[col * n + r0..(col + 1) * n];
+        if rows >= R {
+            dst[..R].copy_from_slice(v);
+        } else {
+            dst[..rows].iter_mut().zip(v).for_each(|(d, &x)| *d = x);
         }
+    };
+    put(j, &x);
+    if two {
+        put(j + 1, &y);
     }
     R
 }
 
-/// Rows r0..r0+R of columns j, j+1 of `A B` (see [`gemm`]).
+/// Rows r0..r0+R of columns j and j+1 (j again unless `two`) of `A B` (see [`gemm`]).
 #[inline(always)]
 fn block<const R: usize>(
     a: &[f64],
+    b: &[f64],
     n: usize,
     r0: usize,
     j: usize,
-    b0: &[f64],
-    b1: &[f64],
-    b_lower: bool,
+    two: bool,
+    form: Factor,
 ) -> ([f64; R], [f64; R]) {
     let (mut x, mut y) = ([0.0; R], [0.0; R]);
+    let j1 = if two { j + 1 } else { j };
     let mut k0 = 0;
-    if b_lower {
+    if form == Factor::Lower {
         // Column j + 1 starts one row lower.
         let ak: &[f64; R] = a[j * n + r0..][..R].try_into().unwrap();
         for t in 0..R {
-            x[t] += ak[t] * b0[j];
+            x[t] += ak[t] * b[j + j * n];
         }
         k0 = j + 1;
     }
     // Column k of A from row r0 on (running into column k + 1 or the padding).
-    let a_k0 = a.get(k0 * n + r0..).unwrap_or(&[]);
-    for ((ak, &p), &q) in a_k0.chunks_exact(n).zip(&b0[k0..]).zip(&b1[k0..]) {
-        let ak: &[f64; R] = ak[..R].try_into().unwrap();
-        for t in 0..R {
-            x[t] += ak[t] * p;
-            y[t] += ak[t] * q;
+    let a_k = a.get(k0 * n + r0..).unwrap_or(&[]).chunks_exact(n);
+    if form == Factor::Transposed {
+        // B's columns j, j1 are S's rows: S[j, k] and S[j1, k] at j + k n and
+        // j1 + k n, the first two of the k-th n-long run from j (S padded:
+        // [`gemm_len`]).
+        let o = j1 - j;
+        for (ak, sk) in a_k.zip(b[j..].chunks_exact(n)) {
+            mac(&mut x, &mut y, ak, sk[0], sk[o]);
+        }
+    } else {
+        for ((ak, &p), &q) in a_k.zip(&col(b, n, j)[k0..]).zip(&col(b, n, j1)[k0..]) {
+            mac(&mut x, &mut y, ak, p, q);
         }
     }
     (x, y)
+}
+
+/// `x += a p`, `y += a q` on the first R entries of `a`.
+#[inline(always)]
+fn mac<const R: usize>(x: &mut [f64; R], y: &mut [f64; R], a: &[f64], p: f64, q: f64) {
+    let a: &[f64; R] = a[..R].try_into().unwrap();
+    for t in 0..R {
+        x[t] += a[t] * p;
+        y[t] += a[t] * q;
+    }
 }
 
 /// Columns p < q of an n-row column-major matrix: (x_p, x_q) ← (c x_p − s x_q, s x_p + c x_q).
@@ -227,8 +299,79 @@ pub fn rotate_columns(m: &mut [f64], n: usize, p: usize, q: usize, c: f64, s: f6
     let xp = &mut left[p * n..(p + 1) * n];
     let xq = &mut right[..n];
     for (u, w) in xp.iter_mut().zip(xq.iter_mut()) {
-        let (a, b) = (*u, *w);
-        *u = c * a - s * b;
-        *w = s * a + c * b;
+        (*u, *w) = rotate(c, s, *u, *w);
     }
+}
+
+/// The rotations of columns (p, q) of an n-row column-major matrix for
+/// the two pivots p = p₀, p₀ + 1 and q = p + 1, p + 2, … in turn, given as
+/// (cos, sin): `within` for (p₀, p₀ + 1), `first[·][q − p₀ − 2]` for
+/// (p₀, q) and `second[·][q − p₀ − 2]` for (p₀ + 1, q). The same bits as
+/// [`rotate_columns`] one pair after the other, pivot after pivot (every
+/// entry sees the same operations in the same order: rotations of
+/// different pivots with different q touch different columns), with a
+/// block of the pivots' rows kept in registers across all q, so that each
+/// column q is loaded and stored once for two rotations. Always inlined.
+#[inline(always)]
+pub fn rotate_columns_from_pair(
+    m: &mut [f64],
+    n: usize,
+    p0: usize,
+    within: [f64; 2],
+    first: [&[f64]; 2],
+    second: [&[f64]; 2],
+) {
+    let (pivots, right) = m[..n * n].split_at_mut((p0 + 2) * n);
+    let (x0, x1) = pivots[p0 * n..].split_at_mut(n);
+    let mut r0 = 0;
+    while r0 < n {
+        r0 += match n - r0 {
+            8.. => rotate_rows::<8>([x0, x1], right, n, r0, within, first, second),
+            4.. => rotate_rows::<4>([x0, x1], right, n, r0, within, first, second),
+            2.. => rotate_rows::<2>([x0, x1], right, n, r0, within, first, second),
+            _ => rotate_rows::<1>([x0, x1], right, n, r0, within, first, second),
+        };
+    }
+}
+
+/// Rows r0..r0+R of [`rotate_columns_from_pair`] (`pivots`: the two pivot
+/// columns, `right`: the columns after them).
+#[inline(always)]
+fn rotate_rows<const R: usize>(
+    [x0, x1]: [&mut [f64]; 2],
+    right: &mut [f64],
+    n: usize,
+    r0: usize,
+    [c, s]: [f64; 2],
+    [c0, s0]: [&[f64]; 2],
+    [c1, s1]: [&[f64]; 2],
+) -> usize {
+    let x0: &mut [f64; R] = (&mut x0[r0..r0 + R]).try_into().unwrap();
+    let x1: &mut [f64; R] = (&mut x1[r0..r0 + R]).try_into().unwrap();
+    let (mut u0, mut u1) = (*x0, *x1);
+    rotate_block(c, s, &mut u0, &mut u1);
+    let angles = c0.iter().zip(s0).zip(c1.iter().zip(s1));
+    for (xq, ((&c0, &s0), (&c1, &s1))) in right.chunks_exact_mut(n).zip(angles) {
+        let xq: &mut [f64; R] = (&mut xq[r0..r0 + R]).try_into().unwrap();
+        let mut v = *xq;
+        rotate_block(c0, s0, &mut u0, &mut v);
+        rotate_block(c1, s1, &mut u1, &mut v);
+        *xq = v;
+    }
+    (*x0, *x1) = (u0, u1);
+    R
+}
+
+/// (u, v) ← (c u − s v, s u + c v) entry by entry.
+#[inline(always)]
+fn rotate_block<const R: usize>(c: f64, s: f64, u: &mut [f64; R], v: &mut [f64; R]) {
+    for (a, b) in u.iter_mut().zip(v.iter_mut()) {
+        (*a, *b) = rotate(c, s, *a, *b);
+    }
+}
+
+/// (c a − s b, s a + c b).
+#[inline(always)]
+fn rotate(c: f64, s: f64, a: f64, b: f64) -> (f64, f64) {
+    (c * a - s * b, s * a + c * b)
 }

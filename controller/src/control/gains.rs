@@ -53,6 +53,9 @@
 //! crossing eigenvalues. Then `Kd = 2ζ P W X Wᵀ P`. Per warm tick: n³/2
 //! (Lᵀ P⁻¹ W, triangular) + n³/2 (Bᵀ B) + n³/2 (F²) + 3n³/2 (W X Wᵀ) flops,
 //! in [`dense::gemm`]'s register blocks, against QL's latency-bound 5n³.
+//! Transposed factors (Bᵀ's transpose, Wᵀ, the symmetric X) are read along
+//! their rows, not copied; only `(P⁻¹ W)ᵀ`, a left factor, is formed. The
+//! iterates F are written to both triangles as they are made.
 //!
 //! *Following the eigenvectors.* After each warm tick every basis pair (p,
 //! q) is turned by the Jacobi rotation that zeroes Ĉ_pq, plus the rotation
@@ -64,7 +67,14 @@
 //! column per tick is re-orthogonalised against the others (modified
 //! Gram–Schmidt, 2n² flops), so W's loss of orthogonality cannot
 //! accumulate over a long run: every pair of columns is re-orthogonalised
-//! at least every n ticks.
+//! at least every n ticks. The rotations of two pivot columns p, p + 1
+//! with all q are applied in one pass
+//! ([`dense::rotate_columns_from_pair`]: each column q loaded and stored
+//! once for (p, q) and (p + 1, q); the same bits as pair after pair, since
+//! rotations of different pivots with different q touch different
+//! columns), their angles computed first as vectors (the exact Jacobi
+//! tangent and 1/√(1 + τ²) only in passes for the rare pairs that need
+//! them: no vectors of square roots and divisions).
 //!
 //! *The a-posteriori check.* In the modal norm ‖Z‖ = maxᵢⱼ |Zᵢⱼ|/√(sᵢsⱼ)
 //! (relative to each mode's √λ: the relative error of a mode's damping
@@ -100,12 +110,14 @@
 //! twice and picks AVX at run time when the CPU has it
 //! ([`dense::has_avx`]): the same code, four lanes instead of two, the
 //! same bits (lanes are independent entries; Rust neither fuses multiplies
-//! and adds nor reorders them).
+//! and adds nor reorders them). The kernels it calls are always inlined
+//! (the products, the rotations, M's Cholesky factor, `dense::dot`), so
+//! they get the four lanes too.
 #![allow(non_snake_case)]
 
 use nalgebra::{DMatrix, DVector};
 
-use super::dense::{self, rotate_columns, Part};
+use super::dense::{self, rotate_columns, rotate_columns_from_pair, Factor, Part};
 use super::eigen::SymmetricEigenQl;
 use crate::cholesky;
 
@@ -166,15 +178,13 @@ struct Tracking {
     kp: DVector<f64>,
     inv_p: Vec<f64>,
     W: Vec<f64>,
-    /// Per basis pair (p < q, at `[p + q n]`): the tangent of the rotation
+    /// Per basis pair (p < q, at `[q + p n]`): the tangent of the rotation
     /// the pair needed last tick (its rotation rate, for the prediction).
     rate: Vec<f64>,
-    /// `(P⁻¹ W)ᵀ`, then `Wᵀ`.
+    /// `(P⁻¹ W)ᵀ`, then `S = W X Wᵀ` (lower triangle).
     T: Vec<f64>,
     /// `Bᵀ = (P⁻¹ W)ᵀ L`, then `G = W X`.
     G: Vec<f64>,
-    /// `B = Lᵀ P⁻¹ W`.
-    B: Vec<f64>,
     /// C in the basis, `Ĉ = Wᵀ C W = Bᵀ B` (lower triangle).
     C_hat: Vec<f64>,
     /// X = diag(s) + F ≈ Ĉ^{1/2}: the off-diagonal part F and its square.
@@ -186,10 +196,16 @@ struct Tracking {
     /// `diag(Ĉ)`, and the pairs' rotation tangents of one basis column.
     d: Vec<f64>,
     turn: Vec<f64>,
+    /// The rotations of the pairs (p, q) of two basis columns p, at q and
+    /// n + q.
+    cos: Vec<f64>,
+    sin: Vec<f64>,
     /// `√sᵢ`, `1/√sᵢ` and `sᵢ^{-3/2}`, for the norms and the contraction bound.
     root_s: Vec<f64>,
     inv_root_s: Vec<f64>,
     inv_s32: Vec<f64>,
+    /// `Σₖ |Fᵢₖ| √sₖ`, for the contraction bound.
+    abs_sums: Vec<f64>,
     /// The column re-orthogonalised next (one per tick, in turn).
     next_column: usize,
 }
@@ -206,7 +222,6 @@ impl Tracking {
             rate: vec![0.0; n * n],
             T: padded(),
             G: padded(),
-            B: padded(),
             C_hat: padded(),
             F: padded(),
             F2: padded(),
@@ -214,9 +229,12 @@ impl Tracking {
             s: vec![0.0; n],
             d: vec![0.0; n],
             turn: vec![0.0; n],
+            cos: vec![0.0; 2 * n],
+            sin: vec![0.0; 2 * n],
             root_s: vec![0.0; n],
             inv_root_s: vec![0.0; n],
             inv_s32: vec![0.0; n],
+            abs_sums: vec![0.0; n],
             next_column: 0,
         }
     }
@@ -244,71 +262,38 @@ impl Tracking {
     fn square_root(&mut self, L: &[f64], omega_sq: &mut [f64]) -> Option<(usize, f64)> {
         let n = self.n;
         let nn = n * n;
-        // T = (P⁻¹ W)ᵀ, Bᵀ = T L, Ĉ = Bᵀ B (lower triangle).
-        let (t, w, ip) = (&mut self.T[..nn], &self.W[..nn], &self.inv_p[..n]);
-        for j in 0..n {
-            for i in 0..n {
-                t[j + i * n] = w[i + j * n] * ip[i];
+        // T = (P⁻¹ W)ᵀ, Bᵀ = T L, Ĉ = Bᵀ (Bᵀ)ᵀ (lower triangle).
+        let (t, ip) = (&mut self.T[..nn], &self.inv_p[..n]);
+        for (k, wk) in self.W[..nn].chunks_exact(n).enumerate() {
+            for (i, (&w, &ip)) in wk.iter().zip(ip).enumerate() {
+                t[k + i * n] = w * ip;
             }
         }
-        dense::gemm(&self.T, L, &mut self.G, n, Part::Full, true);
-        transpose(&self.G[..nn], &mut self.B[..nn], n);
-        dense::gemm(&self.G, &self.B, &mut self.C_hat, n, Part::Lower, false);
-        let c = &self.C_hat[..nn];
-        for i in 0..n {
-            let d = c[i + i * n];
-            if !(d > 0.0 && d.is_finite()) {
-                return None;
-            }
-            let s = d.sqrt();
-            self.d[i] = d;
-            self.s[i] = s;
-            let rs = s.sqrt();
-            self.root_s[i] = rs;
-            self.inv_root_s[i] = 1.0 / rs;
-            self.inv_s32[i] = 1.0 / (s * rs);
-            omega_sq[i] = 1.0 / d;
+        dense::gemm(&self.T, L, &mut self.G, n, Part::Full, Factor::Lower);
+        dense::gemm(&self.G, &self.G, &mut self.C_hat, n, Part::Lower, Factor::Transposed);
+        for (i, d) in self.d.iter_mut().enumerate() {
+            *d = self.C_hat[i + i * n];
+        }
+        // Every diagonal entry positive and finite (false for NaN), then the
+        // square roots and inverses as vectors.
+        if !self.d.iter().fold(true, |ok, &d| ok & (d > 0.0) & (d < f64::INFINITY)) {
+            return None;
+        }
+        let roots = self.s.iter_mut().zip(&mut self.root_s).zip(&mut self.inv_root_s).zip(&mut self.inv_s32);
+        for ((((s, rs), inv_rs), inv_s32), (&d, w2)) in roots.zip(self.d.iter().zip(omega_sq)) {
+            *s = d.sqrt();
+            *rs = s.sqrt();
+            *inv_rs = 1.0 / *rs;
+            *inv_s32 = 1.0 / (*s * *rs);
+            *w2 = 1.0 / d;
         }
         // F₁ = L_D⁻¹(Ĉ − D) (zero diagonal), then F ← L_D⁻¹(Ĉ − D − F²).
-        let s = &self.s;
-        for (j, ((fj, hj), cj)) in
-            self.F.chunks_exact_mut(n).zip(self.h.chunks_exact_mut(n)).zip(c.chunks_exact(n)).enumerate()
-        {
-            fj[j] = 0.0;
-            hj[j] = 0.5 / s[j];
-            for (((f, h), &c), &si) in fj[j + 1..].iter_mut().zip(&mut hj[j + 1..]).zip(&cj[j + 1..]).zip(&s[j + 1..]) {
-                *h = 1.0 / (si + s[j]);
-                *f = c * *h;
-            }
-        }
-        mirror_lower(&mut self.F[..nn], n);
+        self.first_iterate();
         for k in 0..MAX_WARM_PRODUCTS {
             // F² = F F (F symmetric; lower triangle).
-            dense::gemm(&self.F, &self.F[..nn], &mut self.F2, n, Part::Lower, false);
-            let (f, f2, h, rs) = (&mut self.F, &self.F2[..nn], &self.h[..nn], &self.inv_root_s);
-            // F_new = L_D⁻¹(Ĉ − D − F²); Δ = F_new − F in the modal norm.
-            let mut delta = 0.0_f64;
-            let cols = f.chunks_exact_mut(n).zip(f2.chunks_exact(n)).zip(h.chunks_exact(n)).zip(c.chunks_exact(n));
-            for (j, (((fj, f2j), hj), cj)) in cols.enumerate() {
-                let x = -f2j[j] * hj[j];
-                delta = delta.max((x - fj[j]).abs() * (rs[j] * rs[j]));
-                fj[j] = x;
-                let rsj = rs[j];
-                let rest =
-                    fj[j + 1..].iter_mut().zip(&f2j[j + 1..]).zip(&hj[j + 1..]).zip(&cj[j + 1..]).zip(&rs[j + 1..]);
-                for ((((f, &f2), &h), &c), &rsi) in rest {
-                    let x = (c - f2) * h;
-                    delta = delta.max((x - *f).abs() * (rsi * rsj));
-                    *f = x;
-                }
-            }
-            mirror_lower(&mut f[..nn], n);
-            // Contraction bound ρ ≤ 2 maxᵢ Σₖ |Fᵢₖ| √sₖ / sᵢ^{3/2} (module doc).
-            let (mut r, rs) = (0.0_f64, &self.root_s);
-            for i in 0..n {
-                let sum: f64 = dense::col(f, n, i).iter().zip(rs).map(|(&x, &q)| x.abs() * q).sum();
-                r = r.max(sum * self.inv_s32[i]);
-            }
+            dense::gemm(&self.F, &self.F[..nn], &mut self.F2, n, Part::Lower, Factor::Full);
+            let delta = self.next_iterate();
+            let r = self.contraction();
             let rho = 2.0 * CONTRACTION_MARGIN * r;
             if rho >= 0.5 {
                 return None;
@@ -321,25 +306,86 @@ impl Tracking {
         None
     }
 
+    /// `F₁ = L_D⁻¹(Ĉ − D)` (both triangles) and `h = 1/(sᵢ + sⱼ)` (lower).
+    #[inline(always)]
+    fn first_iterate(&mut self) {
+        let n = self.n;
+        let (c, s) = (&self.C_hat[..n * n], &self.s[..n]);
+        for (j, (hj, cj)) in self.h.chunks_exact_mut(n).zip(c.chunks_exact(n)).enumerate() {
+            let (fj, upper) = column_and_row(&mut self.F, n, j);
+            fj[j] = 0.0;
+            hj[j] = 0.5 / s[j];
+            let rest = fj[j + 1..].iter_mut().zip(upper).zip(&mut hj[j + 1..]).zip(&cj[j + 1..]).zip(&s[j + 1..]);
+            for ((((f, up), h), &c), &si) in rest {
+                *h = 1.0 / (si + s[j]);
+                *f = c * *h;
+                up[0] = *f;
+            }
+        }
+    }
+
+    /// `F ← L_D⁻¹(Ĉ − D − F²)` (both triangles, from F²'s lower one);
+    /// returns the step's modal norm ‖F_new − F‖.
+    #[inline(always)]
+    fn next_iterate(&mut self) -> f64 {
+        let n = self.n;
+        let (f2, h, c, rs) = (&self.F2[..n * n], &self.h[..n * n], &self.C_hat[..n * n], &self.inv_root_s[..n]);
+        let mut delta = 0.0_f64;
+        for (j, ((f2j, hj), cj)) in f2.chunks_exact(n).zip(h.chunks_exact(n)).zip(c.chunks_exact(n)).enumerate() {
+            let (fj, upper) = column_and_row(&mut self.F, n, j);
+            let x = -f2j[j] * hj[j];
+            delta = larger(delta, (x - fj[j]).abs() * (rs[j] * rs[j]));
+            fj[j] = x;
+            let rsj = rs[j];
+            let rest = fj[j + 1..].iter_mut().zip(upper).zip(&f2j[j + 1..]).zip(&hj[j + 1..]).zip(&cj[j + 1..]);
+            for (((((f, up), &f2), &h), &c), &rsi) in rest.zip(&rs[j + 1..]) {
+                let x = (c - f2) * h;
+                delta = larger(delta, (x - *f).abs() * (rsi * rsj));
+                *f = x;
+                up[0] = x;
+            }
+        }
+        delta
+    }
+
+    /// `maxᵢ Σₖ |Fᵢₖ| √sₖ / sᵢ^{3/2}` (the contraction bound's r, module
+    /// doc): the sums as column axpys, each still in ascending k.
+    #[inline(always)]
+    fn contraction(&mut self) -> f64 {
+        let n = self.n;
+        let sums = &mut self.abs_sums[..n];
+        sums.fill(0.0);
+        for (fk, &q) in self.F.chunks_exact(n).zip(&self.root_s[..n]) {
+            for (a, &x) in sums.iter_mut().zip(fk) {
+                *a += x.abs() * q;
+            }
+        }
+        sums.iter().zip(&self.inv_s32).fold(0.0_f64, |r, (&a, &w)| larger(r, a * w))
+    }
+
     /// `Kd = 2ζ P W X Wᵀ P` from [`Tracking::square_root`]'s X.
     #[inline(always)]
     fn kd(&mut self, p: &[f64], zeta: f64, Kd: &mut [f64]) {
         let n = self.n;
-        let nn = n * n;
         for i in 0..n {
             self.F[i + i * n] += self.s[i];
         }
-        // G = W X, S = G Wᵀ (lower triangle) into Kd, then Kd = 2ζ P S P mirrored.
-        dense::gemm(&self.W, &self.F[..nn], &mut self.G, n, Part::Full, false);
-        transpose(&self.W[..nn], &mut self.T[..nn], n);
-        dense::gemm(&self.G, &self.T[..nn], Kd, n, Part::Lower, false);
-        for (j, kj) in Kd.chunks_exact_mut(n).enumerate() {
+        // G = W Xᵀ (X symmetric), S = G Wᵀ (lower triangle), Kd = 2ζ P S P
+        // (lower triangle, mirrored).
+        dense::gemm(&self.W, &self.F, &mut self.G, n, Part::Full, Factor::Transposed);
+        dense::gemm(&self.G, &self.W, &mut self.T, n, Part::Lower, Factor::Transposed);
+        for j in 0..n {
+            let (left, right) = Kd[..n * n].split_at_mut((j + 1) * n);
+            let kj = &mut left[j * n + j..];
             let pj = 2.0 * zeta * p[j];
-            for (x, &pi) in kj[j..].iter_mut().zip(&p[j..]) {
-                *x *= pi * pj;
+            for ((x, &s), &pi) in kj.iter_mut().zip(&self.T[j * n + j..(j + 1) * n]).zip(&p[j..]) {
+                *x = s * (pi * pj);
+            }
+            // Mirrored onto row j right of the diagonal, Kd[j, j + 1 + i].
+            for (i, &x) in kj[1..].iter().enumerate() {
+                right[j + i * n] = x;
             }
         }
-        mirror_lower(Kd, n);
     }
 
     /// One warm tick: [`Tracking::square_root`]; when it holds, Kd
@@ -360,36 +406,22 @@ impl Tracking {
     #[inline(always)]
     fn advance(&mut self) {
         let n = self.n;
-        let (c, d, rate, w) = (&self.C_hat, &self.d, &mut self.rate, &mut self.W[..n * n]);
-        for p in 0..n {
-            // First order, t = Ĉ_pq / (Ĉ_qq − Ĉ_pp) (a vector of divisions);
-            // the exact Jacobi tangent where that is not small.
-            let turn = &mut self.turn[p + 1..n];
-            for ((t, &f), &dq) in turn.iter_mut().zip(&c[p * n + p + 1..(p + 1) * n]).zip(&d[p + 1..]) {
-                *t = f / (dq - d[p]);
-            }
-            for (q, &t) in (p + 1..n).zip(turn.iter()) {
-                let f = c[q + p * n];
-                let t = if t.abs() <= 1e-3 {
-                    t
-                } else if f == 0.0 {
-                    0.0
-                } else {
-                    let theta = (d[q] - d[p]) / (2.0 * f);
-                    theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
-                };
-                let r = &mut rate[p + q * n];
-                *r = if t.abs() > MAX_TRACKED_RATE { 0.0 } else { *r + t };
-                let tau = t + *r;
-                if tau == 0.0 {
-                    continue;
-                }
-                // cos and sin of atan τ; the series is exact to rounding for |τ| < 1e-3.
-                let tau2 = tau * tau;
-                let cs = if tau.abs() < 1e-3 { 1.0 - tau2 * (0.5 - 0.375 * tau2) } else { 1.0 / (1.0 + tau2).sqrt() };
-                rotate_columns(w, n, p, q, cs, tau * cs);
-            }
+        // Two pivot columns at a time (the same bits as one after the other).
+        let mut p = 0;
+        while p + 2 < n {
+            self.pair_rotations(p, 0);
+            self.pair_rotations(p + 1, 1);
+            let (c, s) = (self.cos.split_at(n), self.sin.split_at(n));
+            let within = [c.0[p + 1], s.0[p + 1]];
+            let (first, second) = ([&c.0[p + 2..], &s.0[p + 2..]], [&c.1[p + 2..], &s.1[p + 2..]]);
+            rotate_columns_from_pair(&mut self.W, n, p, within, first, second);
+            p += 2;
         }
+        if p + 1 < n {
+            self.pair_rotations(p, 0);
+            rotate_columns(&mut self.W, n, p, p + 1, self.cos[p + 1], self.sin[p + 1]);
+        }
+        let w = &mut self.W[..n * n];
         let j = self.next_column;
         self.next_column = (j + 1) % n;
         let (left, rest) = w.split_at_mut(j * n);
@@ -401,28 +433,76 @@ impl Tracking {
         let inv_norm = 1.0 / dense::dot(wj, wj).sqrt();
         wj.iter_mut().for_each(|x| *x *= inv_norm);
     }
-}
 
-/// `t = aᵀ` (n × n).
-#[inline(always)]
-fn transpose(a: &[f64], t: &mut [f64], n: usize) {
-    let (a, t) = (&a[..n * n], &mut t[..n * n]);
-    for j in 0..n {
-        for i in 0..n {
-            t[j + i * n] = a[i + j * n];
+    /// The rotations of the pairs (p, q > p), as cosines and sines in
+    /// `cos[q + slot n]`, `sin[q + slot n]`: the tangent t of the Jacobi
+    /// rotation that zeroes
+    /// `Ĉ_pq` plus the pair's rate, which becomes t (or 0 above
+    /// [`MAX_TRACKED_RATE`]).
+    #[inline(always)]
+    fn pair_rotations(&mut self, p: usize, slot: usize) {
+        let n = self.n;
+        let (c_p, d_q, dp) = (&self.C_hat[p * n + p + 1..(p + 1) * n], &self.d[p + 1..n], self.d[p]);
+        // First order, t = Ĉ_pq / (Ĉ_qq − Ĉ_pp) (a vector of divisions);
+        // the exact Jacobi tangent where that is not small (rare: a branch,
+        // not a vector of square roots and divisions; `small` is false for
+        // 0/0 too). Whether any is large is or-ed up in the vector loop.
+        let small = |t: f64| t.abs() <= 1e-3;
+        let (turn, mut any_large) = (&mut self.turn[p + 1..n], false);
+        for ((t, &f), &dq) in turn.iter_mut().zip(c_p).zip(d_q) {
+            *t = f / (dq - dp);
+            any_large |= !small(*t);
+        }
+        for ((t, &f), &dq) in turn.iter_mut().zip(c_p).zip(d_q).filter(|_| any_large) {
+            if !small(*t) {
+                let theta = (dq - dp) / (2.0 * f);
+                *t = if f == 0.0 { 0.0 } else { theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt()) };
+            }
+        }
+        let rate = &mut self.rate[p * n + p + 1..(p + 1) * n];
+        let (cos, sin) = (&mut self.cos[slot * n..][p + 1..n], &mut self.sin[slot * n..][p + 1..n]);
+        // τ = t + the rate (into `turn`), and cos and sin of atan τ by the
+        // series, exact to rounding for |τ| < 1e-3 (on smooth paths all but
+        // ~0.5 % of the pairs): a vector loop without square roots or
+        // divisions; then exactly where τ is larger (a rare pass).
+        let series = |tau: f64| tau.abs() < 1e-3;
+        let mut any_large = false;
+        for (((r, t), c), s) in rate.iter_mut().zip(turn.iter_mut()).zip(cos.iter_mut()).zip(sin.iter_mut()) {
+            *r = if t.abs() > MAX_TRACKED_RATE { 0.0 } else { *r + *t };
+            let tau = *t + *r;
+            let tau2 = tau * tau;
+            (*t, *c) = (tau, 1.0 - tau2 * (0.5 - 0.375 * tau2));
+            *s = tau * *c;
+            any_large |= !series(tau);
+        }
+        for ((&tau, c), s) in turn.iter().zip(cos.iter_mut()).zip(sin.iter_mut()).filter(|_| any_large) {
+            if !series(tau) {
+                *c = 1.0 / (1.0 + tau * tau).sqrt();
+                *s = tau * *c;
+            }
         }
     }
 }
 
-/// Copy the strict lower triangle of the n × n `a` onto its upper one.
+/// `max(m, v)` for a running maximum m that is never NaN: a NaN v is
+/// skipped as by `f64::max`, in one compare-and-select (`f64::max` adds
+/// NaN tests to the chain of dependent maxima).
 #[inline(always)]
-fn mirror_lower(a: &mut [f64], n: usize) {
-    let a = &mut a[..n * n];
-    for j in 0..n {
-        for i in (j + 1)..n {
-            a[j + i * n] = a[i + j * n];
-        }
+fn larger(m: f64, v: f64) -> f64 {
+    if v > m {
+        v
+    } else {
+        m
     }
+}
+
+/// Column j of the n × n `a` (padded, [`dense::gemm_len`]) and, beside it,
+/// row j right of the diagonal: entry i of the row iterator's item 0 is
+/// `a[j, j + 1 + i]`, the first of each n-long run from j + (j + 1) n.
+#[inline(always)]
+fn column_and_row(a: &mut [f64], n: usize, j: usize) -> (&mut [f64], std::slice::ChunksExactMut<'_, f64>) {
+    let (left, right) = a[..dense::gemm_len(n)].split_at_mut((j + 1) * n);
+    (&mut left[j * n..], right[j..].chunks_exact_mut(n))
 }
 
 impl DoubleDiagonalization {

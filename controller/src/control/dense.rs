@@ -334,7 +334,7 @@ pub fn rotate_columns_from_pair(
     }
 }
 
-/// Rows r0..r0+R of [`rotate_columns_from_pair`] (`pivots`: the two pivot
+/// Rows r0..r0+R of [`rotate_columns_from_pair`] (x0, x1: the two pivot
 /// columns, `right`: the columns after them).
 #[inline(always)]
 fn rotate_rows<const R: usize>(

@@ -2,6 +2,9 @@
 //! (the position rows eliminated as free coordinates) keeps the attitude
 //! acceleration at zero when the plant is the controller's own rigid model;
 //! and the reference's coupling momentum there is the free-floating one.
+//! Also the holonomy plan of `rns_return` and its sharing
+//! (control/plan_cache.rs): a plan is shared by inputs that are equal in
+//! every field (the preview's identity included), and by nothing else.
 #![allow(non_snake_case)]
 
 mod common;
@@ -13,6 +16,7 @@ use rns_controller::control::{
     Reference, Registry, Tick, VelocityTerm,
 };
 use rns_controller::{coupling, Data, IndependentData};
+use std::sync::Arc;
 
 #[test]
 fn attitude_rows_nulled_give_zero_attitude_acceleration() {
@@ -228,4 +232,48 @@ fn the_holonomy_plan_is_reactionless_and_returns_nearer_home() {
     // The end speeds are one-sided differences over one tick of the start and
     // stop acceleration (measured 7.4e-3 and 8.0e-3 rad/s).
     assert!(first < 2e-2 && last < 2e-2, "the plan does not start and end at rest: {first:e} {last:e}");
+}
+
+#[test]
+fn a_plan_is_shared_by_equal_inputs_only() {
+    use rns_controller::control::holonomy_plan::{self, PlanInput};
+    use rns_controller::control::plan_cache;
+    use rns_controller::partition::Partition;
+    let m = model("ets7-redundant");
+    let q0 = m.pose("ready").unwrap().as_slice().to_vec();
+    let p = Partition::new(&m, &["arm_wrist"], &["arm_proximal"]).unwrap();
+    let (q5, q6) = (q0[p.r[0]], q0[p.r[1]]);
+    // Joint 5 by 20° in 0.3 s from t = 0.05 (cubic), joint 6 at rest.
+    let reference = common::cubic_then_hold(q5, q6, (0.05, 0.3, 20f64.to_radians()));
+    let identity = format!("cubic 20 deg from {q5:?}, hold {q6:?} (plan_cache test)");
+    let preview = Preview { period: 1e-3, ticks: 500, reference: &reference, identity: Some(&identity) };
+    let anonymous = Preview { identity: None, ..preview };
+    let rows = [3, 4, 5];
+    let input = |preview, q0| PlanInput {
+        model: &m,
+        partition: &p,
+        rows: &rows,
+        q0,
+        preview,
+        basis: 2,
+        starts: 1,
+        seed: 11,
+        speed_weight: 1e-3,
+    };
+    let first = plan_cache::plan(&input(&preview, &q0)).unwrap();
+    let again = plan_cache::plan(&input(&preview, &q0)).unwrap();
+    assert!(Arc::ptr_eq(&first, &again), "an equal input shares the plan");
+    // The shared plan is the planner's own, bit for bit.
+    let direct = holonomy_plan::plan(&input(&preview, &q0)).unwrap();
+    assert_eq!((first.q.clone(), first.qd.clone(), first.qdd.clone()), (direct.q, direct.qd, direct.qdd));
+    // One bit of one start coordinate is another input.
+    let mut nudged = q0.clone();
+    nudged[p.c[0]] = f64::from_bits(nudged[p.c[0]].to_bits() + 1);
+    let other = plan_cache::plan(&input(&preview, &nudged)).unwrap();
+    assert!(!Arc::ptr_eq(&first, &other));
+    // Without an identity nothing is shared.
+    let a = plan_cache::plan(&input(&anonymous, &q0)).unwrap();
+    let b = plan_cache::plan(&input(&anonymous, &q0)).unwrap();
+    assert!(!Arc::ptr_eq(&a, &b) && !Arc::ptr_eq(&a, &first));
+    assert_eq!(a.q, first.q, "the same plan, computed again");
 }

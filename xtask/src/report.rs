@@ -503,6 +503,23 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
     );
     d.hand("law");
     d.line("");
+    return_target(&mut d)?;
+    return_candidates(&mut d)?;
+    return_braking(&mut d)?;
+    return_stays_home(&mut d)?;
+    return_set3_limits(&mut d)?;
+    front(&mut d)?;
+    return_ets7(&mut d)?;
+    claims_table(&mut d, files, "beyond", "The claims (specs/claims/beyond.toml)", |n| {
+        n.starts_with("return-") || n.starts_with("feedback-")
+    })?;
+    d.hand("findings");
+    d.line("");
+    Ok(d.out)
+}
+
+/// reactionless-return.md: issue 11's target, per set and mode.
+fn return_target(d: &mut Doc) -> Result<(), String> {
     d.line("## The target, measured");
     d.line("");
     d.line(format!(
@@ -519,8 +536,13 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
             rows.push((format!("{label} {m}"), sc.to_string(), m.to_string()));
         }
     }
-    return_table(&mut d, "set, mode", rows);
+    return_table(d, "set, mode", rows);
     d.line("");
+    Ok(())
+}
+
+/// reactionless-return.md: the candidates (range returns × weightings).
+fn return_candidates(d: &mut Doc) -> Result<(), String> {
     d.line("## The candidates");
     d.line("");
     d.line(
@@ -531,13 +553,18 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
     d.line("");
     let mut rows = Vec::new();
     for (label, _, prefix) in RETURN_SETS {
-        for (case, sc) in cases(&d, prefix)? {
+        for (case, sc) in cases(d, prefix)? {
             let case = case.replace("pinv_weights=", "W = ").replace(",range_return=", ", ");
             rows.push((format!("{label}, {case}"), sc, "rns_return".to_string()));
         }
     }
-    return_table(&mut d, "set, W, range return", rows);
+    return_table(d, "set, W, range return", rows);
     d.line("");
+    Ok(())
+}
+
+/// reactionless-return.md: rns_feedback's range damping, before and after the fix.
+fn return_braking(d: &mut Doc) -> Result<(), String> {
     d.line("## The braking of rns_feedback");
     d.line("");
     d.line("Set 1, rns_feedback with its range-space damping on the raw compensating velocity (before) and on the coupling momentum (the fix), `beyond-return-feedback-damping`.");
@@ -548,8 +575,13 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
         d.scenario(&sc)?;
         rows.push((damping.to_string(), sc, "rns_feedback".to_string()));
     }
-    return_table(&mut d, "damping", rows);
+    return_table(d, "damping", rows);
     d.line("");
+    Ok(())
+}
+
+/// reactionless-return.md: set 1 run to 5 s, with and without the range-space PD.
+fn return_stays_home(d: &mut Doc) -> Result<(), String> {
     d.line("## Does it stay home?");
     d.line("");
     d.line(
@@ -558,13 +590,14 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
          PD on the tracking error; settled = the last 0.5 s of the 5.0 s run.",
     );
     d.line("");
-    let rows = cases(&d, "beyond-return-set1-long@feedback_range_omega=")?;
-    return_table(
-        &mut d,
-        "feedback_range_omega",
-        rows.into_iter().map(|(c, sc)| (c, sc, "rns_return".into())).collect(),
-    );
+    let rows = cases(d, "beyond-return-set1-long@feedback_range_omega=")?;
+    return_table(d, "feedback_range_omega", rows.into_iter().map(|(c, sc)| (c, sc, "rns_return".into())).collect());
     d.line("");
+    Ok(())
+}
+
+/// reactionless-return.md: set 3 under the effort limits.
+fn return_set3_limits(d: &mut Doc) -> Result<(), String> {
     d.line("## Set 3 under the effort limits");
     d.line("");
     d.line(
@@ -580,12 +613,16 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
     d.line(format!("{RETURN_RULE}---|"));
     for (case, sc) in [("0", "beyond-return-set3-limits"), ("1 (default)", "paper-set3-settle")] {
         d.scenario(sc)?;
-        let row = return_row_against(&d, sc, "rns_return", "paper-set3-settle");
+        let row = return_row_against(d, sc, "rns_return", "paper-set3-settle");
         let err = num(d.metric(sc, "rns_return", "compensating_error_norm.peak_abs.all"));
         d.line(format!("| {case} | {row} | {err} |"));
     }
     d.line("");
-    front(&mut d)?;
+    Ok(())
+}
+
+/// reactionless-return.md: ETS-VII, free-floating and redundant.
+fn return_ets7(d: &mut Doc) -> Result<(), String> {
     d.line("## Free-floating, redundant: ETS-VII");
     d.line("");
     d.line(
@@ -607,10 +644,10 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
         .into_iter()
         .map(|m| ("k_m = 10, rapier".to_string(), ets.to_string(), m))
         .collect();
-    for (case, sc) in cases(&d, "beyond-return-ets7-plan@")? {
+    for (case, sc) in cases(d, "beyond-return-ets7-plan@")? {
         rows.push((format!("k_m = 10, holonomy plan (6 s run): {case}"), sc, "rns_return"));
     }
-    for (case, sc) in cases(&d, "beyond-return-ets7-momentum@momentum_gain=")? {
+    for (case, sc) in cases(d, "beyond-return-ets7-momentum@momentum_gain=")? {
         let case = case.replace(",kind=", ", ");
         rows.push((format!("k_m = {case}"), sc, "rns_return"));
     }
@@ -626,12 +663,7 @@ fn render_return(results: &Results, files: &BTreeMap<String, String>, old: &str)
         d.line(format!("| {case} | {m} | {} |", cells.join(" | ")));
     }
     d.line("");
-    claims_table(&mut d, files, "beyond", "The claims (specs/claims/beyond.toml)", |n| {
-        n.starts_with("return-") || n.starts_with("feedback-")
-    })?;
-    d.hand("findings");
-    d.line("");
-    Ok(d.out)
+    Ok(())
 }
 
 /// The cases of a sweep whose names start with `prefix`: (the rest of the name, the case).

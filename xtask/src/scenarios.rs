@@ -233,62 +233,14 @@ pub fn verify(c: &Common, job: &Job) -> ExitCode {
         Ok(s) => s,
         Err(code) => return code,
     };
-    if job.bless && is_ci() {
-        eprintln!("error: CI is set: goldens are never written in CI (run `cargo xtask bless` locally)");
-        return ExitCode::from(2);
+    if let Err(code) = check_job(job, &sets, &root) {
+        return code;
     }
-    if job.bless && !sets.is_empty() {
-        eprintln!("error: bless takes no --set: a golden holds the committed spec's numbers");
-        return ExitCode::from(2);
-    }
-    if let Some(rev) = &job.against {
-        if let Err(e) = crate::git::verify_revision(&root, rev) {
-            eprintln!("error: --against {rev}: {e}");
-            return ExitCode::from(2);
-        }
-    }
-    let mut bad_input = false;
-    match stale_generated() {
-        Ok(stale) => {
-            for p in stale {
-                println!("FAIL {} is stale or missing: run `cargo xtask schema`", p.display());
-                bad_input = true;
-            }
-        }
-        Err(e) => {
-            println!("FAIL {e}");
-            bad_input = true;
-        }
-    }
-    let files = match pipeline::discover(&root.join("specs")) {
-        Ok(f) => f,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
+    let bad_input = stale_inputs();
+    let Selection { all, selected, claims } = match select(c, job, &sets, &root) {
+        Ok(s) => s,
+        Err(code) => return code,
     };
-    let reg = registry();
-    let confine = c.limits.confine_to();
-    let opts = c.limits.load_options(&reg, &confine);
-    let loaded = match pipeline::load_selected(&files, &sets, &opts, c.filter.as_deref(), job.shard) {
-        Ok(l) => l,
-        Err(e) => {
-            eprintln!("{e}");
-            return ExitCode::from(2);
-        }
-    };
-    let mut all = loaded.all;
-    let claims = match pipeline::load_claims(&claims_dir(), &mut all) {
-        Ok(c) => c,
-        Err(errs) => {
-            for e in errs {
-                eprintln!("error: {e}");
-            }
-            return ExitCode::from(2);
-        }
-    };
-    let mut selected = loaded.selected;
-    pipeline::attach_claim_metrics(&claims, &mut selected);
     let golden_dir = root.join("golden");
     let names: Vec<String> = all.iter().map(|s| s.name.clone()).collect();
     let orphans = golden::orphans(&golden_dir, &names);
@@ -313,31 +265,136 @@ pub fn verify(c: &Common, job: &Job) -> ExitCode {
     println!("running {} scenario(s) × modes ...", selected.len());
     let outcomes = run_with_progress(selected, c.jobs, c.quiet, &c.limits, goldens, c.log_rate);
     let rev = crate::git::revision(&root);
+    let (reports, refused) = record_outcomes(c, job, &outcomes, &golden_dir, &out, &rev);
+    let shard = job.shard.map(|(k, n)| Shard { k, n });
+    let mut results = Results::sharded(rev, reports, shard, cases_total);
+    results.evaluate_claims(&claims);
+    write_results(job, &results, &outcomes, &out, &root);
+    if job.bless {
+        return bless_exit(refused);
+    }
+    let failed = outcomes.iter().filter(|o| !o.pass()).count();
+    let too_big = print_size(c, job, &out, &results);
+    let claims_failed = results.claims.iter().filter(|c| c.fails()).count();
+    println!(
+        "{} passed, {failed} failed; claims: {claims_failed} changed or failing of {}",
+        outcomes.len() - failed,
+        results.claims.len()
+    );
+    if bad_input {
+        ExitCode::from(2)
+    } else if failed > 0 || !orphans.is_empty() || claims_failed > 0 || too_big {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+/// What a job may not do: bless in CI or with --set; compare against a revision that is not one.
+fn check_job(job: &Job, sets: &[Set], root: &Path) -> Result<(), ExitCode> {
+    if job.bless && is_ci() {
+        eprintln!("error: CI is set: goldens are never written in CI (run `cargo xtask bless` locally)");
+        return Err(ExitCode::from(2));
+    }
+    if job.bless && !sets.is_empty() {
+        eprintln!("error: bless takes no --set: a golden holds the committed spec's numbers");
+        return Err(ExitCode::from(2));
+    }
+    if let Some(rev) = &job.against {
+        if let Err(e) = crate::git::verify_revision(root, rev) {
+            eprintln!("error: --against {rev}: {e}");
+            return Err(ExitCode::from(2));
+        }
+    }
+    Ok(())
+}
+
+/// Whether a generated file is stale or missing (each printed as a FAIL).
+fn stale_inputs() -> bool {
+    match stale_generated() {
+        Ok(stale) => {
+            for p in &stale {
+                println!("FAIL {} is stale or missing: run `cargo xtask schema`", p.display());
+            }
+            !stale.is_empty()
+        }
+        Err(e) => {
+            println!("FAIL {e}");
+            true
+        }
+    }
+}
+
+/// Every scenario, the selected ones (with the metrics the claims read), and the claims.
+struct Selection {
+    all: Vec<rns_harness::validate::Scenario>,
+    selected: Vec<rns_harness::validate::Scenario>,
+    claims: Vec<rns_harness::claims::Claims>,
+}
+
+/// Load every spec and the claims, and select this job's scenarios.
+fn select(c: &Common, job: &Job, sets: &[Set], root: &Path) -> Result<Selection, ExitCode> {
+    let files = pipeline::discover(&root.join("specs")).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(2)
+    })?;
+    let reg = registry();
+    let confine = c.limits.confine_to();
+    let opts = c.limits.load_options(&reg, &confine);
+    let loaded = pipeline::load_selected(&files, sets, &opts, c.filter.as_deref(), job.shard).map_err(|e| {
+        eprintln!("{e}");
+        ExitCode::from(2)
+    })?;
+    let mut all = loaded.all;
+    let claims = pipeline::load_claims(&claims_dir(), &mut all).map_err(|errs| {
+        for e in errs {
+            eprintln!("error: {e}");
+        }
+        ExitCode::from(2)
+    })?;
+    let mut selected = loaded.selected;
+    pipeline::attach_claim_metrics(&claims, &mut selected);
+    Ok(Selection { all, selected, claims })
+}
+
+/// Per outcome: bless it, or print it and leave a pending golden; write its
+/// outputs. Returns the reports and how many goldens bless refused.
+fn record_outcomes(
+    c: &Common,
+    job: &Job,
+    outcomes: &[Outcome],
+    golden_dir: &Path,
+    out: &Path,
+    rev: &str,
+) -> (Vec<rns_harness::report::ScenarioReport>, usize) {
+    let root = crate::workspace_root();
     let mut reports = Vec::new();
     let mut refused = 0;
-    for o in &outcomes {
+    for o in outcomes {
         if job.bless {
-            refused += usize::from(!bless_one(&golden_dir, o, job.allow_failing));
+            refused += usize::from(!bless_one(golden_dir, o, job.allow_failing));
         } else {
             print_outcome(o);
-            record_pending(&golden_dir, o, job.write_pending);
+            record_pending(golden_dir, o, job.write_pending);
         }
-        let (_, errs) = pipeline::write_scenario_outputs(o, &out, &rev, &c.log_rate);
+        let (_, errs) = pipeline::write_scenario_outputs(o, out, rev, &c.log_rate);
         for e in errs {
             println!("  warning: {e}");
         }
         reports.push(o.report(&root));
     }
-    let shard = job.shard.map(|(k, n)| Shard { k, n });
-    let mut results = Results::sharded(rev, reports, shard, cases_total);
-    results.evaluate_claims(&claims);
+    (reports, refused)
+}
+
+/// The claims' lines, the reports (printed and in the step summary unless
+/// blessing) and the golden diff against `--against`.
+fn write_results(job: &Job, results: &Results, outcomes: &[Outcome], out: &Path, root: &Path) {
     if !job.bless {
         for c in &results.claims {
             println!("{}", c.line());
         }
     }
-    let claims_failed = results.claims.iter().filter(|c| c.fails()).count();
-    match pipeline::write_reports(&results, &out) {
+    match pipeline::write_reports(results, out) {
         Ok(md) => {
             if !job.bless {
                 println!("\n{md}");
@@ -347,26 +404,30 @@ pub fn verify(c: &Common, job: &Job) -> ExitCode {
         Err(e) => println!("warning: reports: {e}"),
     }
     if let Some(against) = &job.against {
-        let md = crate::golden_diff::table(&root, against, &outcomes);
+        let md = crate::golden_diff::table(root, against, outcomes);
         println!("\n{md}");
         crate::git::step_summary(&md);
         if let Err(e) = rns_harness::output::write_atomic(&out.join("golden-diff.md"), &md) {
             println!("warning: {e}");
         }
     }
-    if job.bless {
-        if refused > 0 {
-            println!(
-                "{refused} golden(s) not written: their verdicts fail; fix the scenario, or bless with \
-                 `--allow-failing` to record a failing result on purpose"
-            );
-            return ExitCode::from(1);
-        }
-        return ExitCode::SUCCESS;
+}
+
+/// bless's exit: 1 when a golden was refused (its verdicts fail).
+fn bless_exit(refused: usize) -> ExitCode {
+    if refused > 0 {
+        println!(
+            "{refused} golden(s) not written: their verdicts fail; fix the scenario, or bless with \
+             `--allow-failing` to record a failing result on purpose"
+        );
+        return ExitCode::from(1);
     }
-    let passed = outcomes.iter().filter(|o| o.pass()).count();
-    let failed = outcomes.len() - passed;
-    let size = OutputSize::of(&out, &results);
+    ExitCode::SUCCESS
+}
+
+/// Print the outputs' size; whether a whole run at the default log rate is over the bound.
+fn print_size(c: &Common, job: &Job, out: &Path, results: &Results) -> bool {
+    let size = OutputSize::of(out, results);
     println!("outputs in {}: {size}", out.display());
     let whole_run = c.filter.is_none() && job.shard.is_none() && c.log_rate == LogOptions::default();
     let too_big = whole_run && size.total() > OUTPUT_BOUND;
@@ -377,17 +438,7 @@ pub fn verify(c: &Common, job: &Job) -> ExitCode {
             OUTPUT_BOUND as f64 / 1e6
         );
     }
-    println!(
-        "{passed} passed, {failed} failed; claims: {claims_failed} changed or failing of {}",
-        results.claims.len()
-    );
-    if bad_input {
-        ExitCode::from(2)
-    } else if failed > 0 || !orphans.is_empty() || claims_failed > 0 || too_big {
-        ExitCode::from(1)
-    } else {
-        ExitCode::SUCCESS
-    }
+    too_big
 }
 
 /// The bound on what a whole `cargo xtask verify` writes at the default log

@@ -68,7 +68,7 @@ pub fn run(a: Args) -> ExitCode {
     for (flag, dt) in steps {
         if !divides(sc.period, dt) {
             eprintln!(
-                "error: {flag} {dt}: the control period {} s is not a whole number of plant steps of {dt} s\n  expected: a plant step > 0 s that divides the period",
+                "error: {flag} {dt:e}: the control period {} s is not a whole number of plant steps of {dt:e} s\n  expected: a plant step > 0 s that divides the period",
                 sc.period
             );
             return ExitCode::from(2);

@@ -63,3 +63,18 @@ fn run_a_missing_spec_names_it() {
     assert!(!o.status.success(), "a missing spec exited 0:\n{t}");
     assert!(t.contains("no-such-spec.toml"), "{t}");
 }
+
+/// `converge` as a user calls it: the table on the planar spec, exit 0; a
+/// plant step that does not divide the control period, exit 2 naming the flag.
+#[test]
+fn converge_prints_the_table_and_refuses_a_step_that_does_not_divide_the_period() {
+    let o = xtask(&["converge", "specs/planar2-reactionless.toml", "--dt", "5e-4", "--dt", "2.5e-4"]);
+    let t = text(&o);
+    assert!(o.status.success(), "exit {:?}:\n{t}", o.status);
+    assert!(t.contains("## planar2-reactionless: rapier against the reference plant (RK4, dt 1.25e-4)"), "{t}");
+    assert!(t.contains("| 5e-4 | 2 |") && t.contains("| 2.5e-4 | 4 |"), "{t}");
+    let o = xtask(&["converge", "specs/planar2-reactionless.toml", "--dt", "3e-4"]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(t.contains("error: --dt 3e-4: the control period 0.001 s is not a whole number of plant steps"), "{t}");
+}

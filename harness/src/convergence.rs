@@ -152,12 +152,10 @@ fn run_at(
     dt: f64,
     jobs: usize,
 ) -> Result<Runs, String> {
-    let name = match kind {
-        PlantKind::Rapier => "rapier",
-        PlantKind::Reference => "reference",
-    };
+    // The spec's own spelling of the kind (its serde name), not a copy of it.
+    let kind_value = toml::Value::try_from(kind).map_err(|e| format!("error: plant.kind {kind:?}: {e}"))?;
     let plant = [
-        Set { path: "plant.kind".into(), value: toml::Value::String(name.into()) },
+        Set { path: "plant.kind".into(), value: kind_value },
         Set { path: "plant.dt".into(), value: toml::Value::Float(dt) },
     ];
     let opts = LoadOptions { last: &plant, ..*opts };

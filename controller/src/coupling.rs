@@ -28,12 +28,13 @@ use crate::cholesky;
 use crate::crba::crba_at_current_transforms;
 use crate::data::{check_lengths, Data};
 use crate::forward_dynamics::NotPositiveDefinite;
-use crate::gravity::{gravity, gravity_from_composite};
+use crate::fused_dynamics;
+use crate::gravity::gravity;
 use crate::independent_data::IndependentData;
 use crate::kinematics::update_joint_transforms;
 use crate::model::Model;
 use crate::rnea::{rnea, rnea_at_current_transforms};
-use crate::velocity_term::{velocity_term, velocity_term_at_current_transforms};
+use crate::velocity_term::velocity_term;
 
 /// `out = S q + q_offset`.
 pub fn expand_position(model: &Model, q: &[f64], out: &mut DVector<f64>) {
@@ -318,8 +319,9 @@ pub fn rnea_independent(model: &Model, data: &mut Data, ind: &mut IndependentDat
 }
 
 /// `ind.H`, `ind.c = C_ind(q, q̇) q̇_ref` and `ind.g` in one call (the control
-/// tick's dynamics). The joint transforms are computed once, and g comes
-/// from CRBA's composite inertias; the results equal the separate calls.
+/// tick's dynamics): [`crate::fused_dynamics`], two passes over the tree,
+/// g from CRBA's composite inertias. H and c equal the separate calls bit
+/// for bit, g to rounding.
 pub fn dynamics_independent(
     model: &Model,
     data: &mut Data,
@@ -350,10 +352,8 @@ pub(crate) fn dynamics_independent_prechecked(
     ind.S.expand(q, Some(&model.q_offset), &mut ind.q_full);
     ind.S.expand(qd, None, &mut ind.qd_full);
     ind.S.expand(qd_ref, None, &mut ind.qdr_full);
-    update_joint_transforms(model, data, ind.q_full.as_slice());
-    crba_reduced(model, data, ind);
-    gravity_from_composite(model, data);
-    velocity_term_at_current_transforms(model, data, ind.qd_full.as_slice(), ind.qdr_full.as_slice());
+    fused_dynamics::dynamics(model, data, ind.q_full.as_slice(), ind.qd_full.as_slice(), ind.qdr_full.as_slice());
+    ind.S.reduce_symmetric(&data.H, &mut ind.H);
     ind.S.reduce_vector(&data.c, &mut ind.c);
     ind.S.reduce_vector(&data.g, &mut ind.g);
 }

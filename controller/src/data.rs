@@ -23,6 +23,9 @@ pub struct Data {
     pub w: Vec<Vector6<f64>>,
     pub a: Vec<Vector6<f64>>,
     pub f: Vec<Vector6<f64>>,
+    /// Gravity's fictitious base acceleration `−g` in each body frame (its
+    /// linear part; the fused dynamics' g from composite inertias).
+    pub a_g: Vec<Vector3<f64>>,
     /// Composite inertias (CRBA).
     pub IC: Vec<SpatialInertia>,
     /// Joint-space inertia matrix H(q).
@@ -53,6 +56,7 @@ impl Data {
             w: v6.clone(),
             a: v6.clone(),
             f: v6,
+            a_g: vec![Vector3::zeros(); n],
             IC: vec![SpatialInertia::zero(); n],
             H: DMatrix::zeros(n, n),
             tau: DVector::zeros(n),
@@ -74,6 +78,7 @@ impl Data {
         let vectors = [self.tau.len(), self.c.len(), self.g.len(), self.qdd.len()];
         bodies.iter().chain(&vectors).all(|&len| len == n)
             && self.IC.len() == n
+            && self.a_g.len() == n
             && self.H.shape() == (n, n)
             && self.L.shape() == (n, n)
     }
@@ -112,13 +117,14 @@ mod tests {
         let d = Data::new(&m);
         assert!(d.fits(&m));
         // Each spoiler gives one buffer a wrong size.
-        let spoilers: [Spoiler; 13] = [
+        let spoilers: [Spoiler; 14] = [
             ("X_up", |d| d.X_up.truncate(1)),
             ("X_world", |d| d.X_world.truncate(1)),
             ("v", |d| d.v.truncate(1)),
             ("w", |d| d.w.truncate(1)),
             ("a", |d| d.a.truncate(1)),
             ("f", |d| d.f.truncate(1)),
+            ("a_g", |d| d.a_g.truncate(1)),
             ("IC", |d| d.IC.truncate(1)),
             ("H", |d| d.H = DMatrix::zeros(d.H.nrows(), 1)),
             ("L", |d| d.L = DMatrix::zeros(1, d.L.ncols())),

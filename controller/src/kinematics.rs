@@ -27,6 +27,12 @@ impl Body {
             JointType::Prismatic => Transform::translation(self.axis * q),
         }
     }
+
+    /// `X_up(q) = X_J(q) X_tree`: from the parent body's frame to this body's.
+    #[inline(always)]
+    pub fn X_up(&self, q: f64) -> Transform {
+        self.X_J(q).compose(&self.X_tree)
+    }
 }
 
 /// `S_iᵀ f` for a motion subspace stored as an axis.
@@ -66,7 +72,7 @@ pub(crate) fn s_mul(body: &Body, qd: f64) -> Vector6<f64> {
 #[inline]
 pub fn update_joint_transforms(model: &Model, data: &mut Data, q: &[f64]) {
     for (i, body) in model.bodies.iter().enumerate() {
-        data.X_up[i] = body.X_J(q[i]).compose(&body.X_tree);
+        data.X_up[i] = body.X_up(q[i]);
     }
 }
 

@@ -37,6 +37,7 @@ pub mod data;
 pub mod equilibrium;
 pub mod error;
 pub mod forward_dynamics;
+pub(crate) mod fused_dynamics;
 pub mod gravity;
 pub mod independent_data;
 pub mod inertia_check;

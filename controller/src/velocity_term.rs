@@ -40,31 +40,44 @@ pub fn velocity_term(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], qd_r
 /// [`velocity_term`] with `data.X_up` already current for this q.
 pub(crate) fn velocity_term_at_current_transforms(model: &Model, data: &mut Data, qd: &[f64], qd_ref: &[f64]) {
     let n = model.nq_full();
-    for (i, body) in model.bodies.iter().enumerate() {
-        let vJ = s_mul(body, qd[i]);
-        let (vp, wp, ap) = match body.parent {
-            Some(p) => (data.v[p], data.w[p], data.a[p]),
-            None => (Vector6::zeros(), Vector6::zeros(), Vector6::zeros()),
-        };
-        let X = &data.X_up[i];
-        let v = X.apply_motion(&vp) + vJ;
-        let w = X.apply_motion(&wp) + s_mul(body, qd_ref[i]);
-        let a = X.apply_motion(&ap) + cross_motion(&w, &vJ);
-        let I = &body.inertia;
-        let Iv = I.mul_motion(&v);
-        let Iw = I.mul_motion(&w);
-        let Bw = 0.5 * (cross_force(&v, &Iw) + cross_force(&w, &Iv) + I.mul_motion(&cross_motion(&v, &w)));
-        data.v[i] = v;
-        data.w[i] = w;
-        data.a[i] = a;
-        data.f[i] = I.mul_motion(&a) + Bw;
+    for i in 0..n {
+        outward(model, data, i, qd[i], qd_ref[i]);
     }
     for i in (0..n).rev() {
-        let body = &model.bodies[i];
-        data.c[i] = s_dot(body, &data.f[i]);
-        if let Some(p) = body.parent {
-            let fp = data.X_up[i].tr_apply_force(&data.f[i]);
-            data.f[p] += fp;
-        }
+        inward(model, data, i);
+    }
+}
+
+/// The outward step at body i (its parent's done): `v_i`, `w_i`, `a_i`, `f_i`.
+#[inline(always)]
+pub(crate) fn outward(model: &Model, data: &mut Data, i: usize, qd_i: f64, qd_ref_i: f64) {
+    let body = &model.bodies[i];
+    let vJ = s_mul(body, qd_i);
+    let (vp, wp, ap) = match body.parent {
+        Some(p) => (data.v[p], data.w[p], data.a[p]),
+        None => (Vector6::zeros(), Vector6::zeros(), Vector6::zeros()),
+    };
+    let X = &data.X_up[i];
+    let v = X.apply_motion(&vp) + vJ;
+    let w = X.apply_motion(&wp) + s_mul(body, qd_ref_i);
+    let a = X.apply_motion(&ap) + cross_motion(&w, &vJ);
+    let I = &body.inertia;
+    let Iv = I.mul_motion(&v);
+    let Iw = I.mul_motion(&w);
+    let Bw = 0.5 * (cross_force(&v, &Iw) + cross_force(&w, &Iv) + I.mul_motion(&cross_motion(&v, &w)));
+    data.v[i] = v;
+    data.w[i] = w;
+    data.a[i] = a;
+    data.f[i] = I.mul_motion(&a) + Bw;
+}
+
+/// The inward step at body i (its children's done): `c_i = S_iᵀ f_i`, `f_p += X_upᵀ f_i`.
+#[inline(always)]
+pub(crate) fn inward(model: &Model, data: &mut Data, i: usize) {
+    let body = &model.bodies[i];
+    data.c[i] = s_dot(body, &data.f[i]);
+    if let Some(p) = body.parent {
+        let fp = data.X_up[i].tr_apply_force(&data.f[i]);
+        data.f[p] += fp;
     }
 }

@@ -388,8 +388,8 @@ fn fixed_joint_merging_preserves_mass_com_and_inertia() {
     assert_eq!(robot.joints.len(), 26);
 }
 
-/// The fused tick dynamics (one transform pass, g from composite inertias)
-/// equals the separate algorithms.
+/// The fused tick dynamics (two passes over the tree, g from composite
+/// inertias) equals the separate algorithms: H and c bit for bit, g to rounding.
 #[test]
 fn fused_dynamics_equal_the_separate_calls() {
     let m = model("justin");
@@ -404,13 +404,16 @@ fn fused_dynamics_equal_the_separate_calls() {
         let (H, c, g) = (ind.H.clone(), ind.c.clone(), ind.g.clone());
         coupling::crba_independent(&m, &mut d, &mut ind, q.as_slice());
         coupling::velocity_term_independent(&m, &mut d, &mut ind, q.as_slice(), qd.as_slice(), qr.as_slice());
+        let c_separate = ind.c.clone();
         coupling::gravity_independent(&m, &mut d, &mut ind, q.as_slice());
-        worst = worst.max((H - &ind.H).abs().max() / ind.H.abs().max());
-        worst = worst.max((c - &ind.c).abs().max() / ind.c.abs().max());
+        // H and c: the same operations in the same order (fused_dynamics.rs), so the same bits.
+        let bits = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        assert!(bits(H.as_slice(), ind.H.as_slice()), "fused H differs from CRBA's");
+        assert!(bits(c.as_slice(), c_separate.as_slice()), "fused c differs from the velocity term's");
         worst = worst.max((g - &ind.g).abs().max() / ind.g.abs().max());
     }
-    println!("fused vs separate dynamics: max relative {worst:.2e}");
-    // Measured ~1e-16 (g by composite inertias rounds differently from Newton–Euler).
+    println!("fused vs separate g: max relative {worst:.2e}");
+    // Measured ~4e-16 (g by composite inertias rounds differently from Newton–Euler).
     assert!(worst < 1e-13, "{worst:e}");
 }
 

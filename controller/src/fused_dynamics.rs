@@ -22,9 +22,9 @@
 //! [`crate::gravity::gravity`]'s Newton–Euler pass (measured 4e-16
 //! relative; `tests/dynamics.rs`: `fused_dynamics_equal_the_separate_calls`).
 //! What is saved is the second transform pass and, for every body, the
-//! loads of X_up and IC_i in passes of their own: on Justin in independent
-//! coordinates this call took 0.91 of the time of the three passes it
-//! replaced (the dynamics bench, same run).
+//! loads of X_up and IC_i in passes of their own: on Justin, in independent
+//! coordinates (reduction included), 3.17 µs against 3.56-3.58 µs for the
+//! passes it replaced, in paired runs of the dynamics bench (README).
 #![allow(non_snake_case)]
 
 use crate::crba::{add_composite_to_parent, column};

@@ -96,9 +96,10 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) {
     data.com = if mass > 0.0 { mc / mass } else { Vector3::zeros() };
 }
 
-/// Pose `(R_WF, p_WF)` of a URDF link frame in the world, after [`forward_kinematics`].
+/// Pose `(R_WF, p_WF)` of a URDF link frame in the world, after
+/// [`forward_kinematics`]. Panics clearly when `data` was not made for `model`.
 pub fn frame_pose(model: &Model, data: &Data, frame: &crate::model::Frame) -> (Matrix3<f64>, Vector3<f64>) {
-    let _ = model;
+    check(model, data, &[]);
     let X_WF = match frame.body {
         Some(b) => frame.X_body.compose(&data.X_world[b]),
         None => frame.X_body,

@@ -1,7 +1,8 @@
 //! criterion benchmarks of the rigid-body algorithms on the Justin model
 //! (20 full coordinates). `cargo bench -p rns-controller --bench dynamics`.
 //! Times are the thread's CPU time; at the end the bench prints the fused
-//! call's ratio to the two passes it fuses, from this one run's medians.
+//! call's ratio to the two passes it fuses, from this one run's medians,
+//! and again measured paired (`common::print_paired_ratio`).
 
 mod common;
 
@@ -64,6 +65,20 @@ fn bench(c: &mut Criterion) {
         "dynamics_independent",
         &["crba", "velocity_term"],
         SAMPLES,
+    );
+    // The same ratio with each round's three calls timed back to back
+    // (each with its own workspace).
+    let (mut d1, mut d2, mut d3) = (Data::new(&m), Data::new(&m), Data::new(&m));
+    let mut fused = || {
+        coupling::dynamics_independent(&m, &mut d1, &mut ind, black_box(qi.as_slice()), qdi.as_slice(), qdi.as_slice())
+    };
+    let mut crba = || crba::crba(&m, &mut d2, black_box(q.as_slice()));
+    let mut velocity =
+        || velocity_term::velocity_term(&m, &mut d3, black_box(q.as_slice()), qd.as_slice(), qdd.as_slice());
+    common::print_paired_ratio(
+        "fused H+c+g / (CRBA + velocity term)",
+        ("dynamics_independent", &mut fused),
+        &mut [("crba", &mut crba), ("velocity_term", &mut velocity)],
     );
 }
 

@@ -4,7 +4,8 @@
 //! trajectory (a new state every iteration), so the warm start of the
 //! double diagonalisation sees realistic tick-to-tick changes; the `cold`
 //! case resets it every tick. Times are the thread's CPU time; at the end
-//! the bench prints the issue's ratios from this one run's medians.
+//! the bench prints the issue's ratios from this one run's medians, and
+//! again measured paired ([`common::print_paired_ratio`]).
 
 mod common;
 
@@ -49,70 +50,69 @@ fn setup(mode: &str, kd: KdPolicy) -> (Controller, States) {
     (ctl, s)
 }
 
-fn bench(c: &mut Criterion) {
-    let mut g = c.benchmark_group("tick");
-    g.sample_size(SAMPLES).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(4));
-    let cases = [
-        ("justin_rns_constant_kd", "rns", KdPolicy::Constant { kd: vec![20.0; 17] }, false),
-        ("justin_rns_double_diag", "rns", KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled }, false),
-        (
-            "justin_rns_double_diag_cold",
-            "rns",
-            KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled },
-            true,
-        ),
-        (
-            "justin_rns_feedback_double_diag",
-            "rns_feedback",
-            KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled },
-            false,
-        ),
-        (
-            "justin_rns_return_double_diag",
-            "rns_return",
-            KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled },
-            false,
-        ),
-    ];
-    for (name, mode, kd, cold) in cases {
-        let (mut ctl, s) = setup(mode, kd);
-        let base = [1e-4, -2e-4];
-        let qd_r = [0.5; 7];
-        let qdd_r = [3.0; 7];
-        let mut i = 0;
-        g.bench_function(name, |b| {
-            b.iter_custom(common::timed(name, || {
-                i = (i + 1) % N;
-                let meas = Measured { q: &s.q[i], qd: &s.qd[i], base_q: &base, base_qd: &base };
-                if cold {
-                    ctl.reset(&meas);
-                }
-                let r = Reference { q_r: &s.q_r[i], qd_r: &qd_r, qdd_r: &qdd_r };
-                black_box(ctl.tick(i as f64, black_box(&meas), &r).unwrap().tau[0]);
-            }))
-        });
+/// One tick per call along the 3 kHz path (a new state every call); `cold`
+/// resets the double diagonalisation's warm start first.
+fn tick_call(mode: &str, kd: KdPolicy, cold: bool) -> impl FnMut() {
+    let (mut ctl, s) = setup(mode, kd);
+    let base = [1e-4, -2e-4];
+    let qd_r = [0.5; 7];
+    let qdd_r = [3.0; 7];
+    let mut i = 0;
+    move || {
+        i = (i + 1) % N;
+        let meas = Measured { q: &s.q[i], qd: &s.qd[i], base_q: &base, base_qd: &base };
+        if cold {
+            ctl.reset(&meas);
+        }
+        let r = Reference { q_r: &s.q_r[i], qd_r: &qd_r, qdd_r: &qdd_r };
+        black_box(ctl.tick(i as f64, black_box(&meas), &r).unwrap().tau[0]);
     }
-    // For scale: the model dynamics alone (H, c, g), which every tick needs.
+}
+
+/// For scale: the model dynamics alone (H, c, g), which every tick needs,
+/// at the same states as the ticks: their measured base deflection and
+/// rate, and the joints of sample i.
+fn dynamics_call() -> impl FnMut() {
     let (ctl, s) = setup("rns", KdPolicy::Constant { kd: vec![20.0; 17] });
     let m = ctl.model().clone();
     let mut d = rns_controller::Data::new(&m);
     let mut ind = rns_controller::IndependentData::new(&m);
     let mut i = 0;
     let base = [1e-4, -2e-4];
+    move || {
+        i = (i + 1) % N;
+        let mut q = [0.0; 19];
+        let mut qd = [0.0; 19];
+        q[..2].copy_from_slice(&base);
+        qd[..2].copy_from_slice(&base);
+        q[2..].copy_from_slice(&s.q[i]);
+        qd[2..].copy_from_slice(&s.qd[i]);
+        rns_controller::coupling::dynamics_independent(&m, &mut d, &mut ind, black_box(&q), &qd, &qd);
+        black_box(ind.c[0]);
+    }
+}
+
+fn dd() -> KdPolicy {
+    KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled }
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("tick");
+    g.sample_size(SAMPLES).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(4));
+    let cases = [
+        ("justin_rns_constant_kd", "rns", KdPolicy::Constant { kd: vec![20.0; 17] }, false),
+        ("justin_rns_double_diag", "rns", dd(), false),
+        ("justin_rns_double_diag_cold", "rns", dd(), true),
+        ("justin_rns_feedback_double_diag", "rns_feedback", dd(), false),
+        ("justin_rns_return_double_diag", "rns_return", dd(), false),
+    ];
+    for (name, mode, kd, cold) in cases {
+        let mut call = tick_call(mode, kd, cold);
+        g.bench_function(name, |b| b.iter_custom(common::timed(name, &mut call)));
+    }
+    let mut call = dynamics_call();
     g.bench_function("justin_dynamics_independent_only", |b| {
-        b.iter_custom(common::timed("justin_dynamics_independent_only", || {
-            i = (i + 1) % N;
-            // The same state as the ticks above: their measured base
-            // deflection and rate (`base`), and the joints of sample i.
-            let mut q = [0.0; 19];
-            let mut qd = [0.0; 19];
-            q[..2].copy_from_slice(&base);
-            qd[..2].copy_from_slice(&base);
-            q[2..].copy_from_slice(&s.q[i]);
-            qd[2..].copy_from_slice(&s.qd[i]);
-            rns_controller::coupling::dynamics_independent(&m, &mut d, &mut ind, black_box(&q), &qd, &qd);
-            black_box(ind.c[0]);
-        }))
+        b.iter_custom(common::timed("justin_dynamics_independent_only", &mut call))
     });
     g.finish();
     println!("\nratios of this run (issue 9 targets: <= 2 and <= 1.3):");
@@ -122,6 +122,21 @@ fn bench(c: &mut Criterion) {
         "justin_rns_constant_kd",
         &["justin_dynamics_independent_only"],
         SAMPLES,
+    );
+    // The same ratios with each round's parts timed back to back (fresh
+    // controllers, warmed up by the first round).
+    let (mut constant, mut warm) =
+        (tick_call("rns", KdPolicy::Constant { kd: vec![20.0; 17] }, false), tick_call("rns", dd(), false));
+    let mut dynamics = dynamics_call();
+    common::print_paired_ratio(
+        "DD tick / constant tick",
+        ("justin_rns_double_diag", &mut warm),
+        &mut [("justin_rns_constant_kd", &mut constant)],
+    );
+    common::print_paired_ratio(
+        "constant tick / dynamics only",
+        ("justin_rns_constant_kd", &mut constant),
+        &mut [("justin_dynamics_independent_only", &mut dynamics)],
     );
 }
 

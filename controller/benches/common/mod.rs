@@ -85,3 +85,55 @@ pub fn print_ratio(name: &str, num: &str, den: &[&str], samples: usize) {
     let parts: Vec<String> = den.iter().map(|k| format!("{k} {:.2}", median_us(k, samples).unwrap())).collect();
     println!("{name}: {:.2}  ({num} {n:.2} µs / ({}) µs, thread CPU medians)", n / d, parts.join(" + "));
 }
+
+/// Rounds of [`print_paired_ratio`] (after one for warm-up).
+const ROUNDS: usize = 300;
+/// Thread CPU time one batch of calls aims at.
+const BATCH: Duration = Duration::from_micros(500);
+
+/// The mean time (ns) of one call over a batch of `iters` calls.
+fn batch_ns(f: &mut dyn FnMut(), iters: usize) -> f64 {
+    let t0 = thread_time();
+    for _ in 0..iters {
+        f();
+    }
+    (thread_time() - t0).as_nanos() as f64 / iters as f64
+}
+
+/// `name = num / (den₁ + den₂ + …)` measured paired: [`ROUNDS`] rounds,
+/// each timing one batch of calls of the numerator and then one of each
+/// denominator (about 0.5 ms each, thread CPU), so that the speed of a
+/// shared host, which drifts over the seconds between criterion's
+/// benchmarks of one run, is nearly the same for the parts of each
+/// round's ratio. Prints the median of the rounds' ratios with its
+/// quartiles, and the medians of each part's per-call time beside it.
+pub fn print_paired_ratio(name: &str, num: (&str, &mut dyn FnMut()), den: &mut [(&str, &mut dyn FnMut())]) {
+    let (num_name, num) = num;
+    // Batch sizes from one short calibration of each call.
+    let iters = |f: &mut dyn FnMut()| ((BATCH.as_nanos() as f64 / batch_ns(f, 200)).ceil() as usize).max(1);
+    let n_iters = iters(num);
+    let d_iters: Vec<usize> = den.iter_mut().map(|(_, f)| iters(*f)).collect();
+    let mut round = || {
+        let n = batch_ns(num, n_iters);
+        let d: Vec<f64> = den.iter_mut().zip(&d_iters).map(|((_, f), &it)| batch_ns(*f, it)).collect();
+        (n, d)
+    };
+    round();
+    let rounds: Vec<(f64, Vec<f64>)> = (0..ROUNDS).map(|_| round()).collect();
+    let mut ratios: Vec<f64> = rounds.iter().map(|(n, d)| n / d.iter().sum::<f64>()).collect();
+    ratios.sort_by(f64::total_cmp);
+    let q = |p: f64| ratios[((ratios.len() - 1) as f64 * p).round() as usize];
+    let n_us = median(&rounds.iter().map(|r| r.0).collect::<Vec<_>>()) / 1e3;
+    let parts: Vec<String> = den
+        .iter()
+        .enumerate()
+        .map(|(k, (name, _))| format!("{name} {:.2}", median(&rounds.iter().map(|r| r.1[k]).collect::<Vec<_>>()) / 1e3))
+        .collect();
+    println!(
+        "{name}, paired: {:.2} (quartiles {:.2}-{:.2}, {ROUNDS} rounds; {num_name} {n_us:.2} µs / ({}) µs, thread CPU medians)",
+        q(0.5),
+        q(0.25),
+        q(0.75),
+        parts.join(" + ")
+    );
+}

@@ -202,7 +202,7 @@ fn warm_start_along_a_3khz_path_with_jumps_matches_an_independent_construction()
         let mut Kd = DMatrix::zeros(na, na);
         let (mut worst_warm, mut worst_cold, mut worst_kd, mut worst_ratio, mut worst_bound) =
             (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
-        let (mut warm_ticks, mut max_products) = (0, 0);
+        let (mut warm_ticks, mut max_products, mut worst_damp) = (0, 0, 0.0_f64);
         let ticks = 3000;
         for i in 0..ticks {
             let jumped = (1000..1010).contains(&i);
@@ -231,6 +231,7 @@ fn warm_start_along_a_3khz_path_with_jumps_matches_an_independent_construction()
                 worst_cold = worst_cold.max(err);
             }
             worst_kd = worst_kd.max((&Kd - &reference).amax() / reference.amax());
+            worst_damp = worst_damp.max(damp_error(&mut dd, &reference, i));
             assert_eq!((&Kd - Kd.transpose()).amax(), 0.0, "Kd exactly symmetric");
             if i % 50 == 0 {
                 let (omega, D) = modal(&M, &kp, &Kd);
@@ -239,7 +240,8 @@ fn warm_start_along_a_3khz_path_with_jumps_matches_an_independent_construction()
         }
         println!(
             "3 kHz path, kp {:.0}..{:.0}: {warm_ticks}/{ticks} ticks warm (at most {max_products} F² products, bound <= {worst_bound:.1e}); \
-             modal-norm error warm {worst_warm:.1e}, cold {worst_cold:.1e}; Kd vs independent {worst_kd:.1e}; |zeta_i/zeta - 1| {worst_ratio:.1e}",
+             modal-norm error warm {worst_warm:.1e}, cold {worst_cold:.1e}; Kd vs independent {worst_kd:.1e}; \
+             Kd e from the factors {worst_damp:.1e}; |zeta_i/zeta - 1| {worst_ratio:.1e}",
             kp0.min(),
             kp0.max()
         );
@@ -255,7 +257,23 @@ fn warm_start_along_a_3khz_path_with_jumps_matches_an_independent_construction()
         assert!(worst_bound <= 1e-14, "{worst_bound:e}");
         assert!(worst_warm < 5e-12 && worst_cold < 2e-11, "{worst_warm:e} {worst_cold:e}");
         assert!(worst_kd < 3e-13 && worst_ratio < 1e-9, "{worst_kd:e} {worst_ratio:e}");
+        // Measured (uniform kp; Justin's gains): 5.9e-15; 1.1e-14 against the
+        // independent Kd, the size of the formed Kd's own error.
+        assert!(worst_damp < 1e-13, "{worst_damp:e}");
     }
+}
+
+/// `Kd e` as the PD step applies it ([`DoubleDiagonalization::damp`], from
+/// Kd's factors) against `reference · e`, relative to ‖reference‖∞ ‖e‖∞,
+/// for an e that changes with the tick.
+fn damp_error(dd: &mut DoubleDiagonalization, reference: &DMatrix<f64>, tick: usize) -> f64 {
+    let n = reference.nrows();
+    let e = DVector::from_fn(n, |k, _| (0.7 * tick as f64 + 1.3 * k as f64).sin());
+    let mut out = DVector::from_element(n, 1.0);
+    dd.damp(0.7, e.as_slice(), out.as_mut_slice());
+    let expected = DVector::from_element(n, 1.0) - reference * &e;
+    let norm = reference.row_iter().map(|r| r.abs().sum()).fold(0.0, f64::max) * e.amax();
+    (out - expected).amax() / norm
 }
 
 #[test]
@@ -268,6 +286,11 @@ fn a_joint_without_stiffness_gets_no_damping_and_kd_stays_semidefinite() {
     let mut dd = DoubleDiagonalization::new(na);
     let mut Kd = DMatrix::zeros(na, na);
     dd.compute(&M, &kp, 0.7, &mut Kd).unwrap();
+    // The PD step's Kd e, from this (factor) form's Y, against the formed Kd
+    // (measured 1.8e-16 of ‖Kd‖∞ ‖e‖∞).
+    let damp = damp_error(&mut dd, &Kd, 0);
+    println!("kp = 0 on one joint: Kd e from the factors {damp:.1e}");
+    assert!(damp < 1e-13, "{damp:e}");
     let (omega, D) = modal(&M, &kp, &Kd);
     let k0 = omega.imin();
     let eig = Kd.clone().symmetric_eigenvalues();

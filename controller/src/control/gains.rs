@@ -51,8 +51,17 @@
 //! (below). The denominators are sums sᵢ + sⱼ, not differences: unlike
 //! eigenvector updates, the iteration does not care about close or
 //! crossing eigenvalues. Then `Kd = 2ζ P W X Wᵀ P`. Per warm tick: n³/2
-//! (Lᵀ P⁻¹ W, triangular) + n³/2 (Bᵀ B) + n³/2 (F²) + 3n³/2 (W X Wᵀ) flops,
-//! in [`dense::gemm`]'s register blocks, against QL's latency-bound 5n³.
+//! (Lᵀ P⁻¹ W, triangular) + n³/2 (Bᵀ B) + n³/2 (F²) flops, in
+//! [`dense::gemm`]'s register blocks, against QL's latency-bound 5n³.
+//!
+//! *Kd on request.* The PD step needs `Kd ė`, not Kd:
+//! [`DoubleDiagonalization::damp`] applies `2ζ P W X Wᵀ P ė` (cold:
+//! `2ζ Y Yᵀ ė`) as matrix-vector products, 3n² multiply-adds, where
+//! forming Kd ([`DoubleDiagonalization::kd`], W X Wᵀ) costs 3n³/2; Kd is
+//! formed only when a law asks for it (`Tick::gains`). The two round
+//! differently, by a few ε‖Kd‖‖ė‖. To keep W and X this tick's until then,
+//! the basis update for the next tick (`Tracking::advance`) runs at the
+//! start of the next warm call (the same operations on the same values).
 //! Transposed factors (Bᵀ's transpose, Wᵀ, the symmetric X) are read along
 //! their rows, not copied; only `(P⁻¹ W)ᵀ`, a left factor, is formed. The
 //! iterates F are written to both triangles as they are made.
@@ -208,6 +217,12 @@ struct Tracking {
     abs_sums: Vec<f64>,
     /// The column re-orthogonalised next (one per tick, in turn).
     next_column: usize,
+    /// Whether the last call was warm and its basis update is still to do.
+    advance_pending: bool,
+    /// Scratch vectors of [`Tracking::damp`].
+    y: Vec<f64>,
+    z: Vec<f64>,
+    u: Vec<f64>,
 }
 
 impl Tracking {
@@ -236,6 +251,10 @@ impl Tracking {
             inv_s32: vec![0.0; n],
             abs_sums: vec![0.0; n],
             next_column: 0,
+            advance_pending: false,
+            y: vec![0.0; n],
+            z: vec![0.0; n],
+            u: vec![0.0; n],
         }
     }
 
@@ -252,6 +271,7 @@ impl Tracking {
         // needs a row block to fit in a column: always cold.
         self.valid = valid && self.n >= 8;
         self.next_column = 0;
+        self.advance_pending = false;
     }
 
     /// The warm square root `X = diag(s) + F ≈ Ĉ^{1/2}`, `Ĉ = Wᵀ C W`, from
@@ -367,9 +387,6 @@ impl Tracking {
     #[inline(always)]
     fn kd(&mut self, p: &[f64], zeta: f64, Kd: &mut [f64]) {
         let n = self.n;
-        for i in 0..n {
-            self.F[i + i * n] += self.s[i];
-        }
         // G = W Xᵀ (X symmetric), S = G Wᵀ (lower triangle), Kd = 2ζ P S P
         // (lower triangle, mirrored).
         dense::gemm(&self.W, &self.F, &mut self.G, n, Part::Full, Factor::Transposed);
@@ -388,15 +405,48 @@ impl Tracking {
         }
     }
 
-    /// One warm tick: [`Tracking::square_root`]; when it holds, Kd
-    /// ([`Tracking::kd`]) and the basis for the next tick
-    /// ([`Tracking::advance`]).
+    /// One warm tick: the basis the last warm tick left for this one
+    /// ([`Tracking::advance`], deferred so that W and X stay this tick's
+    /// until the next call), then [`Tracking::square_root`]; when it holds,
+    /// X = diag(s) + F in `F`.
     #[inline(always)]
-    fn step(&mut self, L: &[f64], omega_sq: &mut [f64], p: &[f64], zeta: f64, Kd: &mut [f64]) -> Option<(usize, f64)> {
+    fn step(&mut self, L: &[f64], omega_sq: &mut [f64]) -> Option<(usize, f64)> {
+        if self.advance_pending {
+            self.advance();
+        }
+        self.advance_pending = false;
         let r = self.square_root(L, omega_sq)?;
-        self.kd(p, zeta, Kd);
-        self.advance();
+        let n = self.n;
+        for i in 0..n {
+            self.F[i + i * n] += self.s[i];
+        }
+        self.advance_pending = true;
         Some(r)
+    }
+
+    /// `out −= 2ζ P W X Wᵀ P e` from [`Tracking::step`]'s W and X, as
+    /// matrix-vector products (no Kd formed).
+    #[inline(always)]
+    fn damp(&mut self, p: &[f64], zeta: f64, e: &[f64], out: &mut [f64]) {
+        let n = self.n;
+        let (y, z, u) = (&mut self.y[..n], &mut self.z[..n], &mut self.u[..n]);
+        for ((y, &e), &p) in y.iter_mut().zip(e).zip(p) {
+            *y = p * e;
+        }
+        for (z, wk) in z.iter_mut().zip(self.W.chunks_exact(n)) {
+            *z = dense::dot(wk, y);
+        }
+        u.fill(0.0);
+        for (&z, xk) in z.iter().zip(self.F.chunks_exact(n)) {
+            dense::axpy(z, xk, u);
+        }
+        y.fill(0.0);
+        for (&u, wk) in u.iter().zip(self.W.chunks_exact(n)) {
+            dense::axpy(u, wk, y);
+        }
+        for ((o, &y), &p) in out.iter_mut().zip(y.iter()).zip(p) {
+            *o -= (2.0 * zeta * p) * y;
+        }
     }
 
     /// Move the basis towards the next tick's eigenvectors: for every pair
@@ -525,13 +575,12 @@ impl DoubleDiagonalization {
     /// Forget the tracked basis: the next call is cold (an eigen-decomposition).
     pub fn reset(&mut self) {
         self.track.valid = false;
+        self.track.advance_pending = false;
     }
 
-    /// `Kd = 2ζ Qᵀ Ω Q` for inertia `M` and stiffness `diag(kp)`.
+    /// `Kd = 2ζ Qᵀ Ω Q` for inertia `M` and stiffness `diag(kp)`:
+    /// [`DoubleDiagonalization::factor`], then [`DoubleDiagonalization::kd`].
     /// Errors with the Cholesky pivot when M is not positive definite.
-    ///
-    /// Compiled for AVX when the CPU has it ([`dense::has_avx`]: the same
-    /// bits, four lanes instead of SSE2's two).
     pub fn compute(
         &mut self,
         M: &DMatrix<f64>,
@@ -539,47 +588,77 @@ impl DoubleDiagonalization {
         zeta: f64,
         Kd: &mut DMatrix<f64>,
     ) -> Result<(), usize> {
+        self.factor(M, kp)?;
+        self.kd(zeta, Kd);
+        Ok(())
+    }
+
+    /// M's Cholesky factor `L` and Kd's factors for this M (warm: the basis W
+    /// and X ≈ Ĉ^{1/2}; cold: Y), without forming Kd. Errors with the
+    /// Cholesky pivot when M is not positive definite.
+    pub fn factor(&mut self, M: &DMatrix<f64>, kp: &DVector<f64>) -> Result<(), usize> {
+        #[cfg(target_arch = "x86_64")]
         if dense::has_avx() {
-            // SAFETY: the CPU has AVX, the only requirement of `compute_avx`.
-            #[cfg(target_arch = "x86_64")]
-            return unsafe { self.compute_avx(M, kp, zeta, Kd) };
+            // SAFETY: the CPU has AVX, the only requirement of `factor_avx`.
+            return unsafe { self.factor_avx(M, kp) };
         }
-        self.compute_lanes(M, kp, zeta, Kd)
+        self.factor_lanes(M, kp)
+    }
+
+    /// `Kd = 2ζ Qᵀ Ω Q` from the last [`DoubleDiagonalization::factor`].
+    pub fn kd(&mut self, zeta: f64, Kd: &mut DMatrix<f64>) {
+        #[cfg(target_arch = "x86_64")]
+        if dense::has_avx() {
+            // SAFETY: as in `factor`.
+            return unsafe { self.kd_avx(zeta, Kd) };
+        }
+        self.kd_lanes(zeta, Kd)
+    }
+
+    /// `out −= Kd e` from the last [`DoubleDiagonalization::factor`], as
+    /// matrix-vector products with Kd's factors (O(n²), Kd not formed; its
+    /// rounding differs from `Kd e` with Kd formed by a few ε‖Kd‖‖e‖).
+    pub fn damp(&mut self, zeta: f64, e: &[f64], out: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if dense::has_avx() {
+            // SAFETY: as in `factor`.
+            return unsafe { self.damp_avx(zeta, e, out) };
+        }
+        self.damp_lanes(zeta, e, out)
+    }
+
+    // The AVX builds (the same code and bits, four lanes instead of SSE2's
+    // two; the kernels they call are inlined into them).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn factor_avx(&mut self, M: &DMatrix<f64>, kp: &DVector<f64>) -> Result<(), usize> {
+        self.factor_lanes(M, kp)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
-    fn compute_avx(
-        &mut self,
-        M: &DMatrix<f64>,
-        kp: &DVector<f64>,
-        zeta: f64,
-        Kd: &mut DMatrix<f64>,
-    ) -> Result<(), usize> {
-        self.compute_lanes(M, kp, zeta, Kd)
+    fn kd_avx(&mut self, zeta: f64, Kd: &mut DMatrix<f64>) {
+        self.kd_lanes(zeta, Kd)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn damp_avx(&mut self, zeta: f64, e: &[f64], out: &mut [f64]) {
+        self.damp_lanes(zeta, e, out)
     }
 
     #[inline(always)]
-    fn compute_lanes(
-        &mut self,
-        M: &DMatrix<f64>,
-        kp: &DVector<f64>,
-        zeta: f64,
-        Kd: &mut DMatrix<f64>,
-    ) -> Result<(), usize> {
-        let n = M.nrows();
+    fn factor_lanes(&mut self, M: &DMatrix<f64>, kp: &DVector<f64>) -> Result<(), usize> {
         cholesky::factor(M, &mut self.L)?;
         self.error_bound = 0.0;
         self.warm = false;
         if !kp.iter().all(|&k| k > 0.0) {
             self.track.valid = false;
             self.factor_form(kp);
-            dense::mul_aat(2.0 * zeta, self.Y.as_slice(), Kd.as_mut_slice(), n);
             return Ok(());
         }
         let warm = if self.track.valid && self.track.kp == *kp {
-            let (L, omega_sq) = (self.L.as_slice(), self.omega_sq.as_mut_slice());
-            self.track.step(L, omega_sq, self.p.as_slice(), zeta, Kd.as_mut_slice())
+            self.track.step(self.L.as_slice(), self.omega_sq.as_mut_slice())
         } else {
             None
         };
@@ -589,10 +668,38 @@ impl DoubleDiagonalization {
             self.error_bound = bound;
         } else {
             self.stiffness_form(M, kp);
-            dense::mul_aat(2.0 * zeta, self.Y.as_slice(), Kd.as_mut_slice(), n);
             self.track.restart(&self.eig.vectors, kp, self.converged);
         }
         Ok(())
+    }
+
+    #[inline(always)]
+    fn kd_lanes(&mut self, zeta: f64, Kd: &mut DMatrix<f64>) {
+        if self.warm {
+            self.track.kd(self.p.as_slice(), zeta, Kd.as_mut_slice());
+        } else {
+            dense::mul_aat(2.0 * zeta, self.Y.as_slice(), Kd.as_mut_slice(), self.L.nrows());
+        }
+    }
+
+    #[inline(always)]
+    fn damp_lanes(&mut self, zeta: f64, e: &[f64], out: &mut [f64]) {
+        if self.warm {
+            return self.track.damp(self.p.as_slice(), zeta, e, out);
+        }
+        // Kd = 2ζ Y Yᵀ: out −= 2ζ Y (Yᵀ e).
+        let n = self.L.nrows();
+        let (z, v) = (&mut self.track.z[..n], &mut self.track.y[..n]);
+        for (z, yk) in z.iter_mut().zip(self.Y.as_slice().chunks_exact(n)) {
+            *z = dense::dot(yk, e);
+        }
+        v.fill(0.0);
+        for (&z, yk) in z.iter().zip(self.Y.as_slice().chunks_exact(n)) {
+            dense::axpy(z, yk, v);
+        }
+        for (o, &v) in out.iter_mut().zip(v.iter()) {
+            *o -= (2.0 * zeta) * v;
+        }
     }
 
     /// `Y = P W Λ^{1/4}` from the eigen-decomposition `W Λ Wᵀ` of
@@ -745,10 +852,18 @@ mod tests {
             let Y = DMatrix::from_fn(n, n, |i, j| X[(i, j)] * (1.0 + 0.3 * (t * (1 + i + j) as f64).sin()));
             let M = &Y * Y.transpose() + DMatrix::identity(n, n) * 0.05;
             avx.compute(&M, &kp, 0.7, &mut Kd_avx).unwrap();
-            plain.compute_lanes(&M, &kp, 0.7, &mut Kd_plain).unwrap();
+            plain.factor_lanes(&M, &kp).unwrap();
+            plain.kd_lanes(0.7, &mut Kd_plain);
             warm += usize::from(avx.warm);
             let same = Kd_avx.iter().zip(Kd_plain.iter()).all(|(a, b)| a.to_bits() == b.to_bits());
             assert!(same, "tick {k}: AVX and plain Kd differ by {:e}", (&Kd_avx - &Kd_plain).amax());
+            // And Kd e from the factors (the PD step's).
+            let e: Vec<f64> = (0..n).map(|i| (0.3 * (i + k) as f64).sin()).collect();
+            let (mut out_avx, mut out_plain) = (vec![0.0; n], vec![0.0; n]);
+            avx.damp(0.7, &e, &mut out_avx);
+            plain.damp_lanes(0.7, &e, &mut out_plain);
+            let same = out_avx.iter().zip(&out_plain).all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "tick {k}: AVX and plain Kd e differ");
         }
         println!("{warm} of 200 ticks warm");
         assert!(warm > 150, "the warm path ran on only {warm} of 200 ticks");

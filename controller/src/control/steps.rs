@@ -74,8 +74,10 @@ pub struct Workspace {
     // What this tick has computed.
     dynamics: Option<VelocityTerm>,
     coupling: bool,
+    damping: bool,
+    /// Kd formed (double diagonalisation).
     gains: bool,
-    /// `L_aa` holds this tick's Cholesky factor.
+    /// [`Workspace::factor_aa`] holds this tick's Cholesky factor of H_aa.
     dense: bool,
 }
 
@@ -128,6 +130,7 @@ impl Workspace {
             qdd_a: DVector::zeros(na),
             dynamics: None,
             coupling: false,
+            damping: false,
             gains: false,
             dense: false,
             model,
@@ -170,8 +173,18 @@ impl Workspace {
         out.tau_fb.as_mut_slice().fill(0.0);
         self.dynamics = None;
         self.coupling = false;
+        self.damping = false;
         self.gains = false;
         self.dense = false;
+    }
+}
+
+/// The Cholesky factor of H_aa: the double diagonalisation's, or the one
+/// made for the laws and diagnostics under constant Kd (`L_aa`).
+fn factor_aa<'w>(kd: &KdPolicy, dd: &'w DoubleDiagonalization, L_aa: &'w DMatrix<f64>) -> &'w DMatrix<f64> {
+    match kd {
+        KdPolicy::DoubleDiagonalization { .. } => &dd.L,
+        KdPolicy::Constant { .. } => L_aa,
     }
 }
 
@@ -518,29 +531,42 @@ impl Tick<'_> {
         Ok(())
     }
 
-    /// K_d: constant, or by double diagonalisation of (H_aa, K_p), which
-    /// also leaves the Cholesky factor of H_aa (for the diagnostics and
-    /// `rns_feedback`; under constant K_d those factor H_aa themselves).
-    pub fn gains(&mut self) -> Result<(&DVector<f64>, &DMatrix<f64>), ControlError> {
-        if !self.ws.gains {
+    /// The double diagonalisation of (H_aa, K_p) for this tick (Kd's factors
+    /// and H_aa's Cholesky factor, which the diagnostics and `rns_feedback`
+    /// then read in place); nothing under constant K_d.
+    fn damping(&mut self) -> Result<(), ControlError> {
+        if !self.ws.damping {
             self.ensure_dynamics()?;
             let ws = &mut *self.ws;
-            if let KdPolicy::DoubleDiagonalization { zeta, .. } = &ws.config.kd {
+            if let KdPolicy::DoubleDiagonalization { .. } = &ws.config.kd {
                 gather_aa(&ws.ind.H, ws.nb, &mut ws.H_aa);
-                if let Err(pivot) = ws.dd.compute(&ws.H_aa, &ws.kp_dd, *zeta, &mut ws.Kd) {
+                if let Err(pivot) = ws.dd.factor(&ws.H_aa, &ws.kp_dd) {
                     return Err(runtime(self.t, format!("H_aa is not positive definite (Cholesky pivot {pivot})")));
                 }
-                ws.L_aa.as_mut_slice().copy_from_slice(ws.dd.L.as_slice());
                 ws.dense = true;
             }
-            ws.gains = true;
+            ws.damping = true;
         }
-        Ok((&self.ws.kp, &self.ws.Kd))
+        Ok(())
+    }
+
+    /// K_p and K_d: constant, or by double diagonalisation of (H_aa, K_p),
+    /// formed on this call (the PD step itself applies the factors, O(n²)).
+    pub fn gains(&mut self) -> Result<(&DVector<f64>, &DMatrix<f64>), ControlError> {
+        self.damping()?;
+        let ws = &mut *self.ws;
+        if let KdPolicy::DoubleDiagonalization { zeta, .. } = &ws.config.kd {
+            if !ws.gains {
+                ws.dd.kd(*zeta, &mut ws.Kd);
+                ws.gains = true;
+            }
+        }
+        Ok((&ws.kp, &ws.Kd))
     }
 
     /// The Cholesky factor of H_aa (the double diagonalisation's, or made here).
     fn dense_factor(&mut self) -> Result<(), ControlError> {
-        self.gains()?;
+        self.damping()?;
         let ws = &mut *self.ws;
         if !ws.dense {
             gather_aa(&ws.ind.H, ws.nb, &mut ws.L_aa);
@@ -554,7 +580,7 @@ impl Tick<'_> {
 
     /// τ_PD = −K_d ė − K_p e with e = q_a − q_aᵈ, ė = q̇_a − q̇_aᵈ, into `out.tau_fb`.
     pub fn pd(&mut self) -> Result<(), ControlError> {
-        self.gains()?;
+        self.damping()?;
         let ws = &mut *self.ws;
         let (nb, na) = (ws.nb, ws.na);
         let (q, q_des) = (&self.measured.q[..na], self.out.q_des.as_slice());
@@ -577,14 +603,7 @@ impl Tick<'_> {
                     *t -= kd * ed;
                 }
             }
-            // By columns of K_d (contiguous), each row still summing over j in order.
-            KdPolicy::DoubleDiagonalization { .. } => {
-                for (col, &ed) in ws.Kd.as_slice().chunks_exact(na).zip(ws.ed.as_slice()) {
-                    for (t, &kd) in tau.iter_mut().zip(col) {
-                        *t -= kd * ed;
-                    }
-                }
-            }
+            KdPolicy::DoubleDiagonalization { zeta, .. } => ws.dd.damp(*zeta, ws.ed.as_slice(), tau),
         }
         Ok(())
     }
@@ -607,7 +626,7 @@ impl Tick<'_> {
         Ok(FeedbackParts {
             partition: &ws.partition,
             H: &ws.ind.H,
-            L_aa: &ws.L_aa,
+            L_aa: factor_aa(&ws.config.kd, &ws.dd, &ws.L_aa),
             H_bc: &ws.H_bc,
             e: &ws.e,
             ed: &ws.ed,
@@ -621,7 +640,7 @@ impl Tick<'_> {
     /// every law: the monitor the paper asks for); a non-finite τ is an error.
     pub(crate) fn finish(&mut self) -> Result<(), ControlError> {
         self.coupling_inverse()?;
-        self.gains()?;
+        self.damping()?;
         let ws = &mut *self.ws;
         let (nb, na) = (ws.nb, ws.na);
         let out = &mut *self.out;
@@ -641,7 +660,7 @@ impl Tick<'_> {
         }
         if ws.dense {
             ws.qdd_a.as_mut_slice().copy_from_slice(out.tau_fb.as_slice());
-            cholesky::solve(&ws.L_aa, &mut ws.qdd_a);
+            cholesky::solve(factor_aa(&ws.config.kd, &ws.dd, &ws.L_aa), &mut ws.qdd_a);
             fb.fill(0.0);
             for (col, &qdd_a) in H[nb * nq..].chunks_exact(nq).zip(ws.qdd_a.as_slice()) {
                 for (fb, &h) in fb.iter_mut().zip(&col[..nb]) {

@@ -302,8 +302,9 @@ fn a_joint_without_stiffness_gets_no_damping_and_kd_stays_semidefinite() {
         eig.max()
     );
     // The zero-stiffness mode: ω = 0 to rounding (measured 6e-7 rad/s, from an
-    // eigenvalue ~4e-13 of B), its damping 1.7e-6 (of Kd's 240); Kd ⪰ 0
-    // (smallest eigenvalue measured +1.8e-7).
+    // eigenvalue ~4e-13 of B), its damping 2.3e-26 (of Kd's 240); Kd ⪰ 0
+    // (smallest eigenvalue measured −2.8e-40: zero to rounding). (Before the
+    // QL path, bf55e79, Jacobi sweeps left 1.7e-6 and +1.8e-7.)
     assert!(omega[k0] < 1e-5 && D[(k0, k0)].abs() < 1e-6 * Kd.amax(), "{} {}", omega[k0], D[(k0, k0)]);
     assert!(eig.min() > -1e-12 * eig.max());
     // Every other mode keeps its damping ratio ζ.

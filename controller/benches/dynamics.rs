@@ -59,7 +59,7 @@ fn bench(c: &mut Criterion) {
         coupling::dynamics_independent(&m, &mut d, &mut ind, black_box(qi.as_slice()), qdi.as_slice(), qdi.as_slice())
     );
     g.finish();
-    println!("\nratio of this run (issue 9 target: <= 1):");
+    common::print_ratios_heading("ratio of this run (issue 9 target: <= 1)");
     common::print_ratio(
         "fused H+c+g / (CRBA + velocity term)",
         "dynamics_independent",

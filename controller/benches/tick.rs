@@ -115,7 +115,7 @@ fn bench(c: &mut Criterion) {
         b.iter_custom(common::timed("justin_dynamics_independent_only", &mut call))
     });
     g.finish();
-    println!("\nratios of this run (issue 9 targets: <= 2 and <= 1.3):");
+    common::print_ratios_heading("ratios of this run (issue 9 targets: <= 2 and <= 1.3)");
     common::print_ratio("DD tick / constant tick", "justin_rns_double_diag", &["justin_rns_constant_kd"], SAMPLES);
     common::print_ratio(
         "constant tick / dynamics only",

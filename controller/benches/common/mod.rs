@@ -73,6 +73,24 @@ pub fn median_us(key: &str, samples: usize) -> Option<f64> {
     Some(median(&v[v.len().saturating_sub(samples)..]) / 1e3)
 }
 
+/// The heading of a bench's ratios, with the CPU they were measured on (the
+/// ratios differ between microarchitectures: README, "The speed ratios").
+pub fn print_ratios_heading(what: &str) {
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let field = |key: &str| {
+        info.lines().find_map(|l| {
+            let (k, v) = l.split_once(':')?;
+            (k.trim() == key).then(|| v.trim().to_string())
+        })
+    };
+    let cpu = match (field("model name"), field("cpu family"), field("model")) {
+        (Some(name), Some(family), Some(model)) => format!("{name}, family {family} model {model}"),
+        (Some(name), ..) => name,
+        _ => "unknown".into(),
+    };
+    println!("\n{what} (CPU: {cpu}):");
+}
+
 /// Print `name = num / (den₁ + den₂ + …)` with the medians beside it, for
 /// the benchmarks of this run (skipped when a filter left one out).
 pub fn print_ratio(name: &str, num: &str, den: &[&str], samples: usize) {

@@ -202,6 +202,40 @@ fn last_row<const R: usize>(a: &[f64], b: &[f64], c: &mut [f64], n: usize, j0: u
     R
 }
 
+/// `y = A x` for an n × n column-major A (y's old values dropped): every
+/// entry summed over k in ascending order from 0.0, the bits of `y = 0`
+/// followed by `axpy(x[k], A[.., k], y)` for each k, with sixteen, eight,
+/// four, two or one rows in registers instead of y stored and reloaded
+/// per column. Inlined, as [`gemm`].
+#[inline(always)]
+pub fn gemv(a: &[f64], x: &[f64], y: &mut [f64], n: usize) {
+    assert!(a.len() >= n * n && x.len() >= n && y.len() >= n);
+    let mut r0 = 0;
+    while r0 < n {
+        r0 += match n - r0 {
+            16.. => gemv_rows::<16>(a, x, y, n, r0),
+            8.. => gemv_rows::<8>(a, x, y, n, r0),
+            4.. => gemv_rows::<4>(a, x, y, n, r0),
+            2.. => gemv_rows::<2>(a, x, y, n, r0),
+            _ => gemv_rows::<1>(a, x, y, n, r0),
+        };
+    }
+}
+
+/// Rows r0..r0 + R of [`gemv`]. Returns R.
+#[inline(always)]
+fn gemv_rows<const R: usize>(a: &[f64], x: &[f64], y: &mut [f64], n: usize, r0: usize) -> usize {
+    let mut acc = [0.0; R];
+    for (k, &xk) in x[..n].iter().enumerate() {
+        let ak: &[f64; R] = a[r0 + k * n..][..R].try_into().unwrap();
+        for t in 0..R {
+            acc[t] += ak[t] * xk;
+        }
+    }
+    y[r0..r0 + R].copy_from_slice(&acc);
+    R
+}
+
 /// Whether this CPU runs the AVX version of code compiled twice (the
 /// double diagonalisation's): the same code for four lanes instead of
 /// SSE2's two. Lanes are independent entries, each its own chain of
@@ -374,4 +408,34 @@ fn rotate_block<const R: usize>(c: f64, s: f64, u: &mut [f64; R], v: &mut [f64; 
 #[inline(always)]
 fn rotate(c: f64, s: f64, a: f64, b: f64) -> (f64, f64) {
     (c * a - s * b, s * a + c * b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// [`gemv`] gives the bits of `y = 0` and one [`axpy`] per column, for
+    /// every n up to 20 (each row-block size and tail), zeros of both signs
+    /// in A and x included.
+    #[test]
+    fn gemv_equals_the_axpys_bit_for_bit() {
+        for n in 1..=20 {
+            let a: Vec<f64> = (0..n * n)
+                .map(|i| match i % 7 {
+                    0 => 0.0,
+                    3 => -0.0,
+                    _ => ((i * 37 % 101) as f64 / 101.0 - 0.45) * 1e3_f64.powi((i % 5) as i32 - 2),
+                })
+                .collect();
+            let x: Vec<f64> = (0..n).map(|k| if k % 4 == 1 { -0.0 } else { (0.7 * k as f64 + 0.2).sin() }).collect();
+            let mut expected = vec![0.0; n];
+            for (k, &xk) in x.iter().enumerate() {
+                axpy(xk, &a[k * n..(k + 1) * n], &mut expected);
+            }
+            let mut y = vec![f64::NAN; n];
+            gemv(&a, &x, &mut y, n);
+            let same = y.iter().zip(&expected).all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "n = {n}: {y:?} vs {expected:?}");
+        }
+    }
 }

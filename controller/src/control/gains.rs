@@ -436,14 +436,8 @@ impl Tracking {
         for (z, wk) in z.iter_mut().zip(self.W.chunks_exact(n)) {
             *z = dense::dot(wk, y);
         }
-        u.fill(0.0);
-        for (&z, xk) in z.iter().zip(self.F.chunks_exact(n)) {
-            dense::axpy(z, xk, u);
-        }
-        y.fill(0.0);
-        for (&u, wk) in u.iter().zip(self.W.chunks_exact(n)) {
-            dense::axpy(u, wk, y);
-        }
+        dense::gemv(&self.F, z, u, n);
+        dense::gemv(&self.W, u, y, n);
         for ((o, &y), &p) in out.iter_mut().zip(y.iter()).zip(p) {
             *o -= (2.0 * zeta * p) * y;
         }
@@ -693,10 +687,7 @@ impl DoubleDiagonalization {
         for (z, yk) in z.iter_mut().zip(self.Y.as_slice().chunks_exact(n)) {
             *z = dense::dot(yk, e);
         }
-        v.fill(0.0);
-        for (&z, yk) in z.iter().zip(self.Y.as_slice().chunks_exact(n)) {
-            dense::axpy(z, yk, v);
-        }
+        dense::gemv(self.Y.as_slice(), z, v, n);
         for (o, &v) in out.iter_mut().zip(v.iter()) {
             *o -= (2.0 * zeta) * v;
         }

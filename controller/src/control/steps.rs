@@ -70,7 +70,9 @@ pub struct Workspace {
     y_f: DVector<f64>,
     e: DVector<f64>,
     ed: DVector<f64>,
-    qdd_a: DVector<f64>,
+    /// H_ab's columns and τ_fb, for the predicted base reaction from H_aa's
+    /// Cholesky factor ([`cholesky::forms_through_inverse`]).
+    forms: DVector<f64>,
     // What this tick has computed.
     dynamics: Option<VelocityTerm>,
     coupling: bool,
@@ -127,7 +129,7 @@ impl Workspace {
             free,
             e: DVector::zeros(na),
             ed: DVector::zeros(na),
-            qdd_a: DVector::zeros(na),
+            forms: DVector::zeros(na * (nb + 1)),
             dynamics: None,
             coupling: false,
             damping: false,
@@ -659,14 +661,14 @@ impl Tick<'_> {
             }
         }
         if ws.dense {
-            ws.qdd_a.as_mut_slice().copy_from_slice(out.tau_fb.as_slice());
-            cholesky::solve(factor_aa(&ws.config.kd, &ws.dd, &ws.L_aa), &mut ws.qdd_a);
-            fb.fill(0.0);
-            for (col, &qdd_a) in H[nb * nq..].chunks_exact(nq).zip(ws.qdd_a.as_slice()) {
-                for (fb, &h) in fb.iter_mut().zip(&col[..nb]) {
-                    *fb += h * qdd_a;
-                }
+            // H_ba H_aa⁻¹ τ_fb = (L⁻¹ H_ab)ᵀ (L⁻¹ τ_fb): H_ab's columns are
+            // H's columns b from row nb (contiguous).
+            let w = ws.forms.as_mut_slice();
+            for (wb, col) in w.chunks_exact_mut(na).zip(H.chunks_exact(nq)).take(nb) {
+                wb.copy_from_slice(&col[nb..]);
             }
+            let L = factor_aa(&ws.config.kd, &ws.dd, &ws.L_aa);
+            cholesky::forms_through_inverse(L, out.tau_fb.as_slice(), w, fb);
             for (fb, &ff) in fb.iter_mut().zip(ff.iter()) {
                 *fb += ff;
             }

@@ -219,7 +219,7 @@ struct Tracking {
     next_column: usize,
     /// Whether the last call was warm and its basis update is still to do.
     advance_pending: bool,
-    /// Scratch vectors of [`Tracking::damp`].
+    /// Scratch vectors of [`DoubleDiagonalization::damp`] (warm and cold).
     y: Vec<f64>,
     z: Vec<f64>,
     u: Vec<f64>,

@@ -79,7 +79,7 @@ pub struct Workspace {
     damping: bool,
     /// Kd formed (double diagonalisation).
     gains: bool,
-    /// [`Workspace::factor_aa`] holds this tick's Cholesky factor of H_aa.
+    /// [`factor_aa`] holds this tick's Cholesky factor of H_aa.
     dense: bool,
 }
 

@@ -4,12 +4,15 @@
 //! call's ratio to the two passes it fuses, from this one run's medians,
 //! and again measured paired (`common::print_paired_ratio`).
 
+#![allow(non_snake_case)]
+
 mod common;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DVector;
+use rns_controller::ltl_tree::TreeLtl;
 use rns_controller::{
-    coupling, crba, forward_dynamics, gravity, kinematics, rnea, velocity_term, Data, IndependentData, Model,
+    coupling, crba, forward_dynamics, gravity, kinematics, ltl, rnea, velocity_term, Data, IndependentData, Model,
 };
 use std::hint::black_box;
 use std::time::Duration;
@@ -58,6 +61,24 @@ fn bench(c: &mut Criterion) {
         "dynamics_independent",
         coupling::dynamics_independent(&m, &mut d, &mut ind, black_box(qi.as_slice()), qdi.as_slice(), qdi.as_slice())
     );
+    // The constant-Kd tick's diagnostic: the trailing LTL factor of H and
+    // its solve, dense (any pattern) and packed on the tree.
+    coupling::dynamics_independent(&m, &mut d, &mut ind, qi.as_slice(), qdi.as_slice(), qdi.as_slice());
+    let H = ind.H.clone();
+    let nb = m.nb();
+    let t = DVector::from_fn(k, |i, _| if i < nb { 0.0 } else { 10.0 * ((i as f64) * 0.9).sin() });
+    let (mut U, mut inv, mut x) = (H.clone(), DVector::zeros(k), t.clone());
+    bench!("ltl_trailing_dense", {
+        U.copy_from(black_box(&H));
+        x.copy_from(&t);
+        ltl::factor_solve_trailing(&mut U, &mut inv, nb, &mut x).unwrap()
+    });
+    let mut tree = TreeLtl::for_model(&m).unwrap();
+    let mut y = t.clone();
+    bench!("ltl_trailing_tree", {
+        y.copy_from(&t);
+        tree.factor_solve_trailing(black_box(&H), y.as_mut_slice()).unwrap()
+    });
     g.finish();
     common::print_ratios_heading("ratio of this run (issue 9 target: <= 1)");
     common::print_ratio(

@@ -10,6 +10,7 @@
 //! mass), [`crba`] (H), [`rnea`] (inverse dynamics), [`gravity`] (g),
 //! [`velocity_term`] (c = C(q, q̇) q̇_ref with Ḣ − 2C skew),
 //! [`forward_dynamics`], [`ltl`] (H = LᵀL, cheap on a tree's sparsity),
+//! [`ltl_tree`] (its trailing part packed on a known tree, left-looking)
 //! and [`coupling`] for independent coordinates (with
 //! their own workspace, [`IndependentData`]).
 //!
@@ -44,6 +45,7 @@ pub mod inertia_check;
 pub mod kinematics;
 pub mod lock;
 pub mod ltl;
+pub mod ltl_tree;
 pub mod model;
 pub mod overrides;
 pub mod partition;

@@ -19,6 +19,7 @@ use crate::coupling::dynamics_independent_prechecked;
 use crate::data::Data;
 use crate::independent_data::IndependentData;
 use crate::ltl;
+use crate::ltl_tree::TreeLtl;
 use crate::model::Model;
 use crate::partition::Partition;
 
@@ -46,12 +47,10 @@ pub struct Workspace {
     H_aa: DMatrix<f64>,
     /// The Cholesky factor of H_aa (double diagonalisation, `rns_feedback`).
     L_aa: DMatrix<f64>,
-    /// The trailing LTL factor of H (`U = Lᵀ`, columns from nb: U_aa and
-    /// U_ba, [`ltl::factor_trailing`]) and a scratch vector (nq), for the
-    /// diagnostics when no law needed the Cholesky factor of H_aa: H's
-    /// branch-induced zeros make it cheaper.
-    U: DMatrix<f64>,
-    U_inv_diag: DVector<f64>,
+    /// The trailing LTL factor of H (U_aa and U_ba) and a scratch vector
+    /// (nq), for the diagnostics when no law needed the Cholesky factor of
+    /// H_aa: H's branch-induced zeros make it cheaper.
+    trailing: TrailingLtl,
     x: DVector<f64>,
     dd: DoubleDiagonalization,
     H_bc: DMatrix<f64>,
@@ -81,6 +80,28 @@ pub struct Workspace {
     gains: bool,
     /// [`factor_aa`] holds this tick's Cholesky factor of H_aa.
     dense: bool,
+}
+
+/// The trailing LTL factor of H ([`ltl::factor_solve_trailing`]): packed on
+/// the model's tree structure ([`TreeLtl`], the same bits), or dense where
+/// couplings across branches make the factor fill in.
+enum TrailingLtl {
+    Tree(TreeLtl),
+    Dense { U: DMatrix<f64>, inv_diag: DVector<f64> },
+}
+
+impl TrailingLtl {
+    /// Factors rows `nq−1 … nb` of `H` and solves `x` as
+    /// [`ltl::factor_solve_trailing`] does; the first failed pivot on error.
+    fn factor_solve(&mut self, H: &DMatrix<f64>, nb: usize, x: &mut DVector<f64>) -> Result<(), usize> {
+        match self {
+            TrailingLtl::Tree(tree) => tree.factor_solve_trailing(H, x.as_mut_slice()),
+            TrailingLtl::Dense { U, inv_diag } => {
+                U.copy_from(H);
+                ltl::factor_solve_trailing(U, inv_diag, nb, x)
+            }
+        }
+    }
 }
 
 impl Workspace {
@@ -114,8 +135,10 @@ impl Workspace {
             Kd,
             H_aa: DMatrix::zeros(na, na),
             L_aa: DMatrix::zeros(na, na),
-            U: DMatrix::zeros(nq, nq),
-            U_inv_diag: DVector::zeros(nq),
+            trailing: match TreeLtl::for_model(&model) {
+                Some(tree) => TrailingLtl::Tree(tree),
+                None => TrailingLtl::Dense { U: DMatrix::zeros(nq, nq), inv_diag: DVector::zeros(nq) },
+            },
             x: DVector::zeros(nq),
             dd: DoubleDiagonalization::new(na),
             H_bc: DMatrix::zeros(rows.len(), nc),
@@ -678,11 +701,10 @@ impl Tick<'_> {
             // U_ba, H_ba = U_ba U_aaᵀ), so that H_ba H_aa⁻¹ τ_fb = U_ba U_aa⁻¹
             // τ_fb is one triangular pass ([`ltl::solve_trailing`], made row by row
             // as the factor's rows are done).
-            ws.U.as_mut_slice().copy_from_slice(H);
             let x = ws.x.as_mut_slice();
             x[..nb].fill(0.0);
             x[nb..].copy_from_slice(out.tau_fb.as_slice());
-            if let Err(pivot) = ltl::factor_solve_trailing(&mut ws.U, &mut ws.U_inv_diag, nb, &mut ws.x) {
+            if let Err(pivot) = ws.trailing.factor_solve(&ws.ind.H, nb, &mut ws.x) {
                 return Err(runtime(self.t, format!("H_aa is not positive definite (LTL pivot {pivot})")));
             }
             for ((fb, &ff), &x) in fb.iter_mut().zip(ff.iter()).zip(&ws.x.as_slice()[..nb]) {

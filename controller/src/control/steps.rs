@@ -860,9 +860,26 @@ impl Weighting {
 /// `dst += H[nb.., :] x` for the column-major `H` (nq rows), by columns of
 /// H (contiguous), each row still summing over j in order. A function of
 /// its own: its slices do not alias, so the loops vectorise without
-/// run-time overlap checks.
+/// run-time overlap checks. Compiled for AVX too, picked at run time (the
+/// same bits: lanes are independent rows).
 #[inline(never)]
 fn add_columns(dst: &mut [f64], H: &[f64], nq: usize, nb: usize, x: &[f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if super::dense::has_avx() {
+        // SAFETY: the CPU has AVX, the only requirement of `add_columns_avx`.
+        return unsafe { add_columns_avx(dst, H, nq, nb, x) };
+    }
+    add_columns_lanes(dst, H, nq, nb, x)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn add_columns_avx(dst: &mut [f64], H: &[f64], nq: usize, nb: usize, x: &[f64]) {
+    add_columns_lanes(dst, H, nq, nb, x)
+}
+
+#[inline(always)]
+fn add_columns_lanes(dst: &mut [f64], H: &[f64], nq: usize, nb: usize, x: &[f64]) {
     for (col, &s) in H.chunks_exact(nq).zip(x) {
         for (d, &h) in dst.iter_mut().zip(&col[nb..]) {
             *d += h * s;
@@ -901,5 +918,31 @@ fn schur_column(
             v += H[(n, f)] * y[k];
         }
         sub(a, v);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX build of `add_columns` gives the plain build's bits (Justin's
+    /// shape: 19 coordinates, 2 base rows).
+    #[test]
+    fn add_columns_avx_gives_the_same_bits() {
+        if !super::super::dense::has_avx() {
+            println!("no AVX on this CPU: nothing to compare");
+            return;
+        }
+        let mut rand = crate::test_rand::uniform(9);
+        let (nq, nb) = (19, 2);
+        for _ in 0..50 {
+            let H: Vec<f64> = (0..nq * nq).map(|_| rand()).collect();
+            let x: Vec<f64> = (0..nq).map(|_| rand()).collect();
+            let dst0: Vec<f64> = (0..nq - nb).map(|_| rand()).collect();
+            let (mut a, mut b) = (dst0.clone(), dst0);
+            add_columns(&mut a, &H, nq, nb, &x);
+            add_columns_lanes(&mut b, &H, nq, nb, &x);
+            assert!(a.iter().zip(&b).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
     }
 }

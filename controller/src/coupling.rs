@@ -319,7 +319,7 @@ pub fn rnea_independent(model: &Model, data: &mut Data, ind: &mut IndependentDat
 }
 
 /// `ind.H`, `ind.c = C_ind(q, q̇) q̇_ref` and `ind.g` in one call (the control
-/// tick's dynamics): [`crate::fused_dynamics`], two passes over the tree,
+/// tick's dynamics): `fused_dynamics`, two passes over the tree,
 /// g from CRBA's composite inertias. H and c equal the separate calls bit
 /// for bit, g to rounding.
 pub fn dynamics_independent(

@@ -4,7 +4,7 @@
 //! moving joint's child link with every link fixed to it merged in), not
 //! each link's on its own. So the checks are in two steps:
 //!
-//! 1. **Per link** ([`check_link`]): finite values, mass ≥ 0, no inertia
+//! 1. **Per link** (`check_link`): finite values, mass ≥ 0, no inertia
 //!    without mass, and a physical tensor: principal moments ≥ 0 satisfying
 //!    the triangle inequality `I_a + I_b ≥ I_c`. A *singular* tensor (a
 //!    point mass: zero inertia with a positive mass; a thin rod) is physical
@@ -12,7 +12,7 @@
 //!    marked for repair: its negative principal moments are clamped to 0 and
 //!    a triangle deficit `d = I_c − I_a − I_b` is closed by raising `I_a` and
 //!    `I_b` by `d/2` each, in the tensor's own principal frame.
-//! 2. **Per moving body** ([`check_body`]), after merging: a positive mass
+//! 2. **Per moving body** (`check_body`), after merging: a positive mass
 //!    and a positive definite rotational inertia about the body's centre of
 //!    mass (smallest principal moment above [`SINGULAR`] times the largest),
 //!    because both plants need it (rapier takes principal moments > 0 per

@@ -17,8 +17,8 @@
 //! collecting every error it finds: the URDF's XML pass
 //! (`urdf_source.rs`), urdf-rs, the declared base coordinates, the overrides,
 //! the locks, the couplings (`coupling_spec.rs`), the tree
-//! (`urdf.rs`), then [`base_coordinates`], [`couplings`], [`coupling_map`],
-//! [`groups`], [`poses`] and the cables chosen for couplings without one
+//! (`urdf.rs`), then `base_coordinates`, `couplings`, `coupling_map`,
+//! `groups`, `poses` and the cables chosen for couplings without one
 //! (`cable.rs`). All errors come back together as [`ModelErrors`].
 #![allow(non_snake_case)]
 

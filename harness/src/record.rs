@@ -53,7 +53,7 @@
 //! then [`Recorder::sample`] per control tick (the row in the layout's signal
 //! order) and [`Recorder::poses`] per pose sample, [`Recorder::end_mode`];
 //! [`Recorder::finish`] writes the summary. It holds one mode's channel ids
-//! and counters, never the samples. [`write`] feeds it whole traces.
+//! and counters, never the samples. [`write()`] feeds it whole traces.
 //! The file is deterministic: the same runs give the same bytes.
 
 use std::collections::BTreeMap;

@@ -230,7 +230,7 @@ pub use crate::unit::Unit;
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Initial {
-    /// A named pose of the robot variant (`[poses.*]` in models/<robot>.toml); none = all zero.
+    /// A named pose of the robot variant (`[poses.*]` in `models/<robot>.toml`); none = all zero.
     #[serde(default)]
     pub pose: Option<String>,
     /// Unit of `joints` (required when `joints` is not empty).

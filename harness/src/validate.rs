@@ -3,8 +3,8 @@
 //! `load` reads the file, applies `--set` overrides to the parsed TOML,
 //! types it (unknown fields are errors), expands a sweep into cases, and
 //! checks each case against the robot model in named steps
-//! ([`check_controller`], [`check_plant`], [`initial_q0`],
-//! [`build_trajectory`], [`build_phases`], [`check_criteria`]) that share one
+//! (`check_controller`, `check_plant`, `initial_q0`,
+//! `build_trajectory`, `build_phases`, `check_criteria`) that share one
 //! error collector. Errors are located (file:line:column, field path) and
 //! carry what was expected and a did-you-mean where a name was mistyped.
 //! What a library validates (model overrides, plant options, the controller

@@ -528,7 +528,7 @@ pub struct RunArgs {
     pub sets: Vec<String>,
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
-    /// Output folder (default target/rns/run/<scenario>).
+    /// Output folder (default `target/rns/run/<scenario>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// MCAP rate of the joints and diagnostics channels: Hz, or `full`.

@@ -1,6 +1,6 @@
 //! `cargo xtask ci`: exactly what CI runs, in one place (`.ci/run` and the
 //! GitHub workflow both call it). The steps: the format check, clippy with
-//! warnings denied, Chromium for the report page's browser test (installed
+//! warnings denied, the API docs with warnings denied, Chromium for the report page's browser test (installed
 //! from Debian's packages in CI when missing), the README's test command (read from the README's
 //! set-up block, so the README stays true), the model checks, the fuzzer
 //! (`CI_FUZZ_RUNS` inputs, under a minute), the main job `verify`, then
@@ -74,6 +74,10 @@ pub fn run(args: Args) -> ExitCode {
             let r = root.clone();
             Box::new(move || shell(&r, "cargo clippy --workspace --all-targets --release -- -D warnings"))
         }),
+        ("docs", {
+            let r = root.clone();
+            Box::new(move || docs(&r))
+        }),
         ("browser", Box::new(browser)),
         ("tests", {
             let r = root.clone();
@@ -114,6 +118,23 @@ pub fn run(args: Args) -> ExitCode {
     match failed {
         Some(_) => ExitCode::from(1),
         None => ExitCode::SUCCESS,
+    }
+}
+
+/// The API docs build without a warning (a broken or private link, an
+/// unclosed tag): `cargo doc --workspace --no-deps` with warnings denied.
+fn docs(root: &Path) -> Result<(), String> {
+    let line = "cargo doc --workspace --no-deps";
+    let status = Command::new("cargo")
+        .args(["doc", "--workspace", "--no-deps"])
+        .env("RUSTDOCFLAGS", "-D warnings")
+        .current_dir(root)
+        .status()
+        .map_err(|e| format!("{line}: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("`RUSTDOCFLAGS=\"-D warnings\" {line}` failed ({status})"))
     }
 }
 

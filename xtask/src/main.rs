@@ -41,7 +41,7 @@ enum Command {
     Dynamics(dynamics::Args),
     /// Fuzz parsing and validation: mutated specs, variants, URDFs and --set strings.
     Fuzz(fuzz::Args),
-    /// Everything CI runs, in order: format, clippy, the tests, model checks, fuzz, verify.
+    /// Everything CI runs, in order: format, clippy, docs, the tests, model checks, fuzz, verify.
     Ci(ci::Args),
     /// Plant convergence of one spec: rapier at several plant steps against the reference plant.
     Converge(converge::Args),

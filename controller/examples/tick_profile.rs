@@ -32,12 +32,22 @@ fn main() {
     let mut d = rns_controller::Data::new(&m);
     let mut ind = rns_controller::IndependentData::new(&m);
     let (base, qd_r, qdd_r) = ([1e-4, -2e-4], [0.5; 7], [3.0; 7]);
-    let mut acc = 0.0;
-    for i in 0..ticks {
+    // The bench's 3000 states of the 3 kHz path, made before the loop (so
+    // that a profile of the whole run sees the ticks, not the path).
+    const N: usize = 3000;
+    let path = |i: usize| {
         let t = i as f64 / 3000.0;
         let q: Vec<f64> = (0..na).map(|k| q0[k] + 0.3 * (2.0 * t + 0.3 * k as f64).sin()).collect();
         let qd: Vec<f64> = (0..na).map(|k| 0.6 * (2.0 * t + 0.3 * k as f64).cos()).collect();
         let q_r: Vec<f64> = (3..10).map(|k| q0[k] + 0.3 * (2.0 * t).sin()).collect();
+        (q, qd, q_r)
+    };
+    let states: Vec<_> = (0..N.min(ticks)).map(path).collect();
+    let mut acc = 0.0;
+    for i in 0..ticks {
+        let t = i as f64 / 3000.0;
+        let (q, qd, q_r) = &states[i % N];
+        let (q, qd, q_r) = (q.as_slice(), qd.as_slice(), q_r.as_slice());
         if what == "crba" || what == "velocity" {
             // The dynamics bench's separate full-coordinate passes (for the fused call's ratio).
             let n = m.nq_full();
@@ -57,13 +67,13 @@ fn main() {
         } else if what == "dynamics" {
             let mut qi = vec![0.0; nb + na];
             let mut qdi = vec![0.0; nb + na];
-            qi[nb..].copy_from_slice(&q);
-            qdi[nb..].copy_from_slice(&qd);
+            qi[nb..].copy_from_slice(q);
+            qdi[nb..].copy_from_slice(qd);
             rns_controller::coupling::dynamics_independent(&m, &mut d, &mut ind, black_box(&qi), &qdi, &qdi);
             acc += ind.c[0];
         } else {
-            let meas = Measured { q: &q, qd: &qd, base_q: &base, base_qd: &base };
-            let r = Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r };
+            let meas = Measured { q, qd, base_q: &base, base_qd: &base };
+            let r = Reference { q_r, qd_r: &qd_r, qdd_r: &qdd_r };
             acc += ctl.tick(t, black_box(&meas), &r).unwrap().tau[0];
         }
     }

@@ -475,10 +475,12 @@ mod tests {
                 justin.push(if k == 0 { 4 } else { 5 + 7 * arm + k - 1 });
             }
         }
-        let chain: Vec<usize> = (0..9).map(|i| if i == 0 { NONE } else { i - 1 }).collect();
+        let chain = |n: usize| (0..n).map(|i| if i == 0 { NONE } else { i - 1 }).collect::<Vec<usize>>();
         let star: Vec<usize> = (0..9).map(|i| if i == 0 { NONE } else { 0 }).collect();
         let binary: Vec<usize> = (0..23).map(|i| if i == 0 { NONE } else { (i - 1) / 2 }).collect();
-        for parent in [justin, chain, star, binary] {
+        // Long chains: columns of more than 16 rows (blocks before the
+        // pivot's), 16 exactly, and one over.
+        for parent in [justin, chain(9), star, binary, chain(15), chain(16), chain(40)] {
             let n = parent.len();
             for nb in 0..4 {
                 let mut t = TreeLtl::new(n, nb, |i, j| related(&parent, i, j)).expect("a tree does not fill in");

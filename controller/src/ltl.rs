@@ -316,14 +316,28 @@ fn back_substitute(u: &[f64], inv: &[f64], b: &mut [f64], nb: usize) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    const NONE: usize = usize::MAX;
+    /// No parent (a root), in the tests' parent arrays.
+    pub(crate) const NONE: usize = usize::MAX;
+
+    /// Justin's shape: a chain of `c` rows (base coordinates and torso) and
+    /// two arms of 7 on its last row.
+    pub(crate) fn justin_parents(c: usize) -> Vec<usize> {
+        let mut parent: Vec<usize> = (0..c).map(|i| if i == 0 { NONE } else { i - 1 }).collect();
+        for arm in 0..2 {
+            for k in 0..7 {
+                parent.push(if k == 0 { c - 1 } else { c + 7 * arm + k - 1 });
+            }
+        }
+        parent
+    }
 
     /// A random SPD matrix with the sparsity of the tree `parent`:
-    /// `Σ_k J_kᵀ J_k` over "bodies" k, J_k non-zero on k and its ancestors.
-    fn tree_spd(parent: &[usize], rand: &mut impl FnMut() -> f64) -> DMatrix<f64> {
+    /// `Σ_k J_kᵀ J_k` over "bodies" k, J_k non-zero on k and its ancestors
+    /// (also `ltl_tree`'s tests).
+    pub(crate) fn tree_spd(parent: &[usize], rand: &mut impl FnMut() -> f64) -> DMatrix<f64> {
         let n = parent.len();
         let mut A = DMatrix::identity(n, n) * 0.1;
         for k in 0..n {
@@ -347,12 +361,7 @@ mod tests {
         let mut rand = crate::test_rand::uniform(5);
         // Justin's actuated joints: a torso chain of 3 and two arms of 7 on it;
         // a chain (dense); a star.
-        let mut justin = vec![NONE, 0, 1];
-        for arm in 0..2 {
-            for k in 0..7 {
-                justin.push(if k == 0 { 2 } else { 3 + 7 * arm + k - 1 });
-            }
-        }
+        let justin = justin_parents(3);
         let chain: Vec<usize> = (0..6).map(|i| if i == 0 { NONE } else { i - 1 }).collect();
         let star: Vec<usize> = (0..6).map(|i| if i == 0 { NONE } else { 0 }).collect();
         for parent in [justin, chain, star] {
@@ -388,12 +397,7 @@ mod tests {
         let mut rand = crate::test_rand::uniform(7);
         // Justin's independent coordinates: two base rows on top of a torso
         // chain of 3 and two arms of 7; a chain; and nb = 0, 1, 3.
-        let mut justin = vec![NONE, 0, 1, 2, 3];
-        for arm in 0..2 {
-            for k in 0..7 {
-                justin.push(if k == 0 { 4 } else { 5 + 7 * arm + k - 1 });
-            }
-        }
+        let justin = justin_parents(5);
         let chain: Vec<usize> = (0..7).map(|i| if i == 0 { NONE } else { i - 1 }).collect();
         for (parent, nb) in [(justin, 2), (chain.clone(), 0), (chain.clone(), 1), (chain, 3)] {
             let n = parent.len();

@@ -375,28 +375,8 @@ fn last_rows<const C: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ltl::tests::{justin_parents, tree_spd, NONE};
     use nalgebra::DVector;
-
-    const NONE: usize = usize::MAX;
-
-    /// A random SPD matrix with the sparsity of the tree `parent`:
-    /// `Σ_k J_kᵀ J_k` over "bodies" k, J_k non-zero on k and its ancestors.
-    fn tree_spd(parent: &[usize], rand: &mut impl FnMut() -> f64) -> DMatrix<f64> {
-        let n = parent.len();
-        let mut A = DMatrix::identity(n, n) * 0.1;
-        for k in 0..n {
-            for _ in 0..3 {
-                let mut row = DVector::zeros(n);
-                let mut i = k;
-                while i != NONE {
-                    row[i] = rand();
-                    i = parent[i];
-                }
-                A += &row * row.transpose();
-            }
-        }
-        A
-    }
 
     fn related(parent: &[usize], i: usize, j: usize) -> bool {
         let up = |mut a: usize, b: usize| {
@@ -469,12 +449,7 @@ mod tests {
     #[test]
     fn trees_give_the_dense_ltl_bits_and_errors() {
         let mut rand = crate::test_rand::uniform(11);
-        let mut justin = vec![NONE, 0, 1, 2, 3];
-        for arm in 0..2 {
-            for k in 0..7 {
-                justin.push(if k == 0 { 4 } else { 5 + 7 * arm + k - 1 });
-            }
-        }
+        let justin = justin_parents(5);
         let chain = |n: usize| (0..n).map(|i| if i == 0 { NONE } else { i - 1 }).collect::<Vec<usize>>();
         let star: Vec<usize> = (0..9).map(|i| if i == 0 { NONE } else { 0 }).collect();
         let binary: Vec<usize> = (0..23).map(|i| if i == 0 { NONE } else { (i - 1) / 2 }).collect();

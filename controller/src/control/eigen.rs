@@ -34,7 +34,62 @@ pub const MAX_SWEEPS: usize = 60;
 /// otherwise `V` is set to the identity. Returns the number of sweeps, or
 /// `None` if `MAX_SWEEPS` did not converge (not observed; the result is
 /// still an orthogonal similarity of `A`).
+///
+/// A cold 2 × 2 (the Gram matrix of Justin's H_bc, every tick) takes
+/// [`jacobi2`]: the same operations on the entries that matter, without the
+/// loops.
 pub fn jacobi(A: &mut DMatrix<f64>, V: &mut DMatrix<f64>, scratch: &mut DMatrix<f64>, warm: bool) -> Option<usize> {
+    if A.nrows() == 2 && !warm {
+        debug_assert!(A.ncols() == 2 && V.nrows() == 2 && V.ncols() == 2);
+        return Some(jacobi2(A.as_mut_slice(), V.as_mut_slice()));
+    }
+    jacobi_loops(A, V, scratch, warm)
+}
+
+/// [`jacobi`] cold on a 2 × 2 (column-major `a`, `v`): at most one rotation,
+/// with the general loops' operations and bits (V's columns rotated from
+/// the identity; A's rotated columns are overwritten there, so they are not
+/// computed here). Returns the sweeps the loops count: 0 without a rotation,
+/// 1 with one.
+fn jacobi2(a: &mut [f64], v: &mut [f64]) -> usize {
+    v.copy_from_slice(&[1.0, 0.0, 0.0, 1.0]);
+    let mut scale = 0.0_f64.max(a[0].abs()).max(a[3].abs());
+    if scale == 0.0 {
+        scale = a.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        if scale == 0.0 {
+            return 0;
+        }
+    }
+    let tol = 1e-15 * scale;
+    let apq = a[2];
+    if apq.abs() <= tol {
+        return 0;
+    }
+    let (app, aqq) = (a[0], a[3]);
+    let theta = (aqq - app) / (2.0 * apq);
+    let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+    let c = 1.0 / (t * t + 1.0).sqrt();
+    let s = t * c;
+    a[0] = app - t * apq;
+    a[3] = aqq + t * apq;
+    a[1] = 0.0;
+    a[2] = 0.0;
+    // The identity's columns (p, q) rotated row by row, as
+    // `rotate_columns` does them.
+    let (row0_p, row0_q) = dense_rotate(c, s, 1.0, 0.0);
+    let (row1_p, row1_q) = dense_rotate(c, s, 0.0, 1.0);
+    v.copy_from_slice(&[row0_p, row1_p, row0_q, row1_q]);
+    1
+}
+
+/// `rotate_columns`' rotation of one row's pair.
+#[inline(always)]
+fn dense_rotate(c: f64, s: f64, a: f64, b: f64) -> (f64, f64) {
+    (c * a - s * b, s * a + c * b)
+}
+
+/// [`jacobi`] by its loops (any n, cold or warm).
+fn jacobi_loops(A: &mut DMatrix<f64>, V: &mut DMatrix<f64>, scratch: &mut DMatrix<f64>, warm: bool) -> Option<usize> {
     let n = A.nrows();
     debug_assert!(A.ncols() == n && V.nrows() == n && V.ncols() == n && scratch.nrows() == n);
     let a = A.as_mut_slice();
@@ -360,6 +415,42 @@ fn pythag(a: f64, b: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The cold 2 × 2 path gives the loops' bits (A, V and the sweep count)
+    /// on random symmetric matrices and on the edge cases: zero, diagonal,
+    /// an off-diagonal at and below the tolerance, equal diagonals with
+    /// either sign of the off-diagonal, a huge θ, and non-finite entries.
+    #[test]
+    fn the_2x2_path_gives_the_loops_bits() {
+        let mut rand = crate::test_rand::uniform(21);
+        let mut cases: Vec<[f64; 3]> = (0..2000).map(|_| [rand() * 10.0, rand() * 1e-3, rand() * 10.0]).collect();
+        cases.extend([
+            [0.0, 0.0, 0.0],
+            [2.0, 0.0, 3.0],
+            [2.0, 3e-15, 3.0],
+            [2.0, 2.9e-15, 3.0],
+            [1.0, 0.5, 1.0],
+            [1.0, -0.5, 1.0],
+            [-1.0, 0.25, -4.0],
+            [1e200, 1e-180, -1e200],
+            [0.0, 1.0, 0.0],
+            [f64::NAN, 1.0, 2.0],
+            [1.0, f64::NAN, 2.0],
+            [f64::INFINITY, 1.0, 2.0],
+            [1.0, f64::INFINITY, 2.0],
+        ]);
+        let bits = |m: &DMatrix<f64>| m.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for [a00, a01, a11] in cases {
+            let A0 = DMatrix::from_row_slice(2, 2, &[a00, a01, a01, a11]);
+            let (mut A1, mut V1) = (A0.clone(), DMatrix::from_element(2, 2, 7.0));
+            let (mut A2, mut V2, mut S) = (A0.clone(), DMatrix::from_element(2, 2, 7.0), DMatrix::zeros(2, 2));
+            let fast = jacobi(&mut A1, &mut V1, &mut S, false);
+            let loops = jacobi_loops(&mut A2, &mut V2, &mut S, false);
+            assert_eq!(fast, loops, "{A0}");
+            assert_eq!(bits(&A1), bits(&A2), "A of {A0}");
+            assert_eq!(bits(&V1), bits(&V2), "V of {A0}");
+        }
+    }
 
     /// max |V D Vᵀ − A| / max |A| and max |VᵀV − I| of a decomposition.
     fn residuals(A: &DMatrix<f64>, eig: &SymmetricEigenQl) -> (f64, f64) {

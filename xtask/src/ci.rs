@@ -123,10 +123,13 @@ pub fn run(args: Args) -> ExitCode {
 
 /// The API docs build without a warning (a broken or private link, an
 /// unclosed tag): `cargo doc --workspace --no-deps` with warnings denied.
+/// In the release profile, so that the dependencies' metadata is clippy's
+/// (in the dev profile they were all checked again: 157 s on CI's 2 cores,
+/// against ~25 s).
 fn docs(root: &Path) -> Result<(), String> {
-    let line = "cargo doc --workspace --no-deps";
+    let line = "cargo doc --workspace --no-deps --release";
     let status = Command::new("cargo")
-        .args(["doc", "--workspace", "--no-deps"])
+        .args(["doc", "--workspace", "--no-deps", "--release"])
         .env("RUSTDOCFLAGS", "-D warnings")
         .current_dir(root)
         .status()

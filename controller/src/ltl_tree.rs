@@ -206,6 +206,7 @@ impl TreeLtl {
         let (n, nb) = (self.n, self.nb);
         assert!(H.nrows() == n && H.ncols() == n && x.len() == n, "LTL factor of another size");
         let h = H.as_slice();
+        let mut failed = None;
         for step in &self.steps {
             let (head, tail) = self.vals.split_at_mut(step.start + step.stride);
             let col = &mut head[step.start..];
@@ -220,9 +221,16 @@ impl TreeLtl {
             // then its pivot; its row 0 the solve's, y_k = (x_k − Σ_d U_kd
             // y_d) / U_kk.
             if !column(col, &from, tail, &self.desc[step.desc.clone()], step.len - 1) {
-                return Err(step.k - nb);
+                // The rows after a failure go on (its garbage reaches only
+                // its ancestors, of lower index), so that the error is the
+                // dense factor's: the last row that fails, where that one,
+                // going up, stops (rows are factored by height here).
+                failed = failed.max(Some(step.k));
             }
             x[step.k] = col[0];
+        }
+        if let Some(k) = failed {
+            return Err(k - nb);
         }
         for (x, r) in x.iter_mut().zip(&self.base_range) {
             let mut s = *x;
@@ -463,10 +471,16 @@ mod tests {
                     let A = tree_spd(&parent, &mut rand);
                     let x0 = DVector::from_fn(n, |_, _| rand());
                     assert_same(&mut t, &A, &x0, nb);
-                    // Not positive definite at a leaf, and then at an inner row.
-                    for k in [n - 1, nb.max(1)] {
+                    // Not positive definite at a leaf, at an inner row, and at
+                    // two rows of different branches (the error is the
+                    // dense factor's: the last row that fails; on Justin's
+                    // shape rows 11 and 15, and the first arm's leaf 11 is
+                    // factored before the other arm's row 15).
+                    for rows in [vec![n - 1], vec![nb.max(1)], vec![n / 2, n - 2], vec![n - 8, n - 4]] {
                         let mut B = A.clone();
-                        B[(k, k)] = -1.0;
+                        for k in rows {
+                            B[(k, k)] = -1.0;
+                        }
                         assert_same(&mut t, &B, &x0, nb);
                     }
                 }

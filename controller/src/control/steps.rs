@@ -878,13 +878,38 @@ fn add_columns_avx(dst: &mut [f64], H: &[f64], nq: usize, nb: usize, x: &[f64]) 
     add_columns_lanes(dst, H, nq, nb, x)
 }
 
+/// With sixteen, eight, four, two or one rows of `dst` in registers across
+/// all columns (each row's sum in the column order of one `*d += h * x`
+/// per column: the same bits), instead of `dst` stored and reloaded per
+/// column.
 #[inline(always)]
 fn add_columns_lanes(dst: &mut [f64], H: &[f64], nq: usize, nb: usize, x: &[f64]) {
-    for (col, &s) in H.chunks_exact(nq).zip(x) {
-        for (d, &h) in dst.iter_mut().zip(&col[nb..]) {
-            *d += h * s;
+    let rows = dst.len().min(nq.saturating_sub(nb));
+    let cols = x.len().min(H.len() / nq.max(1));
+    let mut r0 = 0;
+    while r0 < rows {
+        r0 += match rows - r0 {
+            16.. => add_rows::<16>(dst, H, nq, nb + r0, &x[..cols], r0),
+            8.. => add_rows::<8>(dst, H, nq, nb + r0, &x[..cols], r0),
+            4.. => add_rows::<4>(dst, H, nq, nb + r0, &x[..cols], r0),
+            2.. => add_rows::<2>(dst, H, nq, nb + r0, &x[..cols], r0),
+            _ => add_rows::<1>(dst, H, nq, nb + r0, &x[..cols], r0),
+        };
+    }
+}
+
+/// Rows `h0 .. h0 + R` of H's columns into `dst[d0 .. d0 + R]`. Returns R.
+#[inline(always)]
+fn add_rows<const R: usize>(dst: &mut [f64], H: &[f64], nq: usize, h0: usize, x: &[f64], d0: usize) -> usize {
+    let mut acc: [f64; R] = dst[d0..d0 + R].try_into().unwrap();
+    for (j, &s) in x.iter().enumerate() {
+        let h: &[f64; R] = H[h0 + j * nq..][..R].try_into().unwrap();
+        for t in 0..R {
+            acc[t] += h[t] * s;
         }
     }
+    dst[d0..d0 + R].copy_from_slice(&acc);
+    R
 }
 
 /// H_aa (the actuated block of the independent-coordinate `H`, from row
@@ -925,8 +950,9 @@ fn schur_column(
 mod tests {
     use super::*;
 
-    /// The AVX build of `add_columns` gives the plain build's bits (Justin's
-    /// shape: 19 coordinates, 2 base rows).
+    /// The AVX build of `add_columns` gives the plain build's bits, and both
+    /// the plain per-column loop's (Justin's shape, 19 coordinates and 2
+    /// base rows, and others: every block of rows and a tail).
     #[test]
     fn add_columns_avx_gives_the_same_bits() {
         if !super::super::dense::has_avx() {
@@ -934,15 +960,23 @@ mod tests {
             return;
         }
         let mut rand = crate::test_rand::uniform(9);
-        let (nq, nb) = (19, 2);
-        for _ in 0..50 {
+        let shapes = [(19, 2), (7, 0), (26, 6), (3, 2), (40, 1)];
+        for (nq, nb) in shapes.into_iter().flat_map(|shape| std::iter::repeat_n(shape, 10)) {
             let H: Vec<f64> = (0..nq * nq).map(|_| rand()).collect();
             let x: Vec<f64> = (0..nq).map(|_| rand()).collect();
             let dst0: Vec<f64> = (0..nq - nb).map(|_| rand()).collect();
             let (mut a, mut b) = (dst0.clone(), dst0);
+            let mut c = b.clone();
             add_columns(&mut a, &H, nq, nb, &x);
             add_columns_lanes(&mut b, &H, nq, nb, &x);
+            // The plain loop: one `*d += h * x` per column.
+            for (col, &s) in H.chunks_exact(nq).zip(&x) {
+                for (d, &h) in c.iter_mut().zip(&col[nb..]) {
+                    *d += h * s;
+                }
+            }
             assert!(a.iter().zip(&b).all(|(a, b)| a.to_bits() == b.to_bits()));
+            assert!(b.iter().zip(&c).all(|(b, c)| b.to_bits() == c.to_bits()));
         }
     }
 }

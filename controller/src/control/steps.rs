@@ -675,14 +675,10 @@ impl Tick<'_> {
         let (H, c, nq) = (ws.ind.H.as_slice(), &ws.ind.c.as_slice()[..nb], nb + na);
         let d = &mut out.diagnostics;
         let (ff, fb) = (d.base_reaction_ff.as_mut_slice(), d.predicted_base_reaction.as_mut_slice());
-        // H_ba q̈ᵈ_a + c_b: rows b of H_ba by columns (contiguous), each row
-        // still summing over k in order.
+        // H_ba q̈ᵈ_a + c_b: rows b of H's columns a, each row still summing
+        // over k in order.
         ff.copy_from_slice(c);
-        for (col, &qdd_des) in H[nb * nq..].chunks_exact(nq).zip(&ws.qdd_des.as_slice()[nb..]) {
-            for (ff, &h) in ff.iter_mut().zip(&col[..nb]) {
-                *ff += h * qdd_des;
-            }
-        }
+        add_columns(ff, &H[nb * nq..], nq, 0, &ws.qdd_des.as_slice()[nb..]);
         if ws.dense {
             // H_ba H_aa⁻¹ τ_fb = (L⁻¹ H_ab)ᵀ (L⁻¹ τ_fb): H_ab's columns are
             // H's columns b from row nb (contiguous).
@@ -857,25 +853,25 @@ impl Weighting {
     }
 }
 
-/// `dst += H[nb.., :] x` for the column-major `H` (nq rows), by columns of
-/// H (contiguous), each row still summing over j in order. A function of
-/// its own: its slices do not alias, so the loops vectorise without
-/// run-time overlap checks. Compiled for AVX too, picked at run time (the
-/// same bits: lanes are independent rows).
+/// `dst += H[row0.., :] x` for the column-major `H` (nq rows; its first
+/// `x.len()` columns), each row summing over j in order. A function of its
+/// own: its slices do not alias, so the loops vectorise without run-time
+/// overlap checks. Compiled for AVX too, picked at run time (the same bits:
+/// lanes are independent rows).
 #[inline(never)]
-fn add_columns(dst: &mut [f64], H: &[f64], nq: usize, nb: usize, x: &[f64]) {
+fn add_columns(dst: &mut [f64], H: &[f64], nq: usize, row0: usize, x: &[f64]) {
     #[cfg(target_arch = "x86_64")]
     if super::dense::has_avx() {
         // SAFETY: the CPU has AVX, the only requirement of `add_columns_avx`.
-        return unsafe { add_columns_avx(dst, H, nq, nb, x) };
+        return unsafe { add_columns_avx(dst, H, nq, row0, x) };
     }
-    add_columns_lanes(dst, H, nq, nb, x)
+    add_columns_lanes(dst, H, nq, row0, x)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn add_columns_avx(dst: &mut [f64], H: &[f64], nq: usize, nb: usize, x: &[f64]) {
-    add_columns_lanes(dst, H, nq, nb, x)
+fn add_columns_avx(dst: &mut [f64], H: &[f64], nq: usize, row0: usize, x: &[f64]) {
+    add_columns_lanes(dst, H, nq, row0, x)
 }
 
 /// With sixteen, eight, four, two or one rows of `dst` in registers across
@@ -883,17 +879,17 @@ fn add_columns_avx(dst: &mut [f64], H: &[f64], nq: usize, nb: usize, x: &[f64]) 
 /// per column: the same bits), instead of `dst` stored and reloaded per
 /// column.
 #[inline(always)]
-fn add_columns_lanes(dst: &mut [f64], H: &[f64], nq: usize, nb: usize, x: &[f64]) {
-    let rows = dst.len().min(nq.saturating_sub(nb));
+fn add_columns_lanes(dst: &mut [f64], H: &[f64], nq: usize, row0: usize, x: &[f64]) {
+    let rows = dst.len().min(nq.saturating_sub(row0));
     let cols = x.len().min(H.len() / nq.max(1));
     let mut r0 = 0;
     while r0 < rows {
         r0 += match rows - r0 {
-            16.. => add_rows::<16>(dst, H, nq, nb + r0, &x[..cols], r0),
-            8.. => add_rows::<8>(dst, H, nq, nb + r0, &x[..cols], r0),
-            4.. => add_rows::<4>(dst, H, nq, nb + r0, &x[..cols], r0),
-            2.. => add_rows::<2>(dst, H, nq, nb + r0, &x[..cols], r0),
-            _ => add_rows::<1>(dst, H, nq, nb + r0, &x[..cols], r0),
+            16.. => add_rows::<16>(dst, H, nq, row0 + r0, &x[..cols], r0),
+            8.. => add_rows::<8>(dst, H, nq, row0 + r0, &x[..cols], r0),
+            4.. => add_rows::<4>(dst, H, nq, row0 + r0, &x[..cols], r0),
+            2.. => add_rows::<2>(dst, H, nq, row0 + r0, &x[..cols], r0),
+            _ => add_rows::<1>(dst, H, nq, row0 + r0, &x[..cols], r0),
         };
     }
 }
@@ -977,6 +973,16 @@ mod tests {
             }
             assert!(a.iter().zip(&b).all(|(a, b)| a.to_bits() == b.to_bits()));
             assert!(b.iter().zip(&c).all(|(b, c)| b.to_bits() == c.to_bits()));
+            // The diagnostics' H_ba q̈ᵈ_a: the first nb rows of the columns from nb.
+            let mut ff0: Vec<f64> = (0..nb).map(|_| rand()).collect();
+            let mut ff1 = ff0.clone();
+            add_columns(&mut ff0, &H[nb * nq..], nq, 0, &x[nb..]);
+            for (col, &s) in H[nb * nq..].chunks_exact(nq).zip(&x[nb..]) {
+                for (d, &h) in ff1.iter_mut().zip(&col[..nb]) {
+                    *d += h * s;
+                }
+            }
+            assert!(ff0.iter().zip(&ff1).all(|(a, b)| a.to_bits() == b.to_bits()));
         }
     }
 }

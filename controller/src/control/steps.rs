@@ -695,7 +695,8 @@ impl Tick<'_> {
             // No law needed a factor of H_aa: the LTL one of all of H, its
             // rows from the last up to the first actuated one (U_aa and
             // U_ba, H_ba = U_ba U_aaᵀ), so that H_ba H_aa⁻¹ τ_fb = U_ba U_aa⁻¹
-            // τ_fb is one triangular pass ([`ltl::solve_trailing`], made row by row
+            // τ_fb is one triangular pass, made with the factor (packed on
+            // the tree, [`TreeLtl`]: τ_fb as one more row; dense: row by row
             // as the factor's rows are done).
             let x = ws.x.as_mut_slice();
             x[..nb].fill(0.0);

@@ -243,9 +243,10 @@ impl TreeLtl {
     }
 }
 
-/// Column k's step: `col −= Σ_d col_d · col_d[p]` over the descendants'
-/// columns (offsets `d` in `tail`), each entry's terms in the order of
-/// `desc`, then its pivot: `col[p] = √d`, the rest times `1/√d`. Sixteen
+/// Column k's step: `col = H[rows(k), k] − Σ_d col_d · col_d[p]` (its
+/// entries read from `from`) over the descendants' columns (offsets `d` in
+/// `tail`), each entry's terms in the order of `desc`, then its pivot:
+/// `col[p] = √d`, the rest times `1/√d`. Sixteen
 /// rows at a time in registers, the last block's (which holds p) scaled
 /// before it is stored (the columns' storage is padded to fours; the
 /// padding takes garbage). False if the pivot d is not positive and finite.

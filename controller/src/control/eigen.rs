@@ -36,7 +36,7 @@ pub const MAX_SWEEPS: usize = 60;
 /// still an orthogonal similarity of `A`).
 ///
 /// A cold 2 × 2 (the Gram matrix of Justin's H_bc, every tick) takes
-/// [`jacobi2`]: the same operations on the entries that matter, without the
+/// `jacobi2`: the same operations on the entries that matter, without the
 /// loops.
 pub fn jacobi(A: &mut DMatrix<f64>, V: &mut DMatrix<f64>, scratch: &mut DMatrix<f64>, warm: bool) -> Option<usize> {
     if A.nrows() == 2 && !warm {

@@ -206,33 +206,46 @@ fn last_row<const R: usize>(a: &[f64], b: &[f64], c: &mut [f64], n: usize, j0: u
 /// entry summed over k in ascending order from 0.0, the bits of `y = 0`
 /// followed by `axpy(x[k], A[.., k], y)` for each k, with sixteen, eight,
 /// four, two or one rows in registers instead of y stored and reloaded
-/// per column. Inlined, as [`gemm`].
+/// per column ([`add_times`] from zeros). Inlined, as [`gemm`].
 #[inline(always)]
 pub fn gemv(a: &[f64], x: &[f64], y: &mut [f64], n: usize) {
     assert!(a.len() >= n * n && x.len() >= n && y.len() >= n);
+    y[..n].fill(0.0);
+    add_times(a, n, 0, &x[..n], &mut y[..n]);
+}
+
+/// `y += A[row0 .., ..] x` for a column-major A of `lda` rows: y's rows
+/// are A's rows `row0 ..`, its columns x's; every entry summed over the
+/// columns in order onto its old value (the bits of one `y += A[.., k]
+/// x[k]` per column), with sixteen, eight, four, two or one rows in
+/// registers across all columns. Inlined.
+#[inline(always)]
+pub fn add_times(a: &[f64], lda: usize, row0: usize, x: &[f64], y: &mut [f64]) {
+    let rows = y.len();
     let mut r0 = 0;
-    while r0 < n {
-        r0 += match n - r0 {
-            16.. => gemv_rows::<16>(a, x, y, n, r0),
-            8.. => gemv_rows::<8>(a, x, y, n, r0),
-            4.. => gemv_rows::<4>(a, x, y, n, r0),
-            2.. => gemv_rows::<2>(a, x, y, n, r0),
-            _ => gemv_rows::<1>(a, x, y, n, r0),
+    while r0 < rows {
+        let y = &mut y[r0..];
+        r0 += match rows - r0 {
+            16.. => add_rows_times::<16>(a, lda, row0 + r0, x, y),
+            8.. => add_rows_times::<8>(a, lda, row0 + r0, x, y),
+            4.. => add_rows_times::<4>(a, lda, row0 + r0, x, y),
+            2.. => add_rows_times::<2>(a, lda, row0 + r0, x, y),
+            _ => add_rows_times::<1>(a, lda, row0 + r0, x, y),
         };
     }
 }
 
-/// Rows r0..r0 + R of [`gemv`]. Returns R.
+/// R rows of [`add_times`]: `y[..R] += A[r0 .. r0 + R, ..] x`. Returns R.
 #[inline(always)]
-fn gemv_rows<const R: usize>(a: &[f64], x: &[f64], y: &mut [f64], n: usize, r0: usize) -> usize {
-    let mut acc = [0.0; R];
-    for (k, &xk) in x[..n].iter().enumerate() {
-        let ak: &[f64; R] = a[r0 + k * n..][..R].try_into().unwrap();
+fn add_rows_times<const R: usize>(a: &[f64], lda: usize, r0: usize, x: &[f64], y: &mut [f64]) -> usize {
+    let mut acc: [f64; R] = y[..R].try_into().unwrap();
+    for (k, &xk) in x.iter().enumerate() {
+        let ak: &[f64; R] = a[r0 + k * lda..][..R].try_into().unwrap();
         for t in 0..R {
             acc[t] += ak[t] * xk;
         }
     }
-    y[r0..r0 + R].copy_from_slice(&acc);
+    y[..R].copy_from_slice(&acc);
     R
 }
 

@@ -855,10 +855,9 @@ impl Weighting {
 }
 
 /// `dst += H[row0.., :] x` for the column-major `H` (nq rows; its first
-/// `x.len()` columns), each row summing over j in order. A function of its
-/// own: its slices do not alias, so the loops vectorise without run-time
-/// overlap checks. Compiled for AVX too, picked at run time (the same bits:
-/// lanes are independent rows).
+/// `x.len()` columns), each row summing over j in order, rows in registers
+/// ([`super::dense::add_times`]). Compiled for AVX too, picked at run time
+/// (the same bits: lanes are independent rows).
 #[inline(never)]
 fn add_columns(dst: &mut [f64], H: &[f64], nq: usize, row0: usize, x: &[f64]) {
     #[cfg(target_arch = "x86_64")]
@@ -875,38 +874,13 @@ fn add_columns_avx(dst: &mut [f64], H: &[f64], nq: usize, row0: usize, x: &[f64]
     add_columns_lanes(dst, H, nq, row0, x)
 }
 
-/// With sixteen, eight, four, two or one rows of `dst` in registers across
-/// all columns (each row's sum in the column order of one `*d += h * x`
-/// per column: the same bits), instead of `dst` stored and reloaded per
-/// column.
+/// [`super::dense::add_times`] on H's rows from `row0`, as many as `dst`
+/// has and H has from there, and its first `x.len()` columns.
 #[inline(always)]
 fn add_columns_lanes(dst: &mut [f64], H: &[f64], nq: usize, row0: usize, x: &[f64]) {
     let rows = dst.len().min(nq.saturating_sub(row0));
     let cols = x.len().min(H.len() / nq.max(1));
-    let mut r0 = 0;
-    while r0 < rows {
-        r0 += match rows - r0 {
-            16.. => add_rows::<16>(dst, H, nq, row0 + r0, &x[..cols], r0),
-            8.. => add_rows::<8>(dst, H, nq, row0 + r0, &x[..cols], r0),
-            4.. => add_rows::<4>(dst, H, nq, row0 + r0, &x[..cols], r0),
-            2.. => add_rows::<2>(dst, H, nq, row0 + r0, &x[..cols], r0),
-            _ => add_rows::<1>(dst, H, nq, row0 + r0, &x[..cols], r0),
-        };
-    }
-}
-
-/// Rows `h0 .. h0 + R` of H's columns into `dst[d0 .. d0 + R]`. Returns R.
-#[inline(always)]
-fn add_rows<const R: usize>(dst: &mut [f64], H: &[f64], nq: usize, h0: usize, x: &[f64], d0: usize) -> usize {
-    let mut acc: [f64; R] = dst[d0..d0 + R].try_into().unwrap();
-    for (j, &s) in x.iter().enumerate() {
-        let h: &[f64; R] = H[h0 + j * nq..][..R].try_into().unwrap();
-        for t in 0..R {
-            acc[t] += h[t] * s;
-        }
-    }
-    dst[d0..d0 + R].copy_from_slice(&acc);
-    R
+    super::dense::add_times(H, nq, row0, &x[..cols], &mut dst[..rows]);
 }
 
 /// H_aa (the actuated block of the independent-coordinate `H`, from row

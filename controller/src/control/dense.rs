@@ -419,7 +419,7 @@ fn rotate_block<const R: usize>(c: f64, s: f64, u: &mut [f64; R], v: &mut [f64; 
 
 /// (c a − s b, s a + c b).
 #[inline(always)]
-fn rotate(c: f64, s: f64, a: f64, b: f64) -> (f64, f64) {
+pub(crate) fn rotate(c: f64, s: f64, a: f64, b: f64) -> (f64, f64) {
     (c * a - s * b, s * a + c * b)
 }
 

@@ -76,16 +76,10 @@ fn jacobi2(a: &mut [f64], v: &mut [f64]) -> usize {
     a[2] = 0.0;
     // The identity's columns (p, q) rotated row by row, as
     // `rotate_columns` does them.
-    let (row0_p, row0_q) = dense_rotate(c, s, 1.0, 0.0);
-    let (row1_p, row1_q) = dense_rotate(c, s, 0.0, 1.0);
+    let (row0_p, row0_q) = dense::rotate(c, s, 1.0, 0.0);
+    let (row1_p, row1_q) = dense::rotate(c, s, 0.0, 1.0);
     v.copy_from_slice(&[row0_p, row1_p, row0_q, row1_q]);
     1
-}
-
-/// `rotate_columns`' rotation of one row's pair.
-#[inline(always)]
-fn dense_rotate(c: f64, s: f64, a: f64, b: f64) -> (f64, f64) {
-    (c * a - s * b, s * a + c * b)
 }
 
 /// [`jacobi`] by its loops (any n, cold or warm).

@@ -11,7 +11,7 @@
 //! descendant's column line up with column j's. Position 0 of every column
 //! is one more row, an ancestor of all: the right-hand side, whose entry of
 //! column k comes out as the solve's `y_k` (the same formula as an
-//! ancestor's `U_ik`). Columns are padded to fours; the padding takes
+//! ancestor's `U_ik`). Columns are padded to eights; the padding takes
 //! garbage and is never read into a stored entry.
 //!
 //! **Left-looking.** Column k takes the updates of all its descendants'
@@ -97,7 +97,7 @@ impl TreeLtl {
         let (mut start, mut stride, mut gather, mut stored) = (vec![0; n], vec![0; n], Vec::new(), 0);
         for k in nb..n {
             start[k] = stored;
-            stride[k] = (col_rows[k].len() + 1).div_ceil(4) * 4;
+            stride[k] = (col_rows[k].len() + 1).div_ceil(8) * 8;
             stored += stride[k];
             // The right-hand side's row and the padding read the entries
             // next to the stored ones where H has them, so that more
@@ -246,23 +246,28 @@ impl TreeLtl {
 /// Column k's step: `col = H[rows(k), k] − Σ_d col_d · col_d[p]` (its
 /// entries read from `from`) over the descendants' columns (offsets `d` in
 /// `tail`), each entry's terms in the order of `desc`, then its pivot:
-/// `col[p] = √d`, the rest times `1/√d`. Sixteen
-/// rows at a time in registers, the last block's (which holds p) scaled
-/// before it is stored (the columns' storage is padded to fours; the
-/// padding takes garbage). False if the pivot d is not positive and finite.
+/// `col[p] = √d`, the rest times `1/√d`. Sixteen rows at a time in
+/// registers, and the last block, of 8 or 16 rows (it holds p: the
+/// columns' storage is padded to eights, the padding takes garbage),
+/// scaled before it is stored. Two sizes of the last block (not four) and
+/// the pivot read back from memory (not picked by its lane) leave fewer
+/// branches on the column's shape: the constant-Kd tick measured 0.025 of
+/// the dynamics-only call faster with them (`cargo bench --bench tick`),
+/// the factor alone the same (`--bench dynamics -- ltl`). False if the
+/// pivot d is not positive and finite.
 #[inline(always)]
 fn column(col: &mut [f64], from: &Source, tail: &[f64], desc: &[usize], p: usize) -> bool {
     let m = col.len();
-    assert!(p < m && m.is_multiple_of(4) && m >= 4);
-    let last = m - ((m - 1) % 16 + 1);
+    assert!(m.is_multiple_of(8) && m >= 8 && p < m);
+    let last = if m.is_multiple_of(16) { m - 16 } else { m - 8 };
+    assert!(p >= last);
     for off in (0..last).step_by(16) {
         rows_from::<4>(col, from, off, tail, desc, p);
     }
-    let inv = match (m - last) / 4 {
-        1 => last_rows::<1>(col, from, last, tail, desc, p),
-        2 => last_rows::<2>(col, from, last, tail, desc, p),
-        3 => last_rows::<3>(col, from, last, tail, desc, p),
-        _ => last_rows::<4>(col, from, last, tail, desc, p),
+    let inv = if m - last == 16 {
+        last_rows::<4>(col, from, last, tail, desc, p)
+    } else {
+        last_rows::<2>(col, from, last, tail, desc, p)
     };
     let Some(inv) = inv else { return false };
     for v in &mut col[..last] {
@@ -333,8 +338,9 @@ fn rows_from<const C: usize>(col: &mut [f64], from: &Source, off: usize, tail: &
 }
 
 /// The last rows `off .. off + 4C` of [`column`], with row p: updated,
-/// pivoted and scaled in registers. Returns `1/√d`, or None if the pivot d
-/// is not positive and finite.
+/// pivoted and scaled in registers (the pivot, whose place varies by column,
+/// read back from the unscaled rows stored). Returns `1/√d`, or None if the
+/// pivot d is not positive and finite.
 #[inline(always)]
 fn last_rows<const C: usize>(
     col: &mut [f64],
@@ -348,15 +354,11 @@ fn last_rows<const C: usize>(
     let dst = &mut col[off..off + 4 * C];
     let mut acc = from.load::<C>(off);
     accumulate(&mut acc, m, off, tail, desc, p);
-    // p is in the last four rows (the padding is less than four).
-    let lanes = &mut acc[C - 1];
-    let q = p - (off + 4 * (C - 1));
-    let d = match q {
-        0 => lanes[0],
-        1 => lanes[1],
-        2 => lanes[2],
-        _ => lanes[3],
-    };
+    for (a, c) in acc.iter().zip(dst.chunks_exact_mut(4)) {
+        c.copy_from_slice(a);
+    }
+    let q = p - off;
+    let d = dst[q];
     // Positive and finite (false for NaN; two compares, where the same
     // test with `is_finite` compiles to a dozen integer instructions).
     if !(d > 0.0 && d <= f64::MAX) {
@@ -369,15 +371,10 @@ fn last_rows<const C: usize>(
             *v *= inv;
         }
     }
-    match q {
-        0 => acc[C - 1][0] = root,
-        1 => acc[C - 1][1] = root,
-        2 => acc[C - 1][2] = root,
-        _ => acc[C - 1][3] = root,
-    }
     for (a, c) in acc.iter().zip(dst.chunks_exact_mut(4)) {
         c.copy_from_slice(a);
     }
+    dst[q] = root;
     Some(inv)
 }
 

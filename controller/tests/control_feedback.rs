@@ -104,6 +104,52 @@ fn feedback_through_the_rns_causes_no_base_reaction() {
     }
 }
 
+/// Justin with the left wrist coupled to the right one (q_l7 = −q_r7): a
+/// coupling across branches, so H has no packed LTL form and the constant-Kd
+/// diagnostic takes the dense trailing factor. Its predicted base reaction
+/// is still the held plant's, under feedback.
+#[test]
+fn a_coupling_across_branches_predicts_the_held_reaction_with_the_dense_factor() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
+    let urdf = std::fs::read_to_string(dir.join("justin.urdf")).unwrap();
+    let variant = std::fs::read_to_string(dir.join("justin.toml")).unwrap();
+    let variant = variant.replace(r#""left_arm_joint_6", "left_arm_joint_7"]"#, r#""left_arm_joint_6"]"#)
+        + "\n[[coupling]]\njoint = \"left_arm_joint_7\"\nsources = { right_arm_joint_7 = -1.0 }\noffset = 0.0\n";
+    let m = Model::from_texts(
+        &urdf,
+        &dir.join("justin.urdf"),
+        &variant,
+        std::path::Path::new("justin-wrists.toml"),
+        &Default::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert!(rns_controller::ltl_tree::TreeLtl::for_model(&m).is_none(), "the coupling should make the factor fill in");
+    let (q_a0, q_a, qd_a) = perturbed_state(&m);
+    let r_idx = actuated_of(&m, DRIVEN);
+    let q_r: Vec<f64> = r_idx.iter().map(|&k| q_a0[k] + 0.05).collect();
+    let (qd_r, qdd_r, z) = ([0.5; 7], [2.0; 7], [0.0; 2]);
+    let q = full_q(&m, &z, &q_a);
+    for kd in [
+        KdPolicy::Constant { kd: justin_kp(&m).iter().map(|k| 0.1 * k).collect() },
+        KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled },
+    ] {
+        let mut cfg = justin_config(&m, "rns", DRIVEN, COMP);
+        cfg.kd = kd.clone();
+        cfg.velocity_term = VelocityTerm::Measured;
+        let mut ctl = Controller::new(m.clone(), cfg).unwrap();
+        ctl.reset(&Measured { q: &q_a0, qd: &vec![0.0; q_a.len()], base_q: &z, base_qd: &z });
+        let meas = Measured { q: &q_a, qd: &qd_a, base_q: &z, base_qd: &z };
+        let out = ctl.tick(0.0, &meas, &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r }).unwrap();
+        let reaction = held_base_reaction(&m, &q, &qd_a, &out.tau);
+        let err = (&reaction - &out.diagnostics.predicted_base_reaction).amax();
+        println!("{kd:?}: plant reaction {:?}, prediction off by {err:e}", reaction.as_slice());
+        // The feedback of the perturbed state does cause a reaction here
+        // (rns routes none of it), so the check is not on zeros.
+        assert!(reaction.amax() > 1.0, "reaction only {:e} Nm", reaction.amax());
+        assert!(err < 1e-9, "{kd:?}: diagnostic prediction off by {err:e}");
+    }
+}
+
 /// A closed-loop run on the controller's own model with the spring base:
 /// the paper's motion (right arm joint 2, 30° in 0.55 s, cubic), simulated
 /// to 2.0 s. Returns (peak |Δτ_roll| in 0–0.7 s, peak |Δτ_roll| in 0.7–2 s,

@@ -325,16 +325,24 @@ fn accumulate<const C: usize>(acc: &mut [[f64; 4]; C], m: usize, off: usize, tai
     }
 }
 
-/// Rows `off .. off + 4C` of [`column`], before its pivot.
+/// Rows `off .. off + 4C` of [`column`], before its pivot: stored, and
+/// returned (in registers).
 #[inline(always)]
-fn rows_from<const C: usize>(col: &mut [f64], from: &Source, off: usize, tail: &[f64], desc: &[usize], p: usize) {
+fn rows_from<const C: usize>(
+    col: &mut [f64],
+    from: &Source,
+    off: usize,
+    tail: &[f64],
+    desc: &[usize],
+    p: usize,
+) -> [[f64; 4]; C] {
     let m = col.len();
-    let dst = &mut col[off..off + 4 * C];
     let mut acc = from.load::<C>(off);
     accumulate(&mut acc, m, off, tail, desc, p);
-    for (a, c) in acc.iter().zip(dst.chunks_exact_mut(4)) {
+    for (a, c) in acc.iter().zip(col[off..off + 4 * C].chunks_exact_mut(4)) {
         c.copy_from_slice(a);
     }
+    acc
 }
 
 /// The last rows `off .. off + 4C` of [`column`], with row p: updated,
@@ -350,13 +358,8 @@ fn last_rows<const C: usize>(
     desc: &[usize],
     p: usize,
 ) -> Option<f64> {
-    let m = col.len();
+    let mut acc = rows_from::<C>(col, from, off, tail, desc, p);
     let dst = &mut col[off..off + 4 * C];
-    let mut acc = from.load::<C>(off);
-    accumulate(&mut acc, m, off, tail, desc, p);
-    for (a, c) in acc.iter().zip(dst.chunks_exact_mut(4)) {
-        c.copy_from_slice(a);
-    }
     let q = p - off;
     let d = dst[q];
     // Positive and finite (false for NaN; two compares, where the same

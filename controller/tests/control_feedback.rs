@@ -113,7 +113,10 @@ fn a_coupling_across_branches_predicts_the_held_reaction_with_the_dense_factor()
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
     let urdf = std::fs::read_to_string(dir.join("justin.urdf")).unwrap();
     let variant = std::fs::read_to_string(dir.join("justin.toml")).unwrap();
-    let variant = variant.replace(r#""left_arm_joint_6", "left_arm_joint_7"]"#, r#""left_arm_joint_6"]"#)
+    // The left arm's group without its (now coupled) wrist joint.
+    let group_end = r#""left_arm_joint_6", "left_arm_joint_7"]"#;
+    assert!(variant.contains(group_end), "justin.toml's left_arm group changed: update this test");
+    let variant = variant.replace(group_end, r#""left_arm_joint_6"]"#)
         + "\n[[coupling]]\njoint = \"left_arm_joint_7\"\nsources = { right_arm_joint_7 = -1.0 }\noffset = 0.0\n";
     let m = Model::from_texts(
         &urdf,

@@ -43,6 +43,7 @@ fn main() {
         (q, qd, q_r)
     };
     let states: Vec<_> = (0..N.min(ticks)).map(path).collect();
+    let (mut qi, mut qdi) = (vec![0.0; nb + na], vec![0.0; nb + na]);
     let mut acc = 0.0;
     for i in 0..ticks {
         let t = i as f64 / 3000.0;
@@ -65,11 +66,13 @@ fn main() {
                 acc += d.c[0];
             }
         } else if what == "dynamics" {
-            let mut qi = vec![0.0; nb + na];
-            let mut qdi = vec![0.0; nb + na];
+            // As the tick bench's dynamics-only call: its base state, no allocation.
+            let (qi, qdi) = (&mut qi[..], &mut qdi[..]);
+            qi[..nb].copy_from_slice(&base);
+            qdi[..nb].copy_from_slice(&base);
             qi[nb..].copy_from_slice(q);
             qdi[nb..].copy_from_slice(qd);
-            rns_controller::coupling::dynamics_independent(&m, &mut d, &mut ind, black_box(&qi), &qdi, &qdi);
+            rns_controller::coupling::dynamics_independent(&m, &mut d, &mut ind, black_box(qi), qdi, qdi);
             acc += ind.c[0];
         } else {
             let meas = Measured { q, qd, base_q: &base, base_qd: &base };

@@ -1,4 +1,4 @@
-# The one CI path: `cargo xtask ci` (format, clippy, docs, Chromium, the README's
+# The one CI path: `cargo xtask ci` (format, features, clippy, docs, Chromium, the README's
 # test command, model checks, `cargo xtask verify`), as .ci/run runs it. Every
 # scenario is simulated once. The report page (target/rns/index.html, the
 # figures inline) is the artifact a reviewer opens; the whole output folder

@@ -1,5 +1,7 @@
 //! `cargo xtask ci`: exactly what CI runs, in one place (`.ci/run` and the
-//! GitHub workflow both call it). The steps: the format check, clippy with
+//! GitHub workflow both call it). The steps: the format check, the feature
+//! resolution check (xtask/src/features.rs: `cargo xtask` and the tests
+//! share one compile of every dependency), clippy with
 //! warnings denied, the API docs with warnings denied, Chromium for the report page's browser test (installed
 //! from Debian's packages in CI when missing), the README's test command (read from the README's
 //! set-up block, so the README stays true), the model checks, the fuzzer
@@ -70,6 +72,10 @@ pub fn run(args: Args) -> ExitCode {
     let r = root.clone();
     let steps: Vec<(&str, Step)> = vec![
         ("format", Box::new(move || shell(&r, "cargo fmt --all -- --check"))),
+        ("features", {
+            let r = root.clone();
+            Box::new(move || crate::features::check(&r))
+        }),
         ("clippy", {
             let r = root.clone();
             Box::new(move || shell(&r, "cargo clippy --workspace --all-targets --release -- -D warnings"))

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 mod ci;
 mod converge;
 mod dynamics;
+mod features;
 mod fuzz;
 mod git;
 mod golden_diff;
@@ -41,7 +42,7 @@ enum Command {
     Dynamics(dynamics::Args),
     /// Fuzz parsing and validation: mutated specs, variants, URDFs and --set strings.
     Fuzz(fuzz::Args),
-    /// Everything CI runs, in order: format, clippy, docs, the tests, model checks, fuzz, verify.
+    /// Everything CI runs, in order: format, features, clippy, docs, the tests, model checks, fuzz, verify.
     Ci(ci::Args),
     /// Plant convergence of one spec: rapier at several plant steps against the reference plant.
     Converge(converge::Args),

@@ -19,9 +19,9 @@ pub enum Context {
     Host,
 }
 
-/// Resolved features of each `(package with version, context)`; a package
-/// compiled with two feature sets in one context (which resolver 2 never
-/// does) would show both.
+/// Resolved features of each `(package with version, context)`: resolver 2
+/// gives one set per package and context, and [`parse_tree`] says so when
+/// the tree shows two.
 pub type Resolved = BTreeMap<(String, Context), BTreeSet<String>>;
 
 /// Parses `cargo tree --no-dedupe -f '{p} [{f}]'` (indented, edge kinds
@@ -67,7 +67,14 @@ pub fn parse_tree(out: &str) -> Result<Resolved, String> {
         };
         let context = if parent_host { Context::Host } else { Context::Target };
         let set = features.split(',').filter(|f| !f.is_empty()).map(str::to_string).collect();
-        resolved.insert((format!("{name} {version}"), context), set);
+        let key = (format!("{name} {version}"), context);
+        if let Some(seen) = resolved.get(&key).filter(|seen| **seen != set) {
+            return Err(format!(
+                "cargo tree: {} ({context:?}) shows two feature sets, {seen:?} and {set:?}; expected one",
+                key.0
+            ));
+        }
+        resolved.insert(key, set);
         let proc_macro = words.any(|w| w == "(proc-macro)");
         stack.push((depth, parent_host || proc_macro));
     }
@@ -167,5 +174,12 @@ xtask v0.1.0 (/w/xtask) []
     fn a_line_that_is_not_a_package_is_an_error() {
         let e = parse_tree("xtask v0.1.0 (/w/xtask) []\n└── garbage\n").unwrap_err();
         assert!(e.contains("`garbage`"), "{e}");
+    }
+
+    #[test]
+    fn two_feature_sets_in_one_context_are_an_error() {
+        let e =
+            parse_tree("xtask v0.1.0 (/w/xtask) []\n├── either v1.19.0 []\n└── either v1.19.0 [std]\n").unwrap_err();
+        assert!(e.contains("either v1.19.0 (Target) shows two feature sets"), "{e}");
     }
 }

@@ -103,11 +103,12 @@ pub fn drift(xtask: &Resolved, workspace: &Resolved) -> Vec<String> {
         }
         let missing: Vec<&str> = wanted.difference(features).map(String::as_str).collect();
         let section = if *context == Context::Host { "[build-dependencies]" } else { "[dependencies]" };
+        let list = |set: &BTreeSet<String>| set.iter().map(String::as_str).collect::<Vec<_>>().join(",");
         lines.push(format!(
             "{package} ({context:?}): xtask resolves [{}], the workspace's tests [{}]; add to xtask/Cargo.toml's \
              {section}: features = {missing:?}",
-            features.iter().cloned().collect::<Vec<_>>().join(","),
-            wanted.iter().cloned().collect::<Vec<_>>().join(","),
+            list(features),
+            list(wanted),
         ));
     }
     lines
@@ -119,7 +120,8 @@ pub fn check(root: &Path) -> Result<(), String> {
     let workspace = tree(root, &["--workspace"], "normal,build,dev")?;
     let lines = drift(&xtask, &workspace);
     if lines.is_empty() {
-        println!("xtask and the workspace's tests resolve all {} shared crates alike", xtask.len());
+        let shared = xtask.keys().filter(|k| workspace.contains_key(*k)).count();
+        println!("xtask and the workspace's tests resolve all {shared} shared crates alike");
         Ok(())
     } else {
         Err(format!(

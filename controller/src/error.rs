@@ -62,9 +62,9 @@ pub enum ModelError {
     Roots { at: Location, count: usize, roots: String },
     #[error("{at}: kinematic loop: link `{link}` is the child of more than one joint")]
     Loop { at: Location, link: String },
-    #[error("{at}: link `{link}`: inertia is not positive definite (eigenvalues {eigenvalues:?}){detail}")]
+    #[error("{at}: link `{link}`: inertia is not positive definite (eigenvalues {}){detail}", crate::inertia_check::moments(.eigenvalues))]
     InertiaNotPositive { at: Location, link: String, eigenvalues: [f64; 3], detail: String },
-    #[error("{at}: link `{link}`: principal moments {moments:?} violate the triangle inequality{detail}")]
+    #[error("{at}: link `{link}`: principal moments {} violate the triangle inequality{detail}", crate::inertia_check::moments(.moments))]
     InertiaTriangle { at: Location, link: String, moments: [f64; 3], detail: String },
     /// A moving body (a joint's child link with the links fixed to it) whose
     /// merged mass or inertia the plants cannot simulate.

@@ -4,14 +4,19 @@
 //! moving joint's child link with every link fixed to it merged in), not
 //! each link's on its own. So the checks are in two steps:
 //!
-//! 1. **Per link** (`check_link`): finite values, mass ≥ 0, no inertia
-//!    without mass, and a physical tensor: principal moments ≥ 0 satisfying
-//!    the triangle inequality `I_a + I_b ≥ I_c`. A *singular* tensor (a
-//!    point mass: zero inertia with a positive mass; a thin rod) is physical
-//!    and accepted here. A tensor that is not physical by a small amount is
-//!    marked for repair: its negative principal moments are clamped to 0 and
-//!    a triangle deficit `d = I_c − I_a − I_b` is closed by raising `I_a` and
-//!    `I_b` by `d/2` each, in the tensor's own principal frame.
+//! 1. **Per link** (`check_link`): finite values, mass ≥ 0, and a physical
+//!    tensor: principal moments ≥ 0 satisfying the triangle inequality
+//!    `I_a + I_b ≥ I_c`. A *singular* tensor (a point mass: zero inertia
+//!    with a positive mass; a thin rod) is physical and accepted here. A
+//!    tensor that is not physical is marked for repair (`Flaw`): its
+//!    negative principal moments are clamped to 0 and a triangle deficit
+//!    `d = I_c − I_a − I_b` is closed by raising `I_a` and `I_b` by `d/2`
+//!    each, in the tensor's own principal frame; an inertia on a massless
+//!    link is dropped. Whether a repair is kept is decided once the link's
+//!    body is known (`Accepted`): a link welded to the world is in no body
+//!    (a warning: ignored); otherwise round-off of its body (below), or the
+//!    variant's `repair_inertia` naming it, keeps it with a warning, and
+//!    anything else is an error that says by how much and how to accept it.
 //! 2. **Per moving body** (`check_body`), after merging: a positive mass
 //!    and a positive definite rotational inertia about the body's centre of
 //!    mass (smallest principal moment above [`SINGULAR`] times the largest),
@@ -71,8 +76,28 @@ pub(crate) struct Repair {
     pub repaired: [f64; 3],
     /// Largest change of a principal moment.
     pub size: f64,
-    /// Whether a negative moment was clamped (else only the triangle was closed).
-    pub negative: bool,
+    pub flaw: Flaw,
+}
+
+/// What was wrong with a repaired tensor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Flaw {
+    /// A negative principal moment, clamped to 0 (and the triangle closed).
+    Negative,
+    /// Principal moments violating the triangle inequality, closed.
+    Triangle,
+    /// An inertia on a link of zero mass, dropped (the link is a massless frame).
+    Massless,
+}
+
+/// Why a repair is kept (a warning) rather than an error.
+pub(crate) enum Accepted<'a> {
+    /// Within [`ROUNDOFF`] of the largest principal moment `scale` of the body `body`.
+    RoundOff { scale: f64, body: &'a str },
+    /// The robot variant's `repair_inertia` entry `pattern` names the link.
+    Asked { pattern: &'a str, scale: f64, body: &'a str },
+    /// The link is welded to the world: its inertia is in no moving body.
+    Welded,
 }
 
 /// Step 1 for one link.
@@ -89,10 +114,14 @@ pub(crate) fn check_link(at: Location, link: &urdf_rs::Link) -> Result<CheckedLi
         return Err(err("inertia has a non-finite component".into()));
     }
     if m == 0.0 {
-        if I.norm() != 0.0 {
-            return Err(err("zero mass with a non-zero inertia".into()));
-        }
-        return Ok(CheckedLink { inertia: SpatialInertia::zero(), repair: None });
+        // A massless frame: an inertia without mass is dropped, as a repair
+        // judged like the others (round-off of its body, asked, or welded).
+        let repair = (I.norm() != 0.0).then(|| {
+            let moments = principal_moments(&I);
+            let size = moments.iter().fold(0.0, |a: f64, x| a.max(x.abs()));
+            Repair { moments, repaired: [0.0; 3], size, flaw: Flaw::Massless }
+        });
+        return Ok(CheckedLink { inertia: SpatialInertia::zero(), repair });
     }
     let (I, repair) = physical(&I);
     let R = crate::model::rpy_to_matrix(*ine.origin.rpy);
@@ -126,7 +155,8 @@ fn physical(I: &Matrix3<f64>) -> (Matrix3<f64>, Option<Repair>) {
     let V = eig.eigenvectors;
     let fixed = V * D * V.transpose();
     let fixed = 0.5 * (fixed + fixed.transpose());
-    (fixed, Some(Repair { moments: ev, repaired: rep, size, negative: ev[0] < -tol }))
+    let flaw = if ev[0] < -tol { Flaw::Negative } else { Flaw::Triangle };
+    (fixed, Some(Repair { moments: ev, repaired: rep, size, flaw }))
 }
 
 /// Principal moments (ascending) of a rotational inertia.
@@ -167,33 +197,76 @@ pub(crate) fn moments(ev: &[f64; 3]) -> String {
     format!("({:.3e}, {:.3e}, {:.3e})", ev[0], ev[1], ev[2])
 }
 
-/// The error for a repair larger than [`ROUNDOFF`] allows.
+/// The error for a repair larger than [`ROUNDOFF`] allows, with the two ways out.
 pub(crate) fn repair_error(at: Location, link: &str, r: &Repair, body_scale: f64, body: &str) -> ModelError {
-    let detail = format!(
-        "; {:.3e} kg·m² from physical, {:.2e} of the largest principal moment {:.3e} kg·m² of the body it \
-         belongs to (`{body}`), more than round-off ({ROUNDOFF:e})",
-        r.size,
-        r.size / body_scale.max(f64::MIN_POSITIVE),
-        body_scale
-    );
-    if r.negative {
-        ModelError::InertiaNotPositive { at, link: link.to_string(), eigenvalues: r.moments, detail }
+    let detail = if body_scale > 0.0 {
+        format!(
+            "; {:.3e} kg·m² from physical, {:.2e} of the largest principal moment {body_scale:.3e} kg·m² of the body \
+             it belongs to (`{body}`), more than round-off ({ROUNDOFF:e}): correct the URDF, or accept the repair \
+             ({}) with `repair_inertia = [\"{link}\"]` in the robot variant",
+            r.size,
+            r.size / body_scale,
+            repair_words(r),
+        )
     } else {
-        ModelError::InertiaTriangle { at, link: link.to_string(), moments: r.moments, detail }
+        // Repaired, the body would have no rotational inertia: a repair is no way out.
+        format!(
+            "; {:.3e} kg·m² from physical, and the body it belongs to (`{body}`) has no other rotational inertia: \
+             correct the URDF, or lock the joint that moves it",
+            r.size
+        )
+    };
+    match r.flaw {
+        Flaw::Negative => ModelError::InertiaNotPositive { at, link: link.to_string(), eigenvalues: r.moments, detail },
+        Flaw::Triangle => ModelError::InertiaTriangle { at, link: link.to_string(), moments: r.moments, detail },
+        Flaw::Massless => ModelError::Link {
+            at,
+            link: link.to_string(),
+            message: format!(
+                "zero mass with a non-zero inertia (principal moments {} kg·m²){detail}",
+                moments(&r.moments)
+            ),
+        },
     }
 }
 
-/// The warning for an accepted repair.
-pub(crate) fn repair_warning(at: &Location, link: &str, r: &Repair, body_scale: f64, body: &str) -> String {
-    let what =
-        if r.negative { "a negative principal moment" } else { "principal moments violating the triangle inequality" };
-    format!(
-        "{at}: link `{link}`: inertia has {what} (principal moments {} kg·m²); repaired to {} as \
-         round-off (a change of {:.2e} of the largest principal moment of body `{body}`, within {ROUNDOFF:e})",
-        moments(&r.moments),
-        moments(&r.repaired),
-        r.size / body_scale.max(f64::MIN_POSITIVE)
-    )
+/// What a repair does, in words.
+fn repair_words(r: &Repair) -> String {
+    match r.flaw {
+        Flaw::Massless => "the inertia dropped".into(),
+        Flaw::Negative | Flaw::Triangle => format!("principal moments {}", moments(&r.repaired)),
+    }
+}
+
+/// The warning for an accepted repair: what was wrong, what it became, and why it is kept.
+pub(crate) fn repair_warning(at: &Location, link: &str, r: &Repair, why: Accepted<'_>) -> String {
+    let what = match r.flaw {
+        Flaw::Negative => "a negative principal moment",
+        Flaw::Triangle => "principal moments violating the triangle inequality",
+        Flaw::Massless => "zero mass but an inertia",
+    };
+    let head = format!("{at}: link `{link}`: inertia has {what} (principal moments {} kg·m²)", moments(&r.moments));
+    let done = match r.flaw {
+        Flaw::Massless => "dropped".to_string(),
+        Flaw::Negative | Flaw::Triangle => format!("repaired to {}", moments(&r.repaired)),
+    };
+    let rel = |scale: f64| r.size / scale.max(f64::MIN_POSITIVE);
+    match why {
+        Accepted::RoundOff { scale, body } => format!(
+            "{head}; {done} as round-off (a change of {:.2e} of the largest principal moment of body `{body}`, \
+             within {ROUNDOFF:e})",
+            rel(scale)
+        ),
+        Accepted::Asked { pattern, scale, body } => format!(
+            "{head}; {done} as the variant's `repair_inertia` entry `{pattern}` asks (a change of {:.2e} of the \
+             largest principal moment of body `{body}`)",
+            rel(scale)
+        ),
+        Accepted::Welded => format!(
+            "{head}; ignored: the link is welded to the world (no joint or base coordinate moves it), so its \
+             inertia is in no moving body"
+        ),
+    }
 }
 
 #[cfg(test)]
@@ -217,13 +290,13 @@ mod tests {
         let I = Matrix3::from_diagonal(&Vector3::new(1.0, -1e-3, 1.0));
         let (J, r) = physical(&I);
         let r = r.unwrap();
-        assert!(r.negative && (r.size - 1e-3).abs() < 1e-15);
+        assert!(r.flaw == Flaw::Negative && (r.size - 1e-3).abs() < 1e-15);
         let ev = principal_moments(&J);
         assert!(ev[0].abs() < 1e-15 && (ev[2] - 1.0).abs() < 1e-15, "{ev:?}");
         // (0.1, 0.1, 0.3): deficit 0.1 closed by 0.05 each.
         let (J, r) = physical(&Matrix3::from_diagonal(&Vector3::new(0.1, 0.1, 0.3)));
         let r = r.unwrap();
-        assert!(!r.negative && (r.size - 0.05).abs() < 1e-15);
+        assert!(r.flaw == Flaw::Triangle && (r.size - 0.05).abs() < 1e-15);
         let ev = principal_moments(&J);
         assert!((ev[0] + ev[1] - ev[2]).abs() < 1e-15, "{ev:?}");
     }

@@ -366,7 +366,15 @@ fn pipeline(
     let cin = CouplingInput { robot: &robot, src: &src, variant, vsrc, base: &base_names };
     let decls = crate::coupling_spec::declared_couplings(&cin, &mut errors);
     let decls = crate::coupling_spec::apply_locks(decls, &mut locked, &variant.lock, vsrc, &mut errors);
-    let input = TreeInput { robot: &robot, src: &src, overrides: tree_overrides, locked: &locked, declared: &declared };
+    repair_patterns_match(variant, &robot, vsrc, &mut errors);
+    let input = TreeInput {
+        robot: &robot,
+        src: &src,
+        overrides: tree_overrides,
+        locked: &locked,
+        declared: &declared,
+        repair: &variant.repair_inertia,
+    };
     let tree = match crate::urdf::build_tree(&input) {
         Ok(t) => t,
         Err(e) => {
@@ -377,6 +385,29 @@ fn pipeline(
     let locked: Vec<LockedJoint> = robot.joints.iter().filter_map(|j| locked.get(&j.name).cloned()).collect();
     let parts = Parts { tree, declared: declared.len(), decls, locked, urdf_path: urdf_path.to_path_buf() };
     finish(parts, variant, vsrc, overrides, errors)
+}
+
+/// Each `repair_inertia` entry must name a link of the URDF (or match one).
+fn repair_patterns_match(
+    variant: &VariantFile,
+    robot: &urdf_rs::Robot,
+    vsrc: &VariantSource,
+    errors: &mut Vec<ModelError>,
+) {
+    for (i, pattern) in variant.repair_inertia.iter().enumerate() {
+        if robot.links.iter().any(|l| crate::lock::glob_match(pattern, &l.name)) {
+            continue;
+        }
+        let field = format!("repair_inertia[{i}]");
+        let hint = crate::error::did_you_mean(pattern, robot.links.iter().map(|l| l.name.as_str()))
+            .map(|h| format!(" ({h})"))
+            .unwrap_or_default();
+        errors.push(ModelError::Variant {
+            at: vsrc.locate_key(&field),
+            field,
+            message: format!("`{pattern}` matches no link of the URDF{hint}"),
+        });
+    }
 }
 
 /// The tree and what was resolved by name before it.

@@ -13,7 +13,7 @@ use std::collections::{BTreeMap, HashMap, HashSet};
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::{hint_suffix, ModelError};
-use crate::inertia_check::{self, CheckedLink};
+use crate::inertia_check::{self, Accepted, CheckedLink};
 use crate::lock::LockedJoint;
 use crate::model::{rpy_to_matrix, unit_axis, Body, Frame, JointLimit, JointType, ModelOverrides, Tree};
 use crate::spatial::{SpatialInertia, Transform};
@@ -27,6 +27,8 @@ pub(crate) struct TreeInput<'a> {
     pub overrides: &'a ModelOverrides,
     pub locked: &'a BTreeMap<String, LockedJoint>,
     pub declared: &'a [DeclaredBase],
+    /// The variant's `repair_inertia` patterns: links whose repairs are kept whatever their size.
+    pub repair: &'a [String],
 }
 
 /// A link's spatial inertia after the overrides (scales, unmodelled, payloads).
@@ -90,6 +92,9 @@ fn check_structure(robot: &urdf_rs::Robot, src: &UrdfSource) -> Result<String, V
                 errors.push(ModelError::Loop { at: src.joint_child(&j.name, "child"), link: j.child.link.clone() });
             }
         }
+    }
+    if robot.links.is_empty() {
+        return Err(vec![ModelError::UrdfParse { at: src.robot(), message: "<robot> has no <link>".into() }]);
     }
     let roots: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).filter(|l| !parent_of.contains_key(l)).collect();
     if roots.len() != 1 && errors.is_empty() {
@@ -270,9 +275,10 @@ impl<'a> Builder<'a> {
         visited
     }
 
-    /// Per repaired link: round-off (a warning) or an error; then per moving
-    /// body: a positive mass and inertia (bodies with a link already in
-    /// error are skipped, its own error says why).
+    /// Per repaired link: kept with a warning (welded to the world, round-off
+    /// of its body, or asked for by `repair_inertia`) or an error; then per
+    /// moving body: a positive mass and inertia (bodies with a link already
+    /// in error are skipped, its own error says why).
     fn check_inertias(&mut self) {
         let robot = self.input.robot;
         let mut failed: HashSet<&str> =
@@ -280,19 +286,24 @@ impl<'a> Builder<'a> {
         for (li, checked) in self.links.iter().enumerate() {
             let Some(r) = checked.as_ref().and_then(|c| c.repair.clone()) else { continue };
             let name = &robot.links[li].name;
-            let (scale, body_name) = match self.link_body[li] {
-                Some(b) => {
-                    (inertia_check::largest_moment(&self.tree.bodies[b].inertia), self.tree.bodies[b].link.clone())
-                }
-                None => (r.repaired[2].max(r.moments[2].abs()), name.clone()),
-            };
             let at = self.input.src.link_child(name, "inertia");
-            if r.size <= inertia_check::ROUNDOFF * scale {
-                self.tree.warnings.push(inertia_check::repair_warning(&at, name, &r, scale, &body_name));
+            let Some(b) = self.link_body[li] else {
+                self.tree.warnings.push(inertia_check::repair_warning(&at, name, &r, Accepted::Welded));
+                continue;
+            };
+            let (scale, body) =
+                (inertia_check::largest_moment(&self.tree.bodies[b].inertia), &self.tree.bodies[b].link);
+            let asked = self.input.repair.iter().find(|p| crate::lock::glob_match(p, name));
+            let why = if r.size <= inertia_check::ROUNDOFF * scale {
+                Accepted::RoundOff { scale, body }
+            } else if let Some(pattern) = asked {
+                Accepted::Asked { pattern, scale, body }
             } else {
-                self.errors.push(inertia_check::repair_error(at, name, &r, scale, &body_name));
+                self.errors.push(inertia_check::repair_error(at, name, &r, scale, body));
                 failed.insert(name.as_str());
-            }
+                continue;
+            };
+            self.tree.warnings.push(inertia_check::repair_warning(&at, name, &r, why));
         }
         for (i, b) in self.tree.bodies.iter().enumerate() {
             let links: Vec<&str> =
@@ -351,7 +362,12 @@ pub(crate) fn build_tree(input: &TreeInput<'_>) -> Result<Tree, Vec<ModelError>>
         input,
         links,
         link_idx: robot.links.iter().enumerate().map(|(i, l)| (l.name.as_str(), i)).collect(),
-        tree: Tree { root_link: root.clone(), bodies: Vec::new(), frames: Vec::new(), warnings: Vec::new() },
+        tree: Tree {
+            root_link: root.clone(),
+            bodies: Vec::new(),
+            frames: Vec::new(),
+            warnings: input.src.warnings().to_vec(),
+        },
         link_body: vec![None; robot.links.len()],
         errors,
     };

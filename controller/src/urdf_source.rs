@@ -21,6 +21,13 @@
 //!    (`<material>`, `<gazebo>`, `<transmission>`, ...). Blanking replaces
 //!    each byte by a space and keeps line breaks, so the text urdf-rs reads
 //!    has the same lines and columns as the file.
+//!
+//! Two mistakes of real URDFs are caught here: an unexpanded xacro file (an
+//! error naming the command that expands it, instead of "unknown link" for
+//! every link its macros would make), and a part of a link or joint written
+//! directly under `<robot>`, e.g. an `<inertial>` after a link closed early
+//! (`<link name="l"/>`), which URDF readers ignore: a warning, since the
+//! model then lacks what the author wrote.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -32,6 +39,11 @@ const LINK_KEEP: &[&str] = &["inertial"];
 /// Children of a `<joint>` that the model reads.
 const JOINT_KEEP: &[&str] = &["origin", "parent", "child", "axis", "limit", "mimic"];
 const JOINT_TYPES: &[&str] = &["revolute", "continuous", "prismatic", "fixed", "floating", "planar", "spherical"];
+/// Elements that belong inside a `<link>` (or its `<inertial>`, `<visual>`, `<collision>`).
+const LINK_PARTS: &[&str] = &["inertial", "visual", "collision", "mass", "inertia", "geometry"];
+/// Elements that belong inside a `<joint>`.
+const JOINT_PARTS: &[&str] =
+    &["axis", "limit", "parent", "child", "mimic", "dynamics", "calibration", "safety_controller"];
 
 /// Line and column (1-based) of an element's start.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,6 +68,8 @@ pub struct UrdfSource {
     stripped: String,
     links: HashMap<String, Vec<Element>>,
     joints: HashMap<String, Vec<Element>>,
+    /// What the model will not read although the author wrote it, located.
+    warnings: Vec<String>,
 }
 
 impl UrdfSource {
@@ -66,14 +80,28 @@ impl UrdfSource {
             Ok(d) => d,
             Err(e) => {
                 let p = e.pos();
+                let hint = match &e {
+                    roxmltree::Error::UnknownNamespace(prefix, _) if prefix == "xacro" => EXPAND,
+                    _ => "",
+                };
                 return Err(vec![ModelError::UrdfParse {
                     at: Location::at(file, p.row as usize, p.col as usize),
-                    message: format!("XML: {e}"),
+                    message: format!("XML: {e}{hint}"),
                 }]);
             }
         };
-        let mut scan = Scan { file, doc: &doc, errors: Vec::new(), blank: Vec::new() };
+        let mut scan = Scan { file, doc: &doc, errors: Vec::new(), blank: Vec::new(), warnings: Vec::new() };
         let root = doc.root_element();
+        if let Some(x) = root.descendants().find(|n| is_xacro(n)) {
+            return Err(vec![ModelError::UrdfParse {
+                at: scan.loc(x),
+                message: format!(
+                    "<{}:{}> is xacro, not URDF{EXPAND}",
+                    x.tag_name().namespace().and_then(|ns| x.lookup_prefix(ns)).unwrap_or("xacro"),
+                    x.tag_name().name()
+                ),
+            }]);
+        }
         if root.tag_name().name() != "robot" {
             scan.errors.push(ModelError::UrdfParse {
                 at: scan.loc(root),
@@ -100,14 +128,23 @@ impl UrdfSource {
                     }
                     scan.blank_children_except(node, JOINT_KEEP);
                 }
-                _ => scan.blank.push(node.range()),
+                tag => {
+                    scan.stray(node, tag);
+                    scan.blank.push(node.range());
+                }
             }
         }
         if !scan.errors.is_empty() {
             return Err(scan.errors);
         }
         let stripped = blank_out(text, &scan.blank);
-        Ok(UrdfSource { file: file.to_path_buf(), robot: scan.pos(root), stripped, links, joints })
+        let (robot, warnings) = (scan.pos(root), scan.warnings);
+        Ok(UrdfSource { file: file.to_path_buf(), robot, stripped, links, joints, warnings })
+    }
+
+    /// Located warnings: parts of links or joints outside them (ignored).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     /// The URDF with unused elements blanked (same lines and columns as the file).
@@ -210,11 +247,21 @@ fn blank_out(text: &str, ranges: &[std::ops::Range<usize>]) -> String {
     String::from_utf8(bytes).unwrap_or_else(|_| text.to_string())
 }
 
+/// What to do with a xacro file.
+const EXPAND: &str =
+    ": expand the file first (`xacro robot.urdf.xacro > robot.urdf`; models/README.md, \"Bring your own robot\")";
+
+/// An element of the xacro namespace (whatever its prefix).
+fn is_xacro(n: &roxmltree::Node<'_, '_>) -> bool {
+    n.is_element() && n.tag_name().namespace().is_some_and(|ns| ns.trim_end_matches('/').ends_with("wiki/xacro"))
+}
+
 struct Scan<'a, 'input> {
     file: &'a Path,
     doc: &'a roxmltree::Document<'input>,
     errors: Vec<ModelError>,
     blank: Vec<std::ops::Range<usize>>,
+    warnings: Vec<String>,
 }
 
 /// Which element an attribute error is reported against.
@@ -244,6 +291,32 @@ impl<'input> Scan<'_, 'input> {
             }
         }
         Element { pos: self.pos(node), children }
+    }
+
+    /// A warning for a top-level `<tag>` that belongs inside a link or a
+    /// joint, naming the element before it when that one is empty (closed early).
+    fn stray(&mut self, node: roxmltree::Node<'_, 'input>, tag: &str) {
+        let owner = if tag == "origin" {
+            "a <joint> or a link's <inertial>"
+        } else if LINK_PARTS.contains(&tag) {
+            "a <link>"
+        } else if JOINT_PARTS.contains(&tag) {
+            "a <joint>"
+        } else {
+            return;
+        };
+        let mut text =
+            format!("{}: <{tag}> directly under <robot> is ignored: it belongs inside {owner}", self.loc(node));
+        if let Some(prev) = node.prev_sibling_element().filter(|p| ["link", "joint"].contains(&p.tag_name().name())) {
+            if !prev.children().any(|c| c.is_element()) {
+                let (what, name) = (prev.tag_name().name(), prev.attribute("name").unwrap_or(""));
+                let line = self.pos(prev).line;
+                text += &format!(
+                    "; the <{what} name=\"{name}\"> before it (line {line}) is empty: was it closed early (`<{what} .../>`)?"
+                );
+            }
+        }
+        self.warnings.push(text);
     }
 
     fn name_of(&mut self, node: roxmltree::Node<'_, 'input>, what: &str) -> Option<String> {
@@ -452,6 +525,49 @@ mod tests {
         assert_eq!(text.len(), 2, "{text:?}");
         assert!(text[0].starts_with("r.urdf:6:") && text[0].contains("ixx=\"one\""), "{}", text[0]);
         assert!(text[1].starts_with("r.urdf:10:") && text[1].contains("joint `j`"), "{}", text[1]);
+    }
+
+    #[test]
+    fn parts_outside_their_element_are_located_warnings() {
+        let early = URDF.replace(
+            "  <link name=\"b\"/>\n",
+            "  <link name=\"b\"/>\n    <inertial><mass value=\"1\"/></inertial>\n    <origin xyz=\"0 0 1\"/>\n",
+        );
+        let s = UrdfSource::scan(Path::new("r.urdf"), &early).unwrap();
+        assert_eq!(s.warnings().len(), 2, "{:?}", s.warnings());
+        let w = &s.warnings()[0];
+        assert!(
+            w.starts_with("r.urdf:9:5: <inertial> directly under <robot> is ignored: it belongs inside a <link>"),
+            "{w}"
+        );
+        assert!(w.contains("the <link name=\"b\"> before it (line 8) is empty: was it closed early"), "{w}");
+        let w = &s.warnings()[1];
+        assert!(w.starts_with("r.urdf:10:5: <origin> directly under <robot>") && !w.contains("closed early"), "{w}");
+        // What URDF allows at the top level, or a viewer's element, is no warning.
+        assert!(UrdfSource::scan(Path::new("r.urdf"), URDF).unwrap().warnings().is_empty());
+    }
+
+    #[test]
+    fn an_unexpanded_xacro_file_says_so() {
+        let xacro =
+            URDF.replace("<robot name=\"r\">", "<robot name=\"r\" xmlns:x=\"http://www.ros.org/wiki/xacro\">").replace(
+                "  <link name=\"b\"/>",
+                "  <x:macro name=\"m\" params=\"n\"><link name=\"${n}\"/></x:macro>\n  <x:m n=\"b\"/>",
+            );
+        let e = UrdfSource::scan(Path::new("r.urdf"), &xacro).unwrap_err();
+        assert_eq!(e.len(), 1, "{e:?}");
+        let text = e[0].to_string();
+        assert!(text.starts_with("r.urdf:8:3: not a valid URDF: <x:macro> is xacro, not URDF"), "{text}");
+        assert!(text.contains("xacro robot.urdf.xacro > robot.urdf"), "{text}");
+        // Without the namespace declaration the XML itself fails; the hint is the same.
+        let undeclared =
+            URDF.replace("  <link name=\"b\"/>", "  <xacro:property name=\"m\" value=\"1\"/>\n  <link name=\"b\"/>");
+        let e = UrdfSource::scan(Path::new("r.urdf"), &undeclared).unwrap_err();
+        let text = e[0].to_string();
+        assert!(
+            text.starts_with("r.urdf:8:") && text.contains("'xacro'") && text.contains("expand the file first"),
+            "{text}"
+        );
     }
 
     #[test]

@@ -27,6 +27,11 @@ pub struct VariantFile {
     /// Joints held at a value and merged like fixed joints.
     #[serde(default)]
     pub lock: LockSpec,
+    /// Links (names or glob patterns) whose non-physical inertias are
+    /// repaired whatever the size of the repair, each with a warning giving
+    /// it (without, only round-off is repaired and the rest is an error).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub repair_inertia: Vec<String>,
     /// Groups of independent joints, in controller order.
     #[serde(default)]
     pub groups: BTreeMap<String, Vec<String>>,

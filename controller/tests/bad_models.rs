@@ -151,6 +151,76 @@ fn roundoff_inertias_are_repaired_with_a_warning() {
     assert!(m.warnings.iter().all(|w| w.starts_with("t.urdf:")), "{:?}", m.warnings);
 }
 
+/// `VARIANT` with a `repair_inertia` list (before the tables).
+fn repairing(patterns: &str) -> String {
+    VARIANT.replacen("urdf = \"t.urdf\"\n", &format!("urdf = \"t.urdf\"\nrepair_inertia = {patterns}\n"), 1)
+}
+
+#[test]
+fn a_link_welded_to_the_world_is_in_no_body_so_its_inertia_only_warns() {
+    // A plate fixed to the world (nothing moves it) with a triangle deficit
+    // of 30 % of its own largest moment, and a massless frame with an inertia.
+    let welded = format!(
+        "{}{}  <joint name=\"plate_joint\" type=\"fixed\"><parent link=\"world\"/><child link=\"plate\"/></joint>\n  \
+         <joint name=\"mark_joint\" type=\"fixed\"><parent link=\"plate\"/><child link=\"mark\"/></joint>\n</robot>",
+        link_with("plate", "1", ["0.1", "0.1", "0.5"]),
+        link_with("mark", "0", ["1e-3", "1e-3", "1e-3"])
+    );
+    let m = load(&chain().replace("</robot>", &welded), VARIANT).unwrap();
+    assert_eq!(m.warnings.len(), 2, "{:?}", m.warnings);
+    for (w, link) in m.warnings.iter().zip(["plate", "mark"]) {
+        assert!(w.contains(&format!("link `{link}`")) && w.contains("welded to the world"), "{w}");
+    }
+    assert_eq!(m.nq(), 4);
+    // The same plate moved by the base is part of body `a`: an error there.
+    let moved = welded
+        .replace("<parent link=\"world\"/><child link=\"plate\"/>", "<parent link=\"a\"/><child link=\"plate\"/>");
+    let e = err(&chain().replace("</robot>", &moved), VARIANT);
+    assert!(e.contains("link `plate`") && e.contains("of the body it belongs to (`a`)"), "{e}");
+}
+
+#[test]
+fn repair_inertia_keeps_a_repair_beyond_round_off_with_a_warning() {
+    // d: (0.1, 0.1, 0.25), a triangle deficit of 0.05, closed to (0.125, 0.125, 0.25):
+    // a change of 0.1 of d's largest moment, far beyond round-off.
+    let urdf = chain_of(&[link("a"), link("b"), link("c"), link_with("d", "1", ["0.1", "0.1", "0.25"])].concat());
+    let e = err(&urdf, VARIANT);
+    assert!(e.contains("link `d`") && e.contains("repair_inertia = [\"d\"]"), "{e}");
+    for patterns in ["[\"d\"]", "[\"?\"]"] {
+        let m = load(&urdf, &repairing(patterns)).unwrap();
+        assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
+        let w = &m.warnings[0];
+        assert!(w.starts_with("t.urdf:") && w.contains("link `d`") && w.contains("`repair_inertia` entry"), "{w}");
+        assert!(
+            w.contains("repaired to (1.250e-1, 1.250e-1, 2.500e-1)") && w.contains("1.00e-1 of the largest"),
+            "{w}"
+        );
+        let about_com = m.bodies[3].inertia.inertia_about_com();
+        let diagonal = [about_com[(0, 0)], about_com[(1, 1)], about_com[(2, 2)]];
+        assert!(diagonal.iter().zip([0.125, 0.125, 0.25]).all(|(x, y)| (x - y).abs() < 1e-15), "{about_com}");
+    }
+}
+
+#[test]
+fn an_inertia_on_a_massless_link_is_dropped_when_it_is_round_off_of_its_body() {
+    // A massless frame fixed to d (0.1 kg·m²) carrying 1e-6 kg·m²: 1e-5 of d.
+    let frame = format!(
+        "{}  <joint name=\"frame_joint\" type=\"fixed\"><parent link=\"d\"/><child link=\"frame\"/></joint>\n</robot>",
+        link_with("frame", "0", ["1e-6", "1e-6", "1e-6"])
+    );
+    let m = load(&chain().replace("</robot>", &frame), VARIANT).unwrap();
+    assert_eq!(m.warnings.len(), 1, "{:?}", m.warnings);
+    assert!(
+        m.warnings[0].contains("link `frame`: inertia has zero mass but an inertia")
+            && m.warnings[0].contains("dropped as round-off")
+    );
+    // Against the body: exactly d's inertia, the frame's dropped.
+    assert_eq!(m.bodies[3].inertia.inertia_about_com()[(0, 0)], 0.1);
+    // 1e-3 is 1e-2 of d: an error naming the way out.
+    let e = err(&chain().replace("</robot>", &frame.replace("1e-6", "1e-3")), VARIANT);
+    assert!(e.contains("zero mass with a non-zero inertia") && e.contains("repair_inertia = [\"frame\"]"), "{e}");
+}
+
 #[test]
 fn a_variant_coupling_may_set_a_mimic_s_cable() {
     let urdf = corpus().into_iter().find(|c| c.0 == "lock_a_mimic_alone").unwrap().1;

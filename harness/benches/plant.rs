@@ -265,6 +265,7 @@ fn generated_model(topology: Topology, n: usize) -> Model {
         coupling: Vec::new(),
         poses: Default::default(),
         lock: Default::default(),
+        repair_inertia: Vec::new(),
     };
     let urdf = generated_urdf(topology, n);
     Model::from_strings(

@@ -24,6 +24,27 @@ pub fn discover(specs_dir: &Path) -> Result<Vec<PathBuf>, String> {
     Ok(v)
 }
 
+/// What the loader repaired or ignored in the models these cases run (a
+/// round-off inertia clamped, an element outside its link): each distinct
+/// warning once, in the order of the cases, truth before belief, its URDF
+/// named as [`display_path`] names it.
+pub fn model_warnings(scenarios: &[Scenario], root: &Path) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for model in scenarios.iter().flat_map(|s| [&s.truth, &s.belief]) {
+        let written = model.urdf_path.display().to_string();
+        for w in &model.warnings {
+            let w = match w.strip_prefix(&written) {
+                Some(rest) => display_path(&model.urdf_path, root) + rest,
+                None => w.clone(),
+            };
+            if !out.contains(&w) {
+                out.push(w);
+            }
+        }
+    }
+    out
+}
+
 /// Load every spec; all errors of all files are collected. Case names must be unique.
 pub fn load_all(files: &[PathBuf], sets: &[Set], opts: &validate::LoadOptions) -> Result<Vec<Scenario>, SpecErrors> {
     let mut out: Vec<Scenario> = Vec::new();
@@ -381,5 +402,22 @@ mod tests {
         // Outside, the path stays as given.
         let outside = Path::new("/nonexistent/elsewhere/x.toml");
         assert_eq!(display_path(outside, root), "/nonexistent/elsewhere/x.toml");
+    }
+
+    #[test]
+    fn model_warnings_are_listed_once_for_every_case_that_shares_them() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+        // Two cases (a sweep over the plant), each with a truth and a belief
+        // model of testbot, whose antenna inertia is repaired as round-off.
+        let cases = validate::load(&root.join("specs").join("byor-testbot-spring.toml"), &[]).unwrap();
+        assert_eq!(cases.len(), 2);
+        let w = model_warnings(&cases, root);
+        assert_eq!(w.len(), 1, "{w:?}");
+        // Named from the repository's root, as a reviewer of CI's output reads it.
+        assert!(w[0].starts_with("models/testbot/testbot.urdf:100:7: link `head_antenna`"), "{}", w[0]);
+        assert!(w[0].contains("repaired"), "{}", w[0]);
+        // A model without warnings adds none.
+        let planar = validate::load(&root.join("specs").join("planar2-reactionless.toml"), &[]).unwrap();
+        assert!(model_warnings(&planar, root).is_empty());
     }
 }

@@ -262,6 +262,7 @@ pub fn verify(c: &Common, job: &Job) -> ExitCode {
     };
     let goldens =
         if sets.is_empty() { Goldens::Check(&golden_dir) } else { Goldens::Skip("--set changes the committed spec") };
+    print_model_warnings(&selected);
     println!("running {} scenario(s) × modes ...", selected.len());
     let outcomes = run_with_progress(selected, c.jobs, c.quiet, &c.limits, goldens, c.log_rate);
     let rev = crate::git::revision(&root);
@@ -307,6 +308,13 @@ fn check_job(job: &Job, sets: &[Set], root: &Path) -> Result<(), ExitCode> {
         }
     }
     Ok(())
+}
+
+/// The models' warnings (what their loader repaired or ignored), once each.
+fn print_model_warnings(scenarios: &[rns_harness::validate::Scenario]) {
+    for w in pipeline::model_warnings(scenarios, &crate::workspace_root()) {
+        println!("warning: {w}");
+    }
 }
 
 /// Whether a generated file is stale or missing (each printed as a FAIL).
@@ -599,6 +607,7 @@ pub fn run(a: RunArgs) -> ExitCode {
         Ok(claims) => pipeline::attach_claim_metrics(&claims, &mut scenarios),
         Err(e) => println!("warning: claims not read ({e}): the metrics they read are left out"),
     }
+    print_model_warnings(&scenarios);
     let root = crate::workspace_root();
     let golden_dir = root.join("golden");
     let subset = scenarios.first().is_some_and(|s| s.modes != s.spec.controller.modes);

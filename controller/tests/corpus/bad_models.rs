@@ -46,7 +46,7 @@ pub fn chain() -> String {
 }
 
 /// The chain with these four links (a, b, c, d).
-fn chain_of(links: &str) -> String {
+pub fn chain_of(links: &str) -> String {
     robot(&format!("{links}{}{}", joint("base", "revolute", "world", "a"), arm_joints()))
 }
 
@@ -99,6 +99,7 @@ pub fn urdf_cases() -> Vec<Case> {
     let none = ModelOverrides::default;
     vec![
         ("xml_syntax", "<robot name='t'>\n<link name='a'>\n</robot>\n".into(), VARIANT.into(), none()),
+        ("no_links", "<robot name='t'>\n</robot>\n".into(), VARIANT.into(), none()),
         (
             "attributes_all_at_once",
             chain()
@@ -236,6 +237,12 @@ pub fn variant_cases() -> Vec<Case> {
             none(),
         ),
         ("base_not_root_most", chain(), VARIANT.replace("joint = \"base\"", "joint = \"j1\""), none()),
+        (
+            "repair_inertia_names_no_link",
+            chain(),
+            VARIANT.replacen("urdf = \"t.urdf\"\n", "urdf = \"t.urdf\"\nrepair_inertia = [\"dd\", \"*_foot\"]\n", 1),
+            none(),
+        ),
         ("variant_parse_error", chain(), VARIANT.replace("damping = 1.0", "damping = 1.0\nspring = 3.0"), none()),
         (
             "declared_base_errors",

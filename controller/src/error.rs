@@ -207,7 +207,10 @@ pub fn in_range(x: f64) -> bool {
 /// "did you mean `x`?" for the closest candidate within a third of the name's
 /// length (at least 2 edits), or None. The one did-you-mean of the project.
 pub fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
-    let limit = (name.chars().count() / 3).max(2);
+    // At most a third of the name (2 for short names), and never every
+    // character: `zz` is not a slip for `a`.
+    let n = name.chars().count();
+    let limit = (n / 3).max(2).min(n.saturating_sub(1));
     candidates
         .into_iter()
         .map(|c| (edit_distance(name, c), c))
@@ -243,4 +246,21 @@ pub fn edit_distance(a: &str, b: &str) -> usize {
         std::mem::swap(&mut prev, &mut cur);
     }
     prev[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn did_you_mean_offers_slips_not_strangers() {
+        let names = ["a", "d", "base_pitch", "right_elbow"];
+        assert_eq!(did_you_mean("dd", names).as_deref(), Some("did you mean `d`?"));
+        assert_eq!(did_you_mean("base_pich", names).as_deref(), Some("did you mean `base_pitch`?"));
+        assert_eq!(did_you_mean("rigth_elbow", names).as_deref(), Some("did you mean `right_elbow`?"));
+        // Every character different is no slip, however short the names.
+        assert_eq!(did_you_mean("zz", names), None);
+        assert_eq!(did_you_mean("x", names), None);
+        assert_eq!(did_you_mean("torso", names), None);
+    }
 }

@@ -191,24 +191,9 @@ impl Outcome {
     /// named relative to the repository `root` when it lies inside it.
     pub fn report(&self, root: &Path) -> ScenarioReport {
         let sc = &self.scenario;
-        let key: Vec<String> = sc
-            .layout
-            .key_signals()
-            .into_iter()
-            .filter(|s| s.ends_with("_torque_change"))
-            .flat_map(|s| {
-                let phases: Vec<String> = ["acceleration", "deceleration", "settling"]
-                    .iter()
-                    .filter(|p| sc.phases.get(p).is_some())
-                    .map(|p| format!("{s}.peak_abs.{p}"))
-                    .collect();
-                if phases.is_empty() {
-                    vec![format!("{s}.peak_abs.all")]
-                } else {
-                    phases
-                }
-            })
-            .collect();
+        let phases: Vec<&str> =
+            ["acceleration", "deceleration", "settling"].into_iter().filter(|p| sc.phases.get(p).is_some()).collect();
+        let key = report_key_metrics(&sc.layout.key_signals(), &phases);
         ScenarioReport {
             name: sc.name.clone(),
             file: display_path(&sc.file, root),
@@ -231,6 +216,26 @@ impl Outcome {
             key_metrics: key,
         }
     }
+}
+
+/// The metrics a report tabulates per mode: the base's reaction, i.e. per
+/// base coordinate its torque change where it has a spring, else (a free
+/// coordinate, which transmits no torque) its deflection; each as the peak
+/// per phase of `phases`, or over the whole run when there are none.
+pub fn report_key_metrics(key_signals: &[String], phases: &[&str]) -> Vec<String> {
+    let sprung =
+        |s: &str| s.strip_suffix("_deflection").is_some_and(|b| key_signals.contains(&format!("{b}_torque_change")));
+    key_signals
+        .iter()
+        .filter(|s| s.ends_with("_torque_change") || (s.ends_with("_deflection") && !sprung(s)))
+        .flat_map(|s| {
+            if phases.is_empty() {
+                vec![format!("{s}.peak_abs.all")]
+            } else {
+                phases.iter().map(|p| format!("{s}.peak_abs.{p}")).collect()
+            }
+        })
+        .collect()
 }
 
 /// `file` as a reader should see it: relative to `root` (the repository), with
@@ -402,6 +407,31 @@ mod tests {
         // Outside, the path stays as given.
         let outside = Path::new("/nonexistent/elsewhere/x.toml");
         assert_eq!(display_path(outside, root), "/nonexistent/elsewhere/x.toml");
+    }
+
+    #[test]
+    fn a_report_tabulates_torque_changes_of_sprung_coordinates_and_deflections_of_free_ones() {
+        let signals: Vec<String> =
+            ["roll_torque_change", "roll_deflection", "float_x_deflection", "damped"].map(String::from).to_vec();
+        assert_eq!(
+            report_key_metrics(&signals, &["acceleration", "settling"]),
+            [
+                "roll_torque_change.peak_abs.acceleration",
+                "roll_torque_change.peak_abs.settling",
+                "float_x_deflection.peak_abs.acceleration",
+                "float_x_deflection.peak_abs.settling"
+            ]
+        );
+        assert_eq!(
+            report_key_metrics(&signals, &[]),
+            ["roll_torque_change.peak_abs.all", "float_x_deflection.peak_abs.all"]
+        );
+        // The free-floating scenario's layout: six free coordinates, no spring.
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+        let ets7 = validate::load(&root.join("specs").join("beyond-ets7-free-floating.toml"), &[]).unwrap();
+        let key = report_key_metrics(&ets7[0].layout.key_signals(), &[]);
+        assert_eq!(key.len(), 6, "{key:?}");
+        assert!(key.iter().all(|k| k.starts_with("float_") && k.ends_with("_deflection.peak_abs.all")), "{key:?}");
     }
 
     #[test]

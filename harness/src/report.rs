@@ -382,18 +382,21 @@ fn details_md(sc: &ScenarioReport) -> String {
     }
     let base = baseline(sc);
     let modes: Vec<&String> = sc.modes.keys().collect();
-    let _ = writeln!(
-        s,
-        "| metric | {} |\n|---|{}",
-        modes.iter().map(|m| m.as_str()).collect::<Vec<_>>().join(" | "),
-        "---|".repeat(modes.len())
-    );
     let mut omitted = 0;
+    let mut header = false;
     for metric in &sc.key_metrics {
         let vals: Vec<Option<f64>> = modes.iter().map(|m| sc.modes[*m].metrics.get(metric).copied()).collect();
         if vals.iter().all(|v| v.is_none_or(|x| x == 0.0)) {
             omitted += 1;
             continue;
+        }
+        if !std::mem::replace(&mut header, true) {
+            let _ = writeln!(
+                s,
+                "| metric | {} |\n|---|{}",
+                modes.iter().map(|m| m.as_str()).collect::<Vec<_>>().join(" | "),
+                "---|".repeat(modes.len())
+            );
         }
         let b = base.and_then(|m| sc.modes[m].metrics.get(metric)).copied();
         let cells: Vec<String> = modes
@@ -591,6 +594,17 @@ mod tests {
             }],
             key_metrics: vec!["float_x_torque_change.peak_abs.all".into(), "x.peak_abs.all".into()],
         }
+    }
+
+    #[test]
+    fn a_scenario_without_a_nonzero_key_metric_has_no_empty_metric_table() {
+        let mut sc = case("free", &[], 16.0, 4.0, true);
+        sc.key_metrics = vec!["float_x_torque_change.peak_abs.all".into()];
+        let md = details_md(&sc);
+        assert!(!md.contains("| metric |"), "{md}");
+        assert!(md.contains("1 metric(s) zero in every mode left out"), "{md}");
+        sc.key_metrics.push("x.peak_abs.all".into());
+        assert_eq!(details_md(&sc).matches("| metric | off | rns |").count(), 1);
     }
 
     #[test]

@@ -41,9 +41,17 @@ impl VariantSource {
     }
 
     fn parse_error(&self, span: Option<Range<usize>>, message: &str) -> ModelError {
+        let message = message.trim();
+        // A pose written as a joint table (`[poses.p] j1 = 0.3`), the shape a
+        // reader of other tools expects: say the shape this format has.
+        let hint = if message.ends_with("expected `unit` or `joints`") {
+            "; a pose is `unit = \"deg\"` (or \"rad\") and `joints = { joint = value, ... }`"
+        } else {
+            ""
+        };
         ModelError::VariantParse {
             at: span.map(|s| self.location_of_offset(s.start)).unwrap_or_else(|| self.whole()),
-            message: message.trim().to_string(),
+            message: format!("{message}{hint}"),
         }
     }
 

@@ -237,6 +237,7 @@ pub fn variant_cases() -> Vec<Case> {
             none(),
         ),
         ("base_not_root_most", chain(), VARIANT.replace("joint = \"base\"", "joint = \"j1\""), none()),
+        ("pose_written_as_a_joint_table", chain(), VARIANT.to_string() + "[poses.p]\nj1 = 0.3\n", none()),
         (
             "repair_inertia_names_no_link",
             chain(),

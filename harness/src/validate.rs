@@ -413,6 +413,11 @@ impl Robot {
         self.nominal.groups.iter().map(|g| g.name.as_str()).collect()
     }
     /// The actuated indices of a group.
+    /// The variant's group holding actuated joint `i`, and its size.
+    fn group_of(&self, i: usize) -> Option<(&str, usize)> {
+        let q = self.nb() + i;
+        self.nominal.groups.iter().find(|g| g.indices.contains(&q)).map(|g| (g.name.as_str(), g.indices.len()))
+    }
     fn group(&self, g: &str) -> Option<Vec<usize>> {
         let nb = self.nb();
         self.nominal.groups.iter().find(|x| x.name == g).map(|x| x.indices.iter().map(|&i| i - nb).collect())
@@ -692,9 +697,16 @@ fn check_controller(
     }
     if let Some(i) = kp.iter().position(|v| v.is_nan()) {
         if errs.count() == before_gains {
+            let joint = &robot.actuated[i];
+            let message = match robot.group_of(i) {
+                Some((g, n)) => format!("joint `{joint}` has no Kp: its group `{g}` has none (add `kp.{g} = [...]`, {n} values)"),
+                None => format!(
+                    "joint `{joint}` has no Kp: it is in no group of the robot variant (add it to one there, or lock it)"
+                ),
+            };
             let e = errs
                 .src
-                .error("controller.kp", format!("joint `{}` has no Kp", robot.actuated[i]))
+                .error("controller.kp", message)
                 .expected("every actuated joint in exactly one group of [controller.kp]");
             errs.push(e);
         }

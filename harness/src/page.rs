@@ -245,6 +245,9 @@ fn scenario_html(s: &mut String, sc: &ScenarioReport, figure: Option<&String>, l
     if !sc.overrides.is_empty() {
         let _ = writeln!(s, "<p>overrides: <code>{}</code></p>", esc(&sc.overrides.join(" ")));
     }
+    for w in &sc.model_warnings {
+        let _ = writeln!(s, "<p class=\"skip\">model: {}</p>", esc(w));
+    }
     for (m, x) in &sc.modes {
         if let Some(e) = &x.error {
             let _ = writeln!(s, "<p class=\"fail\">mode <code>{}</code> failed: {}</p>", esc(m), esc(e));

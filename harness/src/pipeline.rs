@@ -214,6 +214,7 @@ impl Outcome {
                 .collect(),
             criteria: self.evaluated.verdicts.to_vec(),
             key_metrics: key,
+            model_warnings: model_warnings(std::slice::from_ref(sc), root),
         }
     }
 }

@@ -7,7 +7,8 @@
 //!       "golden": "match" | "drift" | "missing" | "not_checked",
 //!       "modes": { "<mode>": { "error": null | "…", "wall_s": f, "metrics": { "<metric>": f } } },
 //!       "criteria": [ { "name", "metric", "subject", "actual": f|null, "bound", "margin": f|null,
-//!                       "pass": bool, "reason"? } ] } ],
+//!                       "pass": bool, "reason"? } ],
+//!       "model_warnings"?: [ "…" ] } ],
 //!   "claims": [ { "name", "kind": "claim" | "requirement", "source", "reading"?, "reason",
 //!       "expected": verdict | null, "verdict": "reproduces" | "does_not_reproduce" | "partly" | null,
 //!       "margin": f|null, "status": "ok" | "changed" | "not_evaluated" | "error", "note"?,
@@ -36,6 +37,10 @@ pub struct ScenarioReport {
     /// Key metrics for the matrix columns, in order.
     #[serde(default)]
     pub key_metrics: Vec<String>,
+    /// What the loader repaired or ignored in the case's models (a round-off
+    /// inertia, a link welded to the world, `repair_inertia`), located.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub model_warnings: Vec<String>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -361,6 +366,12 @@ fn details_md(sc: &ScenarioReport) -> String {
             let _ = writeln!(s, "- ❌ mode `{m}` failed: {e}");
         }
     }
+    for w in &sc.model_warnings {
+        let _ = writeln!(s, "- ⚠️ model: {}", xml_escape(w));
+    }
+    if !sc.model_warnings.is_empty() {
+        s.push('\n');
+    }
     if sc.criteria.is_empty() {
         let _ = writeln!(s, "No criteria.\n");
     } else {
@@ -593,6 +604,7 @@ mod tests {
                 not_evaluated: false,
             }],
             key_metrics: vec!["float_x_torque_change.peak_abs.all".into(), "x.peak_abs.all".into()],
+            model_warnings: Vec::new(),
         }
     }
 
@@ -605,6 +617,17 @@ mod tests {
         assert!(md.contains("1 metric(s) zero in every mode left out"), "{md}");
         sc.key_metrics.push("x.peak_abs.all".into());
         assert_eq!(details_md(&sc).matches("| metric | off | rns |").count(), 1);
+    }
+
+    #[test]
+    fn model_warnings_are_listed_with_their_scenario_and_kept_in_results_json() {
+        let mut sc = case("w", &[], 16.0, 4.0, true);
+        let json = serde_json::to_string(&sc).unwrap();
+        assert!(!json.contains("model_warnings"), "absent when there are none: {json}");
+        sc.model_warnings = vec!["models/r.urdf:3:5: link `a<b>`: repaired".into()];
+        assert!(details_md(&sc).contains("- ⚠️ model: models/r.urdf:3:5: link `a&lt;b&gt;`: repaired\n"));
+        let back: ScenarioReport = serde_json::from_str(&serde_json::to_string(&sc).unwrap()).unwrap();
+        assert_eq!(back, sc);
     }
 
     #[test]

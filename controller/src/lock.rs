@@ -26,7 +26,7 @@
 
 use std::collections::BTreeMap;
 
-use crate::error::{did_you_mean, ModelError};
+use crate::error::{hint_suffix, ModelError};
 use crate::variant::LockSpec;
 use crate::variant_source::VariantSource;
 
@@ -121,9 +121,7 @@ pub(crate) fn resolve(
             } else if is_glob(pattern) {
                 format!("`{pattern}` matches no joint of the URDF")
             } else {
-                let hint =
-                    did_you_mean(pattern, moving.iter().map(|j| j.name)).map(|h| format!(" ({h})")).unwrap_or_default();
-                format!("unknown joint `{pattern}`{hint}")
+                format!("unknown joint `{pattern}`{}", hint_suffix(pattern, moving.iter().map(|j| j.name)))
             };
             errors.push(err(message));
             continue;

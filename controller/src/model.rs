@@ -399,9 +399,7 @@ fn repair_patterns_match(
             continue;
         }
         let field = format!("repair_inertia[{i}]");
-        let hint = crate::error::did_you_mean(pattern, robot.links.iter().map(|l| l.name.as_str()))
-            .map(|h| format!(" ({h})"))
-            .unwrap_or_default();
+        let hint = hint_suffix(pattern, robot.links.iter().map(|l| l.name.as_str()));
         errors.push(ModelError::Variant {
             at: vsrc.locate_key(&field),
             field,

@@ -414,11 +414,8 @@ impl Catalogue<'_> {
             };
             if matching.is_empty() {
                 let known: Vec<&str> = self.scenarios.iter().map(|s| s.name.as_str()).collect();
-                let hint = crate::diagnostic::did_you_mean(scenario.trim_end_matches('@'), known.iter().copied());
-                errs.push(format!(
-                    "unknown scenario `{scenario}`{}",
-                    hint.map(|h| format!(" ({h})")).unwrap_or_default()
-                ));
+                let hint = crate::diagnostic::hint_suffix(scenario.trim_end_matches('@'), known.iter().copied());
+                errs.push(format!("unknown scenario `{scenario}`{hint}"));
                 continue;
             }
             let m = match Metric::parse(&metric) {

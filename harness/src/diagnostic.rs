@@ -199,7 +199,7 @@ impl SpecError {
 }
 
 /// Did-you-mean hints: the controller crate's, one rule for the whole project.
-pub use rns_controller::error::{did_you_mean, one_of};
+pub use rns_controller::error::{did_you_mean, hint_suffix, one_of};
 
 #[cfg(test)]
 mod tests {

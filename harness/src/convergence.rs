@@ -335,6 +335,7 @@ mod tests {
             error: None,
             metrics: metrics.iter().map(|(k, v)| (k.to_string(), *v)).collect::<BTreeMap<_, _>>(),
             wall_s: 0.1,
+            warnings: Vec::new(),
         }
     }
 

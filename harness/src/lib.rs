@@ -19,6 +19,7 @@ pub mod env;
 pub mod faults;
 pub mod fmt;
 pub mod golden;
+pub mod loop_stability;
 pub mod metrics;
 pub mod numbers;
 pub mod output;

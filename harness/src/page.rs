@@ -252,6 +252,9 @@ fn scenario_html(s: &mut String, sc: &ScenarioReport, figure: Option<&String>, l
         if let Some(e) = &x.error {
             let _ = writeln!(s, "<p class=\"fail\">mode <code>{}</code> failed: {}</p>", esc(m), esc(e));
         }
+        for w in &x.warnings {
+            let _ = writeln!(s, "<p class=\"skip\">mode <code>{}</code>: {}</p>", esc(m), esc(w));
+        }
     }
     if !sc.criteria.is_empty() {
         let _ = writeln!(s, "<table>\n<tr><th></th><th>criterion</th><th>value</th><th>bound</th><th>margin</th></tr>");

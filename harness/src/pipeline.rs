@@ -208,7 +208,12 @@ impl Outcome {
                 .map(|m| {
                     (
                         m.mode.clone(),
-                        ModeReport { error: m.error.clone(), wall_s: m.wall_s, metrics: m.metrics.clone() },
+                        ModeReport {
+                            error: m.error.clone(),
+                            wall_s: m.wall_s,
+                            metrics: m.metrics.clone(),
+                            warnings: m.warnings.clone(),
+                        },
                     )
                 })
                 .collect(),

@@ -5,7 +5,8 @@
 //! { "schema": "rns-results/1", "git_revision": "…", "pass": bool,
 //!   "scenarios": [ { "name", "file", "spec_hash", "overrides": [..], "pass": bool,
 //!       "golden": "match" | "drift" | "missing" | "not_checked",
-//!       "modes": { "<mode>": { "error": null | "…", "wall_s": f, "metrics": { "<metric>": f } } },
+//!       "modes": { "<mode>": { "error": null | "…", "wall_s": f, "metrics": { "<metric>": f },
+//!                              "warnings"?: [ "…" ] } },
 //!       "criteria": [ { "name", "metric", "subject", "actual": f|null, "bound", "margin": f|null,
 //!                       "pass": bool, "reason"? } ],
 //!       "model_warnings"?: [ "…" ] } ],
@@ -48,6 +49,9 @@ pub struct ModeReport {
     pub error: Option<String>,
     pub wall_s: f64,
     pub metrics: std::collections::BTreeMap<String, f64>,
+    /// What the checks before the run found (an unstable sampled loop).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 /// A criterion's outcome in results.json: the verdict itself.
@@ -369,7 +373,12 @@ fn details_md(sc: &ScenarioReport) -> String {
     for w in &sc.model_warnings {
         let _ = writeln!(s, "- ⚠️ model: {}", xml_escape(w));
     }
-    if !sc.model_warnings.is_empty() {
+    for (m, x) in &sc.modes {
+        for w in &x.warnings {
+            let _ = writeln!(s, "- ⚠️ mode `{m}`: {}", xml_escape(w));
+        }
+    }
+    if !sc.model_warnings.is_empty() || sc.modes.values().any(|x| !x.warnings.is_empty()) {
         s.push('\n');
     }
     if sc.criteria.is_empty() {
@@ -582,7 +591,7 @@ mod tests {
             let mut metrics = std::collections::BTreeMap::new();
             metrics.insert("x.peak_abs.all".to_string(), v);
             metrics.insert("float_x_torque_change.peak_abs.all".to_string(), if zero { 0.0 } else { 1.0 });
-            modes.insert(m.to_string(), ModeReport { error: None, wall_s: 0.1, metrics });
+            modes.insert(m.to_string(), ModeReport { error: None, wall_s: 0.1, metrics, warnings: Vec::new() });
         }
         ScenarioReport {
             name: name.into(),

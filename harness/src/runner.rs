@@ -95,6 +95,9 @@ pub struct Run {
     /// The spooled MCAP log ([`Watch::log`]).
     pub log: Option<Log>,
     pub wall_s: f64,
+    /// What the checks before the run found ([`crate::loop_stability`]: an
+    /// unstable sampled loop), each a sentence.
+    pub warnings: Vec<String>,
 }
 
 /// Run one mode (never panics: a panic in the plant or controller becomes an error).
@@ -105,6 +108,7 @@ pub fn run_mode(sc: &Scenario, mode: &str, registry: &Registry) -> Run {
 /// [`run_mode`], watched.
 pub fn run_mode_watched(sc: &Scenario, mode: &str, registry: &Registry, watch: &Watch) -> Run {
     let start = Instant::now();
+    let warnings = preflight(sc, mode, registry);
     let recorded =
         match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| simulate(sc, mode, registry, watch, start))) {
             Ok(r) => r,
@@ -127,6 +131,7 @@ pub fn run_mode_watched(sc: &Scenario, mode: &str, registry: &Registry, watch: &
             golden_every: r.golden_every,
             log: r.log,
             wall_s,
+            warnings,
         },
         Err(e) => Run {
             mode,
@@ -136,12 +141,28 @@ pub fn run_mode_watched(sc: &Scenario, mode: &str, registry: &Registry, watch: &
             golden_every: 1,
             log: None,
             wall_s,
+            warnings,
         },
     }
 }
 
+/// The checks before a run: is the sampled feedback loop stable at the
+/// initial state ([`crate::loop_stability`])? Without an initial state the
+/// run itself fails and says why; a check that cannot run otherwise says so.
+fn preflight(sc: &Scenario, mode: &str, registry: &Registry) -> Vec<String> {
+    let Ok(q0) = initial_state(sc) else { return Vec::new() };
+    let checked = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        crate::loop_stability::check(sc, mode, registry, &q0)
+    }));
+    match checked {
+        Ok(Ok(l)) => l.warning().into_iter().collect(),
+        Ok(Err(e)) => vec![format!("the sampled-loop check could not run: {e}")],
+        Err(_) => vec!["the sampled-loop check could not run: it panicked".into()],
+    }
+}
+
 /// The initial state: the base at its static equilibrium in the truth model, or at rest.
-fn initial_state(sc: &Scenario) -> Result<Vec<f64>, String> {
+pub fn initial_state(sc: &Scenario) -> Result<Vec<f64>, String> {
     match sc.spec.initial.base {
         crate::spec::InitialBase::Rest => Ok(sc.q0.clone()),
         crate::spec::InitialBase::Equilibrium => base_equilibrium(&sc.truth, &sc.q0)
@@ -344,6 +365,8 @@ pub struct ModeResult {
     pub error: Option<String>,
     pub metrics: BTreeMap<String, f64>,
     pub wall_s: f64,
+    /// The run's [`Run::warnings`].
+    pub warnings: Vec<String>,
 }
 
 /// Everything evaluated about one scenario.
@@ -398,6 +421,7 @@ pub fn evaluate(sc: &Scenario, runs: &[Run]) -> Evaluated {
             error: r.trace.as_ref().err().cloned(),
             metrics: r.metrics.clone(),
             wall_s: r.wall_s,
+            warnings: r.warnings.clone(),
         })
         .collect();
     let lookup = |mode: &str, m: &Metric| -> Result<f64, String> {

@@ -162,6 +162,9 @@ fn print_outcome(o: &Outcome) {
         if let Some(e) = &m.error {
             println!("  FAIL mode {}: {e}", m.mode);
         }
+        for w in &m.warnings {
+            println!("  warning: mode {}: {w}", m.mode);
+        }
     }
     for v in &o.evaluated.verdicts {
         println!("  {}", v.line());

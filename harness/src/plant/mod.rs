@@ -115,6 +115,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod actuation;
+pub mod linear;
 mod passive;
 pub mod rapier;
 pub mod reference;

@@ -640,6 +640,18 @@ mod tests {
     }
 
     #[test]
+    fn a_mode_warning_is_listed_under_its_mode_and_kept_in_results_json() {
+        let mut sc = case("w", &[], 16.0, 4.0, true);
+        assert!(!serde_json::to_string(&sc).unwrap().contains("warnings"), "absent when there are none");
+        sc.modes.get_mut("off").unwrap().warnings = vec!["the sampled feedback loop is unstable <here>".into()];
+        let md = details_md(&sc);
+        assert!(md.contains("- ⚠️ mode `off`: the sampled feedback loop is unstable &lt;here&gt;\n"), "{md}");
+        assert!(!md.contains("mode `rns`:"), "{md}");
+        let back: ScenarioReport = serde_json::from_str(&serde_json::to_string(&sc).unwrap()).unwrap();
+        assert_eq!(back, sc);
+    }
+
+    #[test]
     fn the_matrix_summarises_first_omits_zero_rows_and_pivots_sweeps() {
         let r = Results::new(
             "abc".into(),

@@ -35,7 +35,7 @@
 #![allow(non_snake_case)]
 
 use nalgebra::{Complex, DMatrix, DVector, Schur};
-use rns_controller::control::{Controller, Measured, Preview, Reference, Registry};
+use rns_controller::control::{Controller, Measured, Reference, Registry};
 
 use crate::fmt::sig4;
 use crate::plant::linear::{self, Linearised};
@@ -117,17 +117,13 @@ pub fn linearise_loop(
     let readings: Vec<f64> = [q.clone(), vec![0.0; na], base_q, vec![0.0; nb]].concat();
     let (mut q_r, mut qd_r, mut qdd_r) = (vec![0.0; nr], vec![0.0; nr], vec![0.0; nr]);
     sc.trajectory.eval(0.0, &mut q_r, &mut qd_r, &mut qdd_r);
-    let trajectory = &sc.trajectory;
-    let ahead = |t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]| trajectory.eval(t, q, qd, qdd);
-    let identity = format!("{trajectory:?}");
-    let preview = Preview { period: sc.period, ticks: sc.ticks, reference: &ahead, identity: Some(&identity) };
     let split = |r: &[f64]| -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
         (r[..na].to_vec(), r[na..2 * na].to_vec(), r[2 * na..2 * na + nb].to_vec(), r[2 * na + nb..].to_vec())
     };
     let initial = split(&readings);
     let at_start = Measured { q: &initial.0, qd: &initial.1, base_q: &initial.2, base_qd: &initial.3 };
     let mut tau = |r: &[f64]| -> Result<DVector<f64>, String> {
-        ctl.plan(&at_start, &preview).map_err(|e| format!("planning: {e}"))?;
+        sc.plan(&mut ctl, &at_start)?;
         let (q, qd, bq, bqd) = split(r);
         let m = Measured { q: &q, qd: &qd, base_q: &bq, base_qd: &bqd };
         let out = ctl.tick(0.0, &m, &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r }).map_err(|e| e.to_string())?;
@@ -183,7 +179,7 @@ pub fn closed_loop(plant: &Linearised, G: &DMatrix<f64>, period: f64, ticks: usi
 
 /// The closed loop over one period, `Φ + Γ G`:
 /// `[[Φ, Γ], [0, I]] = exp([[A, B], [0, 0]] T)`.
-pub fn transition(plant: &Linearised, G: &DMatrix<f64>, period: f64) -> DMatrix<f64> {
+fn transition(plant: &Linearised, G: &DMatrix<f64>, period: f64) -> DMatrix<f64> {
     let (n2, na) = (2 * plant.n, plant.B.ncols());
     let mut Z = DMatrix::zeros(n2 + na, n2 + na);
     Z.view_mut((0, 0), (n2, n2)).copy_from(&(&plant.A * period));
@@ -199,7 +195,7 @@ pub fn transition(plant: &Linearised, G: &DMatrix<f64>, period: f64) -> DMatrix<
 /// without permutations): the same eigenvalues, exactly, and a matrix the
 /// QR iteration converges on when the state mixes scales (metres, radians,
 /// their rates; a 2.5 t base beside a 0.2 kg wrist).
-pub fn balanced(M: &DMatrix<f64>) -> DMatrix<f64> {
+fn balanced(M: &DMatrix<f64>) -> DMatrix<f64> {
     let mut B = M.clone();
     let n = B.nrows();
     for _sweep in 0..100 {

@@ -8,6 +8,9 @@
 //! independent, so running them on any number of threads gives bitwise the
 //! same traces.
 //!
+//! Before the first tick, the sampled loop is checked at the initial state
+//! ([`crate::loop_stability`]); what it finds goes to [`Run::warnings`].
+//!
 //! Faults (`[faults]`, [`crate::faults`]) sit between the two: the
 //! controller reads the injector's readings, the plant gets the injector's
 //! torques, and a drifting base stiffness is set on the plant every tick.
@@ -27,7 +30,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::{Rotation3, UnitQuaternion};
 use rayon::prelude::*;
-use rns_controller::control::{Controller, Measured, Preview, Reference, Registry};
+use rns_controller::control::{Controller, Measured, Reference, Registry};
 use rns_controller::equilibrium::base_equilibrium;
 use rns_controller::{gravity, kinematics, Data, Model};
 
@@ -108,18 +111,21 @@ pub fn run_mode(sc: &Scenario, mode: &str, registry: &Registry) -> Run {
 /// [`run_mode`], watched.
 pub fn run_mode_watched(sc: &Scenario, mode: &str, registry: &Registry, watch: &Watch) -> Run {
     let start = Instant::now();
-    let warnings = preflight(sc, mode, registry);
-    let recorded =
-        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| simulate(sc, mode, registry, watch, start))) {
-            Ok(r) => r,
-            Err(p) => Err(format!(
-                "panicked: {}",
-                p.downcast_ref::<String>()
-                    .cloned()
-                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                    .unwrap_or_default()
-            )),
-        };
+    let mut warnings = Vec::new();
+    let recorded = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let q0 = initial_state(sc)?;
+        warnings = preflight(sc, mode, registry, &q0);
+        simulate(sc, mode, registry, watch, start, &q0)
+    })) {
+        Ok(r) => r,
+        Err(p) => Err(format!(
+            "panicked: {}",
+            p.downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_default()
+        )),
+    };
     let wall_s = start.elapsed().as_secs_f64();
     let mode = mode.to_string();
     match recorded {
@@ -146,14 +152,12 @@ pub fn run_mode_watched(sc: &Scenario, mode: &str, registry: &Registry, watch: &
     }
 }
 
-/// The checks before a run: is the sampled feedback loop stable at the
-/// initial state ([`crate::loop_stability`])? Without an initial state the
-/// run itself fails and says why; a check that cannot run otherwise says so.
-fn preflight(sc: &Scenario, mode: &str, registry: &Registry) -> Vec<String> {
-    let Ok(q0) = initial_state(sc) else { return Vec::new() };
-    let checked = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        crate::loop_stability::check(sc, mode, registry, &q0)
-    }));
+/// The checks before a run from `q0`: is the sampled feedback loop stable
+/// at the initial state ([`crate::loop_stability`])? A check that cannot
+/// run says so (and the run goes on).
+fn preflight(sc: &Scenario, mode: &str, registry: &Registry, q0: &[f64]) -> Vec<String> {
+    let checked =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| crate::loop_stability::check(sc, mode, registry, q0)));
     match checked {
         Ok(Ok(l)) => l.warning().into_iter().collect(),
         Ok(Err(e)) => vec![format!("the sampled-loop check could not run: {e}")],
@@ -237,9 +241,15 @@ fn link_poses(truth: &Model, data: &mut Data, plant: &dyn Plant, t: f64) -> Opti
     Some(PoseSample { t, poses })
 }
 
-fn simulate(sc: &Scenario, mode: &str, registry: &Registry, watch: &Watch, start: Instant) -> Result<Recorded, String> {
-    let q0 = initial_state(sc)?;
-    let mut plant = crate::plant::build(&sc.truth, &sc.plant, &q0).map_err(|e| e.to_string())?;
+fn simulate(
+    sc: &Scenario,
+    mode: &str,
+    registry: &Registry,
+    watch: &Watch,
+    start: Instant,
+    q0: &[f64],
+) -> Result<Recorded, String> {
+    let mut plant = crate::plant::build(&sc.truth, &sc.plant, q0).map_err(|e| e.to_string())?;
     let mut ctrl =
         Controller::with_registry(sc.belief.clone(), sc.config_for(mode), registry).map_err(|e| e.to_string())?;
     let signals: Vec<Signal> = sc.layout.signals();
@@ -262,12 +272,7 @@ fn simulate(sc: &Scenario, mode: &str, registry: &Registry, watch: &Watch, start
     let base_tau0: Vec<f64> = plant.sensors().base_tau.iter().copied().collect();
     let q_a0 = inputs.q.clone();
     let mut g_b = vec![0.0; sc.truth.nb()];
-    // Reset, and let a law that plans see the whole driven reference.
-    let trajectory = &sc.trajectory;
-    let ahead = |t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]| trajectory.eval(t, q, qd, qdd);
-    let identity = format!("{trajectory:?}");
-    let preview = Preview { period: sc.period, ticks: sc.ticks, reference: &ahead, identity: Some(&identity) };
-    ctrl.plan(&measured(&inputs), &preview).map_err(|e| format!("planning: {e}"))?;
+    sc.plan(&mut ctrl, &measured(&inputs))?;
 
     for k in 0..=sc.ticks {
         let t = k as f64 * sc.period;

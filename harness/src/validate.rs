@@ -15,7 +15,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use rns_controller::control::{Controller, ControllerConfig, KdFrom, KdPolicy, Registry};
+use rns_controller::control::{Controller, ControllerConfig, KdFrom, KdPolicy, Measured, Preview, Registry};
 use rns_controller::error::FieldError;
 use rns_controller::{Model, ModelOverrides};
 use toml::Table;
@@ -68,6 +68,16 @@ impl Scenario {
         c.law = mode.to_string();
         c.params = self.spec.controller.law.0.get(mode).cloned().unwrap_or_default();
         c
+    }
+
+    /// Reset `ctrl` to `measured` and let a law that plans see the whole
+    /// driven reference ([`Controller::plan`]).
+    pub fn plan(&self, ctrl: &mut Controller, measured: &Measured) -> Result<(), String> {
+        let trajectory = &self.trajectory;
+        let ahead = |t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]| trajectory.eval(t, q, qd, qdd);
+        let identity = format!("{trajectory:?}");
+        let preview = Preview { period: self.period, ticks: self.ticks, reference: &ahead, identity: Some(&identity) };
+        ctrl.plan(measured, &preview).map_err(|e| format!("planning: {e}"))
     }
 }
 

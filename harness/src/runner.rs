@@ -118,13 +118,7 @@ pub fn run_mode_watched(sc: &Scenario, mode: &str, registry: &Registry, watch: &
         simulate(sc, mode, registry, watch, start, &q0)
     })) {
         Ok(r) => r,
-        Err(p) => Err(format!(
-            "panicked: {}",
-            p.downcast_ref::<String>()
-                .cloned()
-                .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_default()
-        )),
+        Err(p) => Err(format!("panicked: {}", panic_message(p.as_ref()))),
     };
     let wall_s = start.elapsed().as_secs_f64();
     let mode = mode.to_string();
@@ -161,8 +155,17 @@ fn preflight(sc: &Scenario, mode: &str, registry: &Registry, q0: &[f64]) -> Vec<
     match checked {
         Ok(Ok(l)) => l.warning().into_iter().collect(),
         Ok(Err(e)) => vec![format!("the sampled-loop check could not run: {e}")],
-        Err(_) => vec!["the sampled-loop check could not run: it panicked".into()],
+        Err(p) => vec![format!("the sampled-loop check could not run: it panicked: {}", panic_message(p.as_ref()))],
     }
+}
+
+/// The message a panic was raised with (a `String` or `&str` payload), or "".
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_default()
 }
 
 /// The initial state: the base at its static equilibrium in the truth model, or at rest.

@@ -71,14 +71,7 @@ impl Checker {
     pub fn run(&self, input: &Input) -> Verdict {
         match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.verdict(input))) {
             Ok(v) => v,
-            Err(p) => {
-                let msg = p
-                    .downcast_ref::<String>()
-                    .cloned()
-                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
-                    .unwrap_or_default();
-                Verdict::Finding(format!("panic: {msg}"))
-            }
+            Err(p) => Verdict::Finding(format!("panic: {}", rns_harness::runner::panic_message(p.as_ref()))),
         }
     }
 

@@ -25,6 +25,10 @@
 //! dominated by it. The report gives ρ, the mode's frequency (the angle of
 //! its eigenvalue; π is the Nyquist frequency) and the coordinates that
 //! carry it (their shares of the mode's velocity, by inverse iteration).
+//! For a reported mode it also checks the same gains at 2, 4, 8 and 16
+//! times the control rate (the run as long, so that many more ticks) and
+//! names the first rate the loop passes at: the remedy that keeps the
+//! gains, where the other is lower gains on the carriers.
 //!
 //! **What it leaves out.** Torque limits, sensor noise, quantisation and
 //! `[faults]` (a delay adds states this model does not have); the
@@ -44,6 +48,9 @@ use crate::validate::Scenario;
 /// The growth within the run from which an unstable mode is reported.
 pub const GROWTH: f64 = 10.0;
 
+/// Multiples of the control rate tried for a reported mode.
+pub const FASTER: [u32; 4] = [2, 4, 8, 16];
+
 /// Central-difference step of the controller's readings (rad, m, rad/s, m/s).
 const STEP: f64 = 1e-6;
 
@@ -61,6 +68,17 @@ pub struct LoopStability {
     /// The coordinates carrying that mode, with their shares of its
     /// velocity (largest first, those ≥ 5 %).
     pub carriers: Vec<(String, f64)>,
+    /// For a reported mode, after [`check`]: the faster rates tried.
+    pub faster: Option<Faster>,
+}
+
+/// The same gains at [`FASTER`] times the control rate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Faster {
+    /// The first rate they pass the check at (None: none up to `up_to_hz`).
+    pub passes_at_hz: Option<f64>,
+    /// The fastest rate tried.
+    pub up_to_hz: f64,
 }
 
 impl LoopStability {
@@ -82,10 +100,24 @@ impl LoopStability {
         };
         let carriers: Vec<String> = self.carriers.iter().map(|(n, s)| format!("{n} {:.0} %", 100.0 * s)).collect();
         let doubling = std::f64::consts::LN_2 / self.radius.ln() / self.rate_hz;
+        let remedy = match &self.faster {
+            Some(Faster { passes_at_hz: Some(hz), .. }) => format!(
+                "; with the same gains it passes at controller.rate = {} Hz (with a plant.dt that divides its period), \
+                 or lower the gains of its carriers",
+                sig4(*hz)
+            ),
+            Some(Faster { passes_at_hz: None, up_to_hz }) => {
+                format!(
+                    "; with the same gains it fails up to {} Hz too: lower the gains of its carriers",
+                    sig4(*up_to_hz)
+                )
+            }
+            None => String::new(),
+        };
         Some(format!(
             "the sampled feedback loop is unstable at the initial state: a mode at {at} grows ×{:.3} per control \
              period (doubling every {} s), carried by {}; this mode's results measure that instability as well \
-             as the law (a linearised check: plant at the initial state, torque limits and faults left out)",
+             as the law (a linearised check: plant at the initial state, torque limits and faults left out){remedy}",
             self.radius,
             sig4(doubling),
             carriers.join(", ")
@@ -94,10 +126,29 @@ impl LoopStability {
 }
 
 /// The sampled loop of `mode` in `sc` at the initial state `q0` (independent
-/// coordinates, the plant's start).
+/// coordinates, the plant's start); for a reported mode, the first faster
+/// rate ([`FASTER`]) the same gains pass at.
 pub fn check(sc: &Scenario, mode: &str, registry: &Registry, q0: &[f64]) -> Result<LoopStability, String> {
     let (plant, G) = linearise_loop(sc, mode, registry, q0)?;
-    closed_loop(&plant, &G, sc.period, sc.ticks)
+    let mut l = closed_loop(&plant, &G, sc.period, sc.ticks)?;
+    if l.unstable() {
+        let mut faster = Faster { passes_at_hz: None, up_to_hz: l.rate_hz * FASTER[FASTER.len() - 1] as f64 };
+        for k in FASTER {
+            // The controller rebuilt at the faster rate (a law may use its
+            // period), the run as long.
+            let mut at = sc.clone();
+            at.period = sc.period / k as f64;
+            at.ticks = sc.ticks * k as usize;
+            at.config.period = at.period;
+            let (_, G) = linearise_loop(&at, mode, registry, q0)?;
+            if !closed_loop(&plant, &G, at.period, at.ticks)?.unstable() {
+                faster.passes_at_hz = Some(l.rate_hz * k as f64);
+                break;
+            }
+        }
+        l.faster = Some(faster);
+    }
+    Ok(l)
 }
 
 /// The plant linearised at `q0` and the controller's G = ∂τ/∂x there.
@@ -174,6 +225,7 @@ pub fn closed_loop(plant: &Linearised, G: &DMatrix<f64>, period: f64, ticks: usi
         rate_hz,
         growth: radius.powf(ticks as f64),
         carriers: carriers(&M, lambda, plant),
+        faster: None,
     })
 }
 
@@ -316,6 +368,17 @@ mod tests {
         let l = closed_loop(&double_integrator(m), &pd(kp, 2.2 * m / T), T, 1000).unwrap();
         assert!(l.unstable() && l.warning().unwrap().contains("Nyquist"), "{l:?}");
         assert_eq!(l.carriers, vec![("j".to_string(), 1.0)]);
+        // The remedy is named only once faster rates were tried.
+        assert!(!l.warning().unwrap().contains("same gains"));
+        let tried = |passes_at_hz| LoopStability { faster: Some(Faster { passes_at_hz, up_to_hz: 16e3 }), ..l.clone() };
+        assert!(tried(Some(2e3)).warning().unwrap().ends_with(
+            "with the same gains it passes at controller.rate = 2000 Hz (with a plant.dt that divides its period), \
+             or lower the gains of its carriers"
+        ));
+        assert!(tried(None)
+            .warning()
+            .unwrap()
+            .ends_with("with the same gains it fails up to 16000 Hz too: lower the gains of its carriers"));
     }
 
     #[test]

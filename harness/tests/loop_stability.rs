@@ -63,6 +63,33 @@ fn an_unstable_finger_loop_is_reported_and_grows_in_the_plant_at_the_predicted_r
 }
 
 #[test]
+fn the_faster_rate_the_report_names_runs_the_same_gains_stably() {
+    let sets = ["controller.kp.right_index=[1.0, 1.0, 1.0]"];
+    let sc = testbot(&sets);
+    let reg = Registry::builtin();
+    let q0 = runner::initial_state(&sc).unwrap();
+    let l = loop_stability::check(&sc, "off", &reg, &q0).unwrap();
+    let faster = l.faster.clone().expect("a reported mode tries faster rates");
+    let rate = faster.passes_at_hz.expect("a faster rate passes");
+    assert!(rate > l.rate_hz, "{l:?}");
+    assert!(l.warning().unwrap().contains(&format!("passes at controller.rate = {rate} Hz")), "{:?}", l.warning());
+    // The reference plant at that rate (plant.dt 2.5e-4 divides its period):
+    // no report, and the finger's alternating torque neither grows over the
+    // window where, at 1 kHz, it grew ×e^(0.0141·150) = ×8.3 (to 0.14 Nm)
+    // nor leaves the level of the motion's own tick-to-tick change
+    // (measured 9.2e-6 Nm at 0.15 s, 8.3e-6 Nm at 0.3 s).
+    let at = testbot(&[sets[0], &format!("controller.rate={rate}")]);
+    let run = runner::run_mode(&at, "off", &reg);
+    assert!(run.warnings.is_empty(), "{:?}", run.warnings);
+    let tr = run.trace.unwrap();
+    let tau = tr.signal("tau[right_hand_index_middle]").unwrap();
+    let per_ms = (rate / 1000.0) as usize;
+    let (a, b) = (amplitude(tau, 150 * per_ms), amplitude(tau, 300 * per_ms));
+    println!("at {rate} Hz: alternating torque {a:e} at 0.15 s, {b:e} at 0.3 s");
+    assert!(b < 2.0 * a && b < 1e-4, "the alternating torque grew from {a:e} to {b:e} Nm at {rate} Hz");
+}
+
+#[test]
 fn the_committed_finger_gain_is_stable_and_not_reported() {
     let sc = testbot(&[]);
     let q0 = runner::initial_state(&sc).unwrap();

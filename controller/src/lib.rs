@@ -49,6 +49,8 @@ pub mod ltl_tree;
 pub mod model;
 pub mod overrides;
 pub mod partition;
+pub mod reactionless_path;
+pub mod reduced_coupling;
 pub mod rnea;
 pub mod spatial;
 #[cfg(test)]

@@ -21,6 +21,7 @@ pub mod fmt;
 pub mod golden;
 pub mod loop_stability;
 pub mod metrics;
+pub mod motion_check;
 pub mod numbers;
 pub mod output;
 pub mod overrides;

@@ -248,6 +248,9 @@ fn scenario_html(s: &mut String, sc: &ScenarioReport, figure: Option<&String>, l
     for w in &sc.model_warnings {
         let _ = writeln!(s, "<p class=\"skip\">model: {}</p>", esc(w));
     }
+    for w in &sc.motion_warnings {
+        let _ = writeln!(s, "<p class=\"skip\">motion: {}</p>", esc(w));
+    }
     for (m, x) in &sc.modes {
         if let Some(e) = &x.error {
             let _ = writeln!(s, "<p class=\"fail\">mode <code>{}</code> failed: {}</p>", esc(m), esc(e));

@@ -168,6 +168,8 @@ pub struct Outcome {
     /// This run's golden (what `bless` or a pending `.snap.new` would hold, before merging).
     pub snapshot: golden::Golden,
     pub golden: Status,
+    /// What the check of the driven motion found ([`crate::motion_check`]).
+    pub motion_warnings: Vec<String>,
 }
 
 /// What to do with the goldens.
@@ -220,6 +222,7 @@ impl Outcome {
             criteria: self.evaluated.verdicts.to_vec(),
             key_metrics: key,
             model_warnings: model_warnings(std::slice::from_ref(sc), root),
+            motion_warnings: self.motion_warnings.clone(),
         }
     }
 }
@@ -296,9 +299,23 @@ pub fn run_watched(
                 Goldens::Check(d) => golden::check(d, &snapshot),
                 Goldens::Skip(why) => Status::Skipped(why.to_string()),
             };
-            Outcome { scenario: sc, runs, evaluated, snapshot, golden }
+            let motion_warnings = motion_warnings(&sc);
+            Outcome { scenario: sc, runs, evaluated, snapshot, golden, motion_warnings }
         })
         .collect()
+}
+
+/// The check of `sc`'s driven motion from the plant's start; a check that
+/// cannot run says so.
+pub fn motion_warnings(sc: &Scenario) -> Vec<String> {
+    let checked = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        runner::initial_state(sc).map(|q0| crate::motion_check::warnings(sc, &q0))
+    }));
+    match checked {
+        Ok(Ok(w)) => w,
+        Ok(Err(e)) => vec![format!("the motion check could not run: {e}")],
+        Err(p) => vec![format!("the motion check could not run: it panicked: {}", runner::panic_message(p.as_ref()))],
+    }
 }
 
 /// A criterion that reads a mode the run left out (`xtask run --mode rns` of a

@@ -9,7 +9,7 @@
 //!                              "warnings"?: [ "…" ] } },
 //!       "criteria": [ { "name", "metric", "subject", "actual": f|null, "bound", "margin": f|null,
 //!                       "pass": bool, "reason"? } ],
-//!       "model_warnings"?: [ "…" ] } ],
+//!       "model_warnings"?: [ "…" ], "motion_warnings"?: [ "…" ] } ],
 //!   "claims": [ { "name", "kind": "claim" | "requirement", "source", "reading"?, "reason",
 //!       "expected": verdict | null, "verdict": "reproduces" | "does_not_reproduce" | "partly" | null,
 //!       "margin": f|null, "status": "ok" | "changed" | "not_evaluated" | "error", "note"?,
@@ -42,6 +42,10 @@ pub struct ScenarioReport {
     /// inertia, a link welded to the world, `repair_inertia`), located.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub model_warnings: Vec<String>,
+    /// What the check of the driven motion found ([`crate::motion_check`]:
+    /// its reactionless path meets a singularity, a position or speed limit).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub motion_warnings: Vec<String>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -373,12 +377,18 @@ fn details_md(sc: &ScenarioReport) -> String {
     for w in &sc.model_warnings {
         let _ = writeln!(s, "- ⚠️ model: {}", xml_escape(w));
     }
+    for w in &sc.motion_warnings {
+        let _ = writeln!(s, "- ⚠️ motion: {}", xml_escape(w));
+    }
     for (m, x) in &sc.modes {
         for w in &x.warnings {
             let _ = writeln!(s, "- ⚠️ mode `{m}`: {}", xml_escape(w));
         }
     }
-    if !sc.model_warnings.is_empty() || sc.modes.values().any(|x| !x.warnings.is_empty()) {
+    if !sc.model_warnings.is_empty()
+        || !sc.motion_warnings.is_empty()
+        || sc.modes.values().any(|x| !x.warnings.is_empty())
+    {
         s.push('\n');
     }
     if sc.criteria.is_empty() {
@@ -614,6 +624,7 @@ mod tests {
             }],
             key_metrics: vec!["float_x_torque_change.peak_abs.all".into(), "x.peak_abs.all".into()],
             model_warnings: Vec::new(),
+            motion_warnings: Vec::new(),
         }
     }
 
@@ -629,12 +640,16 @@ mod tests {
     }
 
     #[test]
-    fn model_warnings_are_listed_with_their_scenario_and_kept_in_results_json() {
+    fn model_and_motion_warnings_are_listed_with_their_scenario_and_kept_in_results_json() {
         let mut sc = case("w", &[], 16.0, 4.0, true);
         let json = serde_json::to_string(&sc).unwrap();
         assert!(!json.contains("model_warnings"), "absent when there are none: {json}");
+        assert!(!json.contains("motion_warnings"), "absent when there are none: {json}");
         sc.model_warnings = vec!["models/r.urdf:3:5: link `a<b>`: repaired".into()];
-        assert!(details_md(&sc).contains("- ⚠️ model: models/r.urdf:3:5: link `a&lt;b&gt;`: repaired\n"));
+        sc.motion_warnings = vec!["the path takes `j<1>` beyond".into()];
+        let md = details_md(&sc);
+        assert!(md.contains("- ⚠️ model: models/r.urdf:3:5: link `a&lt;b&gt;`: repaired\n"), "{md}");
+        assert!(md.contains("- ⚠️ motion: the path takes `j&lt;1&gt;` beyond\n"), "{md}");
         let back: ScenarioReport = serde_json::from_str(&serde_json::to_string(&sc).unwrap()).unwrap();
         assert_eq!(back, sc);
     }

@@ -166,6 +166,9 @@ fn print_outcome(o: &Outcome) {
             println!("  warning: mode {}: {w}", m.mode);
         }
     }
+    for w in &o.motion_warnings {
+        println!("  warning: motion: {w}");
+    }
     for v in &o.evaluated.verdicts {
         println!("  {}", v.line());
     }

@@ -55,10 +55,9 @@ use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::law::Preview;
-use crate::coupling::crba_independent;
 use crate::model::Model;
 use crate::partition::Partition;
-use crate::{Data, IndependentData};
+use crate::reduced_coupling::ReducedCoupling;
 
 /// RK4 step of the planning rollouts, s.
 const STEP: f64 = 5e-3;
@@ -113,10 +112,7 @@ pub struct PlanInput<'a> {
 /// The kinematic reactionless model: q̇_c for (q_c, q_r, q̇_r, s).
 struct Kinematics<'a> {
     input: &'a PlanInput<'a>,
-    free: Vec<usize>,
-    data: Data,
-    ind: IndependentData,
-    q: Vec<f64>,
+    reduced: ReducedCoupling<'a>,
     /// The previous null vector (its sign is kept continuous).
     n_prev: DVector<f64>,
     /// The first singular matrix met (H_FF, or Ĥ_Nc Ĥ_Ncᵀ: rank lost), if any:
@@ -126,14 +122,9 @@ struct Kinematics<'a> {
 
 impl<'a> Kinematics<'a> {
     fn new(input: &'a PlanInput<'a>) -> Kinematics<'a> {
-        let nb = input.model.nb();
-        let free = (0..nb).filter(|k| !input.rows.contains(k)).collect();
         Kinematics {
             input,
-            free,
-            data: Data::new(input.model),
-            ind: IndependentData::new(input.model),
-            q: input.q0.to_vec(),
+            reduced: ReducedCoupling::new(input.model, input.partition, input.rows, input.q0),
             n_prev: DVector::zeros(input.partition.c.len()),
             singular: None,
         }
@@ -141,42 +132,18 @@ impl<'a> Kinematics<'a> {
 
     fn singular_at(&mut self, what: &str) {
         if self.singular.is_none() {
-            let q: Vec<String> = self.q.iter().map(|x| format!("{x:.4}")).collect();
+            let q: Vec<String> = self.reduced.q.iter().map(|x| format!("{x:.4}")).collect();
             self.singular = Some(format!("{what} is singular on the planned path, at q = [{}]", q.join(", ")));
         }
     }
 
-    /// Ĥ_N over the columns `cols` at (q_c, q_r).
+    /// Ĥ_N over the columns c and r at (q_c, q_r).
     fn reduced(&mut self, q_c: &DVector<f64>, q_r: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {
-        let p = self.input.partition;
-        for (j, &i) in p.c.iter().enumerate() {
-            self.q[i] = q_c[j];
-        }
-        for (j, &i) in p.r.iter().enumerate() {
-            self.q[i] = q_r[j];
-        }
-        crba_independent(self.input.model, &mut self.data, &mut self.ind, &self.q);
-        let H = &self.ind.H;
-        let rows = self.input.rows;
-        let F = &self.free;
-        // H_FF's factor once for both blocks.
-        let H_FF = DMatrix::from_fn(F.len(), F.len(), |a, b| H[(F[a], F[b])]);
-        let factor = if F.is_empty() { None } else { H_FF.cholesky() };
-        let singular = !F.is_empty() && factor.is_none();
-        let block = |cols: &[usize]| {
-            let mut out = DMatrix::from_fn(rows.len(), cols.len(), |a, j| H[(rows[a], cols[j])]);
-            if let Some(f) = &factor {
-                let H_Fx = DMatrix::from_fn(F.len(), cols.len(), |a, j| H[(F[a], cols[j])]);
-                let H_NF = DMatrix::from_fn(rows.len(), F.len(), |a, b| H[(rows[a], F[b])]);
-                out -= H_NF * f.solve(&H_Fx);
-            }
-            out
-        };
-        let blocks = (block(&p.c), block(&p.r));
+        let (c, r, singular) = self.reduced.blocks(q_c, q_r);
         if singular {
             self.singular_at("H_FF of the free base coordinates");
         }
-        blocks
+        (c, r)
     }
 
     /// q̇_c = −Ĥ_Nc⁺ Ĥ_Nr q̇_r + n s, and n.

@@ -1,0 +1,162 @@
+//! The reactionless path of a driven motion: where the compensating joints
+//! must go so that the nulled base coordinates never move, integrated from
+//! the start along the driven reference, before any law runs.
+//!
+//! With the base at rest on the nulled rows N (free base coordinates F
+//! eliminated: [`crate::reduced_coupling`]), the base's momentum on N is
+//! Ĥ_Nc q̇_c + Ĥ_Nr q̇_r; kept at zero from rest, with the minimum-norm
+//! compensating velocities (W = I, the paper's eq. (10) at the velocity
+//! level),
+//!
+//! ```text
+//! q̇_c = −Ĥ_Nc⁺ Ĥ_Nr q̇_r(t),   q_c(0) = the start,
+//! ```
+//!
+//! a path in q_c that depends on the model, the partition and the
+//! reference only. On a free-floating base in zero gravity, starting at
+//! rest, momentum is conserved and this is exactly the motion that nulls the
+//! reaction (the one `rns` commands, up to its tracking error); on a sprung
+//! base it is the velocity-level counterpart of eq. (10), whose
+//! acceleration-level form adds the velocity terms c_b.
+//!
+//! **What it shows.** σ_min(Ĥ_Nc) along the path: where it falls below the
+//! damping threshold, no bounded compensating motion nulls the reaction
+//! (q̇_c grows as 1/σ_min), so a law that nulls it must damp and the base
+//! moves; and the joint positions and speeds the path asks for.
+//!
+//! **Integration.** RK4 from the start to `t_end`, in steps of at most
+//! [`MAX_STEP`] s that move q_c at most [`MAX_ARC`] rad, so the steps shrink
+//! as the path nears a singularity instead of stepping across it; it stops
+//! at the first sample with σ_min below the threshold (beyond it the path is
+//! not defined), or when a step would be shorter than [`MIN_STEP`].
+#![allow(non_snake_case)]
+
+use nalgebra::DVector;
+
+use crate::control::law::ReferenceAt;
+use crate::model::Model;
+use crate::partition::Partition;
+use crate::reduced_coupling::ReducedCoupling;
+
+/// Longest RK4 step, s.
+pub const MAX_STEP: f64 = 5e-3;
+/// Largest motion of q_c (Euclidean norm, rad) per step.
+pub const MAX_ARC: f64 = 5e-3;
+/// Shortest step before the integration gives up, s.
+pub const MIN_STEP: f64 = 1e-9;
+
+/// What the path is integrated from.
+pub struct PathInput<'a> {
+    pub model: &'a Model,
+    pub partition: &'a Partition,
+    /// The nulled base rows (indices into the base coordinates).
+    pub rows: &'a [usize],
+    /// The start (independent coordinates): it also holds every coordinate
+    /// that is neither driven nor compensating.
+    pub q0: &'a [f64],
+    /// The driven reference (q_r, q̇_r, q̈_r) at t (driven order).
+    pub reference: &'a ReferenceAt<'a>,
+    pub t_end: f64,
+    /// Where the path stops: σ_min(Ĥ_Nc) below this.
+    pub sigma_threshold: f64,
+}
+
+/// One point of the path.
+#[derive(Clone, Debug)]
+pub struct PathSample {
+    pub t: f64,
+    /// σ_min(Ĥ_Nc) (0 when there are fewer compensating joints than rows).
+    pub sigma_min: f64,
+    /// Compensating positions and velocities (compensating order).
+    pub q_c: DVector<f64>,
+    pub qd_c: DVector<f64>,
+}
+
+/// Why the integration ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PathEnd {
+    /// It reached `t_end`.
+    Completed,
+    /// σ_min(Ĥ_Nc) fell below the threshold (at the last sample).
+    Singular,
+    /// H_FF of the free base coordinates is singular (at the last sample).
+    FreeSingular,
+    /// The step fell below [`MIN_STEP`] (at the last sample).
+    Stalled,
+}
+
+/// The samples (the first is the start, then one per accepted step) and
+/// how the integration ended.
+#[derive(Clone, Debug)]
+pub struct ReactionlessPath {
+    pub samples: Vec<PathSample>,
+    pub end: PathEnd,
+}
+
+/// The compensating velocity q̇_c = −Ĥ_Nc⁺ Ĥ_Nr q̇_r at (t, q_c), with
+/// σ_min(Ĥ_Nc) and whether H_FF was singular.
+fn rate(
+    reduced: &mut ReducedCoupling,
+    input: &PathInput,
+    t: f64,
+    q_c: &DVector<f64>,
+    driven: &mut [Vec<f64>; 3],
+) -> (DVector<f64>, f64, bool) {
+    let [q_r, qd_r, qdd_r] = driven;
+    (input.reference)(t, q_r, qd_r, qdd_r);
+    let (A, B, free_singular) = reduced.blocks(q_c, q_r);
+    let (rows, nc) = A.shape();
+    let b = B * DVector::from_column_slice(qd_r);
+    if rows == 0 {
+        return (DVector::zeros(nc), f64::INFINITY, free_singular);
+    }
+    let svd = A.svd(true, true);
+    let sigma_min = if nc < rows { 0.0 } else { svd.singular_values.min() };
+    // Zero or NaN: no inverse.
+    if sigma_min.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return (DVector::zeros(nc), 0.0, free_singular);
+    }
+    // −V Σ⁻¹ Uᵀ b (full row rank here).
+    let (Some(U), Some(Vt)) = (&svd.u, &svd.v_t) else { unreachable!("the SVD was asked for U and Vᵀ") };
+    let mut y = U.transpose() * b;
+    for (y, s) in y.iter_mut().zip(svd.singular_values.iter()) {
+        *y /= -s;
+    }
+    (Vt.transpose() * y, sigma_min, free_singular)
+}
+
+/// Integrate the reactionless path of `input`'s driven reference.
+pub fn integrate(input: &PathInput) -> ReactionlessPath {
+    let p = input.partition;
+    let nr = p.r.len();
+    let mut reduced = ReducedCoupling::new(input.model, input.partition, input.rows, input.q0);
+    let mut driven = [vec![0.0; nr], vec![0.0; nr], vec![0.0; nr]];
+    let mut q_c = DVector::from_iterator(p.c.len(), p.c.iter().map(|&i| input.q0[i]));
+    let mut t = 0.0;
+    let mut samples = Vec::new();
+    loop {
+        let (k1, sigma_min, free_singular) = rate(&mut reduced, input, t, &q_c, &mut driven);
+        samples.push(PathSample { t, sigma_min, q_c: q_c.clone(), qd_c: k1.clone() });
+        if free_singular {
+            return ReactionlessPath { samples, end: PathEnd::FreeSingular };
+        }
+        if sigma_min < input.sigma_threshold {
+            return ReactionlessPath { samples, end: PathEnd::Singular };
+        }
+        let left = input.t_end - t;
+        if left <= 0.0 {
+            return ReactionlessPath { samples, end: PathEnd::Completed };
+        }
+        let h = MAX_STEP.min(left).min(MAX_ARC / k1.norm().max(f64::MIN_POSITIVE));
+        if h < MIN_STEP {
+            return ReactionlessPath { samples, end: PathEnd::Stalled };
+        }
+        let mut f = |t: f64, x: &DVector<f64>| rate(&mut reduced, input, t, x, &mut driven).0;
+        let k2 = f(t + h / 2.0, &(&q_c + &k1 * (h / 2.0)));
+        let k3 = f(t + h / 2.0, &(&q_c + &k2 * (h / 2.0)));
+        let k4 = f(t + h, &(&q_c + &k3 * h));
+        q_c += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        // The last step lands on t_end exactly.
+        t = if h == left { input.t_end } else { t + h };
+    }
+}

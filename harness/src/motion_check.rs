@@ -12,13 +12,16 @@
 //!
 //! It reads the minimum-norm path (W = I) and the velocity level: exact on a
 //! free-floating base in zero gravity from rest (momentum is conserved),
-//! the velocity-level counterpart of eq. (10) on a sprung base. A scenario
+//! the velocity-level counterpart of eq. (10) on a sprung base; `rns` with
+//! the compensating reference tracked follows it within 7 mrad on both
+//! (ETS-VII and planar2 on its spring: harness/tests/motion_check.rs). A scenario
 //! with no compensating joints, no nulled rows or no driven motion has
 //! nothing to check.
 
 use rns_controller::control::config;
 use rns_controller::model::JointType;
 use rns_controller::reactionless_path::{self, PathEnd, PathInput, ReactionlessPath};
+use rns_controller::Partition;
 
 use crate::fmt::sig4;
 use crate::validate::Scenario;
@@ -26,6 +29,11 @@ use crate::validate::Scenario;
 /// The path of `sc`'s driven motion from `q0` (independent coordinates,
 /// the plant's start), or None when there is nothing to check.
 pub fn path(sc: &Scenario, q0: &[f64]) -> Option<ReactionlessPath> {
+    checked(sc, q0).map(|(_, path)| path)
+}
+
+/// The partition and the path, or None when there is nothing to check.
+fn checked(sc: &Scenario, q0: &[f64]) -> Option<(Partition, ReactionlessPath)> {
     let model = &sc.belief;
     let partition = config::validate(model, &sc.config).ok()?;
     let rows = config::nulled_rows(model, &sc.config);
@@ -35,7 +43,7 @@ pub fn path(sc: &Scenario, q0: &[f64]) -> Option<ReactionlessPath> {
     }
     let trajectory = &sc.trajectory;
     let reference = |t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]| trajectory.eval(t, q, qd, qdd);
-    Some(reactionless_path::integrate(&PathInput {
+    let path = reactionless_path::integrate(&PathInput {
         model,
         partition: &partition,
         rows: &rows,
@@ -43,14 +51,14 @@ pub fn path(sc: &Scenario, q0: &[f64]) -> Option<ReactionlessPath> {
         reference: &reference,
         t_end: motion_end.min(sc.ticks as f64 * sc.period),
         sigma_threshold: sc.config.sigma_threshold,
-    }))
+    });
+    Some((partition, path))
 }
 
 /// What the path of `sc` from `q0` meets, one warning each.
 pub fn warnings(sc: &Scenario, q0: &[f64]) -> Vec<String> {
-    let Some(path) = path(sc, q0) else { return Vec::new() };
+    let Some((partition, path)) = checked(sc, q0) else { return Vec::new() };
     let model = &sc.belief;
-    let Ok(partition) = config::validate(model, &sc.config) else { return Vec::new() };
     let names = model.independent_names();
     let last = path.samples.last().expect("a path has its start");
     let at = |s: &reactionless_path::PathSample| {

@@ -24,11 +24,13 @@
 //! (q̇_c grows as 1/σ_min), so a law that nulls it must damp and the base
 //! moves; and the joint positions and speeds the path asks for.
 //!
-//! **Integration.** RK4 from the start to `t_end`, in steps of at most
-//! [`MAX_STEP`] s that move q_c at most [`MAX_ARC`] rad, so the steps shrink
-//! as the path nears a singularity instead of stepping across it; it stops
-//! at the first sample with σ_min below the threshold (beyond it the path is
-//! not defined), or when a step would be shorter than [`MIN_STEP`].
+//! **Integration.** RK4 from the start to `t_end` with step doubling: a step
+//! is accepted when one step of h and two of h/2 agree to [`TOLERANCE`] and
+//! it moves q_c at most [`MAX_ARC`] rad (and lasts at most [`MAX_STEP`]).
+//! Near a singularity q̇_c grows as 1/σ_min, the two disagree and the steps
+//! shrink, so the path approaches it instead of stepping across it; it
+//! stops at the first sample with σ_min below the threshold (beyond it the
+//! path is not defined), or when a step would be shorter than [`MIN_STEP`].
 #![allow(non_snake_case)]
 
 use nalgebra::DVector;
@@ -39,11 +41,13 @@ use crate::partition::Partition;
 use crate::reduced_coupling::ReducedCoupling;
 
 /// Longest RK4 step, s.
-pub const MAX_STEP: f64 = 5e-3;
+pub const MAX_STEP: f64 = 2e-2;
 /// Largest motion of q_c (Euclidean norm, rad) per step.
-pub const MAX_ARC: f64 = 5e-3;
+pub const MAX_ARC: f64 = 2e-2;
 /// Shortest step before the integration gives up, s.
 pub const MIN_STEP: f64 = 1e-9;
+/// Local error per step (rad, Euclidean norm over q_c) the step size keeps.
+pub const TOLERANCE: f64 = 1e-6;
 
 /// What the path is integrated from.
 pub struct PathInput<'a> {
@@ -125,6 +129,23 @@ fn rate(
     (Vt.transpose() * y, sigma_min, free_singular)
 }
 
+/// One RK4 step of length h from (t, q_c) whose first stage is `k1`.
+fn rk4(
+    reduced: &mut ReducedCoupling,
+    input: &PathInput,
+    driven: &mut [Vec<f64>; 3],
+    t: f64,
+    q_c: &DVector<f64>,
+    k1: &DVector<f64>,
+    h: f64,
+) -> DVector<f64> {
+    let mut f = |t: f64, x: &DVector<f64>| rate(reduced, input, t, x, driven).0;
+    let k2 = f(t + h / 2.0, &(q_c + k1 * (h / 2.0)));
+    let k3 = f(t + h / 2.0, &(q_c + &k2 * (h / 2.0)));
+    let k4 = f(t + h, &(q_c + &k3 * h));
+    q_c + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+}
+
 /// Integrate the reactionless path of `input`'s driven reference.
 pub fn integrate(input: &PathInput) -> ReactionlessPath {
     let p = input.partition;
@@ -132,7 +153,7 @@ pub fn integrate(input: &PathInput) -> ReactionlessPath {
     let mut reduced = ReducedCoupling::new(input.model, input.partition, input.rows, input.q0);
     let mut driven = [vec![0.0; nr], vec![0.0; nr], vec![0.0; nr]];
     let mut q_c = DVector::from_iterator(p.c.len(), p.c.iter().map(|&i| input.q0[i]));
-    let mut t = 0.0;
+    let (mut t, mut h) = (0.0, MAX_STEP);
     let mut samples = Vec::new();
     loop {
         let (k1, sigma_min, free_singular) = rate(&mut reduced, input, t, &q_c, &mut driven);
@@ -147,16 +168,26 @@ pub fn integrate(input: &PathInput) -> ReactionlessPath {
         if left <= 0.0 {
             return ReactionlessPath { samples, end: PathEnd::Completed };
         }
-        let h = MAX_STEP.min(left).min(MAX_ARC / k1.norm().max(f64::MIN_POSITIVE));
-        if h < MIN_STEP {
-            return ReactionlessPath { samples, end: PathEnd::Stalled };
-        }
-        let mut f = |t: f64, x: &DVector<f64>| rate(&mut reduced, input, t, x, &mut driven).0;
-        let k2 = f(t + h / 2.0, &(&q_c + &k1 * (h / 2.0)));
-        let k3 = f(t + h / 2.0, &(&q_c + &k2 * (h / 2.0)));
-        let k4 = f(t + h, &(&q_c + &k3 * h));
-        q_c += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        // Step doubling: a step of h against two of h/2; accepted when they
+        // agree to TOLERANCE (and the step moves at most MAX_ARC).
+        h = h.min(left).min(MAX_ARC / k1.norm().max(f64::MIN_POSITIVE));
+        let next = loop {
+            if h < MIN_STEP {
+                return ReactionlessPath { samples, end: PathEnd::Stalled };
+            }
+            let whole = rk4(&mut reduced, input, &mut driven, t, &q_c, &k1, h);
+            let half = rk4(&mut reduced, input, &mut driven, t, &q_c, &k1, h / 2.0);
+            let k_mid = rate(&mut reduced, input, t + h / 2.0, &half, &mut driven).0;
+            let two = rk4(&mut reduced, input, &mut driven, t + h / 2.0, &half, &k_mid, h / 2.0);
+            let err = (&two - &whole).norm() / 15.0;
+            if err <= TOLERANCE && (&two - &q_c).norm() <= MAX_ARC * (1.0 + 1e-12) {
+                break (two, err);
+            }
+            h /= 2.0;
+        };
+        q_c = next.0;
         // The last step lands on t_end exactly.
         t = if h == left { input.t_end } else { t + h };
+        h = (h * (0.9 * (TOLERANCE / next.1.max(f64::MIN_POSITIVE)).powf(0.2)).min(2.0)).min(MAX_STEP);
     }
 }

@@ -65,7 +65,17 @@ fn where_the_path_turns_singular_rns_stops_nulling_and_before_it_follows_the_pat
     let q0 = runner::initial_state(&sc).unwrap();
     let path = motion_check::path(&sc, &q0).unwrap();
     assert_eq!(path.end, PathEnd::Singular, "{:?}", path.samples.last());
-    let t_s = path.samples.last().unwrap().t;
+    let last = path.samples.last().unwrap();
+    let t_s = last.t;
+    // There H_bc = H_02 = H22 + e cos q2 + b cos(q1 + q2) (models/README.md's
+    // closed form) is σ_min, below the threshold.
+    let (mut q1, mut qd, mut qdd) = ([0.0], [0.0], [0.0]);
+    sc.trajectory.eval(t_s, &mut q1, &mut qd, &mut qdd);
+    let q2 = last.q_c[0];
+    let h02 = 0.64 / 12.0 + 0.16 + 0.4 * q2.cos() + 0.16 * (q1[0] + q2).cos();
+    assert!((h02.abs() / last.sigma_min - 1.0).abs() < 1e-9, "H_02 {h02:e}, σ_min {:e}", last.sigma_min);
+    println!("singular at t = {t_s}: σ_min {:e}, {} samples", last.sigma_min, path.samples.len());
+    assert!(last.sigma_min < sc.config.sigma_threshold);
     let w = motion_check::warnings(&sc, &q0);
     assert!(w[0].contains(&format!("H_bc turns singular at t = {}", rns_harness::fmt::sig4(t_s))), "{w:?}");
 

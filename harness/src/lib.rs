@@ -33,6 +33,7 @@ pub mod record;
 pub mod report;
 pub mod robots;
 pub mod runner;
+pub mod scaffold;
 pub mod spec;
 pub mod spec_hash;
 pub mod spool;

@@ -30,12 +30,14 @@ fn generated_docs_are_current() {
 fn every_spec_validates_against_the_schema_and_loads() {
     let schema: serde_json::Value = serde_json::from_str(&rns_harness::spec::json_schema()).unwrap();
     let validator = jsonschema::validator_for(&schema).expect("the schema compiles");
-    let mut files = rns_harness::pipeline::discover(&root().join("specs")).unwrap();
-    files.push(root().join("xtask/template.toml"));
+    let files = rns_harness::pipeline::discover(&root().join("specs")).unwrap();
     assert!(files.len() >= 3);
-    for f in &files {
-        let text = std::fs::read_to_string(f).unwrap();
-        let text = text.replace("{{name}}", "template").replace("{{robot}}", "planar2");
+    // What `cargo xtask new` writes (robot planar2), as if in specs/.
+    let model = rns_controller::Model::load(root().join("models/planar2.toml")).unwrap();
+    let template = rns_harness::scaffold::scaffold("template", "planar2", "models/planar2.toml", &model).unwrap();
+    let texts = files.iter().map(|f| (f.clone(), std::fs::read_to_string(f).unwrap()));
+    for (f, text) in texts.chain([(root().join("specs/template.toml"), template)]) {
+        let f = &f;
         let doc: toml::Value = toml::from_str(&text).unwrap();
         let json = serde_json::to_value(&doc).unwrap();
         let errors: Vec<String> = validator.iter_errors(&json).map(|e| format!("{}: {e}", e.instance_path)).collect();

@@ -30,11 +30,20 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
 }
 
+/// The spec `cargo xtask new my-test` writes for `robot` (a name under models/).
+fn scaffolded(robot: &str) -> String {
+    let file = format!("models/{robot}.toml");
+    let model = rns_controller::Model::load(root().join(&file)).unwrap_or_else(|e| panic!("{e}"));
+    // A name for a variant directly in models/; the path `new` writes (from
+    // specs/) for one in a subfolder.
+    let field = if robot.contains('/') { format!("../{file}") } else { robot.to_string() };
+    rns_harness::scaffold::scaffold("my-test", &field, &file, &model).unwrap_or_else(|e| panic!("{e}"))
+}
+
 /// The template as `cargo xtask new my-test` writes it (robot planar2, the
 /// default), with `edit` applied, run with the goldens skipped.
 fn run_template(edit: &dyn Fn(String) -> String) -> Outcome {
-    let text = std::fs::read_to_string(root().join("xtask/template.toml")).unwrap();
-    let text = edit(text.replace("{{name}}", "my-test").replace("{{robot}}", "planar2"));
+    let text = edit(scaffolded("planar2"));
     // Placed in specs/ so that the robot resolves as for a generated spec.
     let mut reg = Registry::builtin();
     reg.register(LawSpec::new("off_again", "off under another name", build)).unwrap();
@@ -76,4 +85,31 @@ fn the_template_passes_as_generated_and_its_reduction_fails_without_compensation
     // The two modes run the same law on the same plant: bitwise the same numbers.
     assert_eq!(r.actual, Some(0.0), "off against off reduces nothing");
     assert!(!r.pass, "the reduction criterion passes without compensation: {} ({})", r.name, r.bound);
+}
+
+#[test]
+fn the_template_validates_on_every_committed_robot() {
+    // Spring bases, a free-floating one (attitude nulled, reference tracked),
+    // a coupled torso, testbot's locked fingers: each as `new` writes it.
+    for robot in ["planar2", "justin", "ets7", "ets7-redundant", "testbot/testbot_spring", "testbot/testbot_standing"] {
+        let text = scaffolded(robot);
+        assert!(!text.contains("{{"), "{robot}: a placeholder is left: {text}");
+        let loaded = rns_harness::validate::load_str(&root().join("specs/my-test.toml"), text.clone(), &[]);
+        assert!(loaded.is_ok(), "{robot}: {}\n{text}", loaded.err().map(|e| e.to_string()).unwrap_or_default());
+    }
+    // testbot_floating leaves its neck in no group: what the spec cannot
+    // give a Kp, validation names (and `new` prints).
+    let text = scaffolded("testbot/testbot_floating");
+    let e = rns_harness::validate::load_str(&root().join("specs/my-test.toml"), text, &[]).unwrap_err().to_string();
+    assert!(e.contains("joint `neck_yaw` has no Kp: it is in no group of the robot variant"), "{e}");
+    assert!(scaffolded("ets7").contains("nulled_base = [\"float_roll\", \"float_pitch\", \"float_yaw\"]"));
+    assert!(scaffolded("justin").contains("metric = \"base_roll_torque_change.peak_abs.acceleration\""));
+}
+
+#[test]
+fn a_robot_without_two_groups_is_refused_with_what_to_add() {
+    let mut model = rns_controller::Model::load(root().join("models/planar2.toml")).unwrap();
+    model.groups.truncate(1);
+    let e = rns_harness::scaffold::scaffold("my-test", "planar2", "models/planar2.toml", &model).unwrap_err();
+    assert!(e.contains("has 1 group(s)") && e.contains("[groups]"), "{e}");
 }

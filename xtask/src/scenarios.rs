@@ -688,24 +688,67 @@ pub fn bless(a: BlessArgs) -> ExitCode {
 pub struct NewArgs {
     /// Scenario name (`[a-z0-9_-]+`); writes specs/NAME.toml.
     pub name: String,
-    /// Robot variant.
+    /// Robot variant: a name under models/ or a path to a variant file
+    /// (relative to the working directory); its groups, poses, joints and
+    /// base fill the spec in.
     #[arg(long, default_value = "planar2")]
     pub robot: String,
 }
 
-const TEMPLATE: &str = include_str!("../template.toml");
+/// The spec's `robot` field for `--robot` (a name stays a name; a path,
+/// read from the working directory, becomes relative to specs/ inside the
+/// repository, absolute outside it) and the variant file it resolves to.
+fn robot_field(robot: &str, specs: &Path) -> (String, PathBuf) {
+    let p = Path::new(robot);
+    if p.extension().is_none() && p.components().count() == 1 {
+        return (robot.to_string(), rns_harness::robots::resolve(specs, robot));
+    }
+    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let root = crate::workspace_root();
+    let field = match abs.strip_prefix(&root) {
+        Ok(inside) => format!("../{}", inside.display()),
+        Err(_) => abs.display().to_string(),
+    };
+    (field, abs)
+}
 
 pub fn new(a: NewArgs) -> ExitCode {
     if !rns_harness::validate::is_valid_name(&a.name) {
         eprintln!("error: scenario name `{}`: use lowercase letters, digits, `-` and `_`", a.name);
         return ExitCode::from(2);
     }
-    let path = crate::workspace_root().join("specs").join(format!("{}.toml", a.name));
+    let specs = crate::workspace_root().join("specs");
+    let path = specs.join(format!("{}.toml", a.name));
     if path.exists() {
         eprintln!("error: {} exists", path.display());
         return ExitCode::from(2);
     }
-    let text = TEMPLATE.replace("{{name}}", &a.name).replace("{{robot}}", &a.robot);
+    let (robot, file) = robot_field(&a.robot, &specs);
+    if !file.is_file() {
+        let known = rns_harness::robots::known(&specs);
+        eprintln!(
+            "error: --robot {}: no variant file {}; expected a name under models/ ({}) or a path to a variant .toml",
+            a.robot,
+            file.display(),
+            known.join(", ")
+        );
+        return ExitCode::from(2);
+    }
+    let model = match rns_controller::Model::load(&file) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: --robot {}: {}: {e}", a.robot, file.display());
+            return ExitCode::from(2);
+        }
+    };
+    let shown = pipeline::display_path(&file, &crate::workspace_root());
+    let text = match rns_harness::scaffold::scaffold(&a.name, &robot, &shown, &model) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: --robot {}: {e}", a.robot);
+            return ExitCode::from(2);
+        }
+    };
     if let Err(e) = std::fs::write(&path, text) {
         eprintln!("error: {}: {e}", path.display());
         return ExitCode::from(2);

@@ -64,6 +64,17 @@ fn run_a_missing_spec_names_it() {
     assert!(t.contains("no-such-spec.toml"), "{t}");
 }
 
+/// `new` with a robot that does not exist: exit 2, the variants it knows,
+/// and no file written.
+#[test]
+fn new_with_an_unknown_robot_names_the_known_ones_and_writes_nothing() {
+    let o = xtask(&["new", "zz-no-robot", "--robot", "justn"]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{t}");
+    assert!(t.contains("--robot justn: no variant file") && t.contains("justin, planar2"), "{t}");
+    assert!(!root().join("specs/zz-no-robot.toml").exists());
+}
+
 /// `converge` as a user calls it: the table on the planar spec, exit 0; a
 /// plant step that does not divide the control period, exit 2 naming the flag.
 #[test]

@@ -53,7 +53,7 @@ pub struct Faults {
     /// Constant offset on a joint's position reading, per actuated joint name, in `unit`.
     #[serde(default)]
     pub encoder_bias: BTreeMap<String, f64>,
-    /// Unit of `encoder_bias` (required when it is given; prismatic joints take m).
+    /// Unit of `encoder_bias` (required when it is given; `deg` only for revolute joints: under `rad` a prismatic joint's bias is in m).
     #[serde(default)]
     pub unit: Option<Unit>,
     /// The actuators deliver at most this fraction of their URDF effort limit (0 < s ≤ 1; none when absent).

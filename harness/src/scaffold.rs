@@ -70,7 +70,8 @@ pub fn scaffold(name: &str, robot: &str, robot_file: &str, model: &Model) -> Res
     let v = body.limit.velocity;
     let duration = if v.is_finite() && v > 0.0 { DURATION.max(1.875 * delta / (SPEED_SHARE * v)) } else { DURATION };
     let duration = (duration * 100.0).ceil() / 100.0;
-    let (by, unit) = if revolute { (sign * REVOLUTE_BY_DEG, "deg") } else { (sign * PRISMATIC_BY_M, "m") };
+    // A prismatic joint's values are in metres under `unit = "rad"` (no conversion).
+    let (by, unit) = if revolute { (sign * REVOLUTE_BY_DEG, "deg") } else { (sign * PRISMATIC_BY_M, "rad") };
     let springless = model.base.iter().all(|b| b.stiffness == 0.0);
     let prismatic =
         |b: &rns_controller::model::BaseCoordinate| model.bodies[b.index].joint_type == JointType::Prismatic;

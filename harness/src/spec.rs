@@ -233,7 +233,7 @@ pub struct Initial {
     /// A named pose of the robot variant (`[poses.*]` in `models/<robot>.toml`); none = all zero.
     #[serde(default)]
     pub pose: Option<String>,
-    /// Unit of `joints` (required when `joints` is not empty).
+    /// Unit of `joints` (required when `joints` is not empty; `deg` only for revolute joints: under `rad` a prismatic joint's value is in m).
     #[serde(default)]
     pub unit: Option<Unit>,
     /// Joint values applied on top of the pose.
@@ -279,7 +279,7 @@ pub struct Segment {
     /// Absolute target.
     #[serde(default)]
     pub to: Option<f64>,
-    /// Unit of `by` / `to`.
+    /// Unit of `by` / `to` (`deg` only for a revolute joint: under `rad` a prismatic joint's value is in m).
     pub unit: Unit,
     pub profile: Profile,
     /// Allow a peak speed above the joint's URDF velocity limit (otherwise an error).

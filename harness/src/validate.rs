@@ -474,6 +474,11 @@ fn check(
         for e in f.validate(&robot.actuated, spec.scenario.duration) {
             errs.field("faults", e);
         }
+        for j in f.encoder_bias.keys() {
+            if let (Some(i), Some(unit)) = (robot.actuated.iter().position(|a| a == j), f.unit) {
+                check_unit_fits(&mut errs, "faults.unit", unit, robot.body(i));
+            }
+        }
     }
     let q0 = initial_q0(&mut errs, &spec, &robot);
     let errs_before_trajectory = errs.count();
@@ -906,6 +911,7 @@ fn initial_q0(errs: &mut Errors, s: &Spec, robot: &Robot) -> Vec<f64> {
     for (j, v) in &s.initial.joints {
         match robot.actuated.iter().position(|a| a == j) {
             Some(i) => {
+                check_unit_fits(errs, "initial.unit", unit, robot.body(i));
                 check_rad_slip(errs, &format!("initial.joints.{j}"), *v, unit, robot.body(i));
                 q0[nb + i] = unit.to_rad(*v);
             }
@@ -926,6 +932,31 @@ fn initial_q0(errs: &mut Errors, s: &Spec, robot: &Robot) -> Vec<f64> {
         check_within_limits(errs, &field, "the initial pose puts", q0[nb + i], unit, robot.body(i));
     }
     q0
+}
+
+/// `unit = "deg"` on a prismatic joint would convert its metres as degrees:
+/// an error, and false.
+fn check_unit_fits(
+    errs: &mut Errors,
+    field: &str,
+    unit: crate::spec::Unit,
+    body: &rns_controller::model::Body,
+) -> bool {
+    let fits = !(unit == crate::spec::Unit::Deg && body.joint_type == rns_controller::model::JointType::Prismatic);
+    if !fits {
+        let e = errs
+            .src
+            .error(
+                field,
+                format!(
+                    "`{}` is prismatic: its values are metres, which unit = \"deg\" would convert as degrees",
+                    body.joint
+                ),
+            )
+            .expected("unit = \"rad\" (values as written: rad on a revolute joint, m on a prismatic one)");
+        errs.push(e);
+    }
+    fits
 }
 
 /// A revolute value over 2π given in rad is almost surely degrees.
@@ -1044,6 +1075,10 @@ fn check_segment(
                 .expected(format!("start ≥ {} s", prev.t1)),
             );
         }
+    }
+    // Every number of the segment after this would be the wrong conversion.
+    if !check_unit_fits(errs, &format!("{path}.unit"), seg.unit, robot.body(ai)) {
+        return None;
     }
     let to = match (seg.by, seg.to) {
         (Some(by), None) => from + seg.unit.to_rad(by),

@@ -113,3 +113,19 @@ fn a_robot_without_two_groups_is_refused_with_what_to_add() {
     let e = rns_harness::scaffold::scaffold("my-test", "planar2", "models/planar2.toml", &model).unwrap_err();
     assert!(e.contains("has 1 group(s)") && e.contains("[groups]"), "{e}");
 }
+
+#[test]
+fn a_prismatic_driven_joint_moves_5_cm_within_its_limits() {
+    // testbot's torso (torso_lift, prismatic, at its lower limit 0 m) as the driven group.
+    let file = "models/testbot/testbot_standing.toml";
+    let mut model = rns_controller::Model::load(root().join(file)).unwrap();
+    let torso = model.groups.iter().position(|g| g.name == "torso").unwrap();
+    model.groups.swap(0, torso);
+    let text = rns_harness::scaffold::scaffold("my-test", &format!("../{file}"), file, &model).unwrap();
+    assert!(
+        text.contains("joint = \"torso_lift\"") && text.contains("by = 0.05") && text.contains("unit = \"rad\""),
+        "{text}"
+    );
+    let loaded = rns_harness::validate::load_str(&root().join("specs/my-test.toml"), text, &[]);
+    assert!(loaded.is_ok(), "{}", loaded.err().map(|e| e.to_string()).unwrap_or_default());
+}

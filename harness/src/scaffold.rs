@@ -23,6 +23,8 @@ const PRISMATIC_BY_M: f64 = 0.05;
 /// one keeps the quintic's peak speed (1.875 Δ/T) under.
 const DURATION: f64 = 0.5;
 const SPEED_SHARE: f64 = 0.8;
+/// The template's scenario duration, s (longer for a slow motion).
+const SCENARIO_DURATION: f64 = 1.0;
 
 fn quoted(names: &[&str]) -> String {
     names.iter().map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(", ")
@@ -98,8 +100,11 @@ pub fn scaffold(name: &str, robot: &str, robot_file: &str, model: &Model) -> Res
         (format!("{first}_deflection.peak_abs.all"), "peak base deflection reduction")
     };
     let fmt_num = |x: f64| if x == x.trunc() { format!("{x:.1}") } else { format!("{x}") };
+    // The motion starts at 0.1 s; the run goes on at least 0.4 s after it.
+    let scenario_duration = SCENARIO_DURATION.max(((0.1 + duration + 0.4) * 10.0).ceil() / 10.0);
     Ok(TEMPLATE
         .replace("{{name}}", name)
+        .replace("{{scenario_duration}}", &fmt_num(scenario_duration))
         .replace("{{robot}}", robot)
         .replace("{{robot_file}}", robot_file)
         .replace("{{driven}}", &quoted(&[driven]))

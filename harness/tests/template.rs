@@ -102,6 +102,9 @@ fn the_template_validates_on_every_committed_robot() {
     let text = scaffolded("testbot/testbot_floating");
     let e = rns_harness::validate::load_str(&root().join("specs/my-test.toml"), text, &[]).unwrap_err().to_string();
     assert!(e.contains("joint `neck_yaw` has no Kp: it is in no group of the robot variant"), "{e}");
+    // ETS-VII's 1 rad/s velocity limit: the 20° quintic takes 0.82 s, the run 1.4 s.
+    let ets7 = scaffolded("ets7");
+    assert!(ets7.contains("duration = 0.82 ") && ets7.contains("duration = 1.4 "), "{ets7}");
     assert!(scaffolded("ets7").contains("nulled_base = [\"float_roll\", \"float_pitch\", \"float_yaw\"]"));
     assert!(scaffolded("justin").contains("metric = \"base_roll_torque_change.peak_abs.acceleration\""));
 }

@@ -68,7 +68,8 @@ pub fn warnings(sc: &Scenario, q0: &[f64]) -> Vec<String> {
     };
     let mut out = Vec::new();
     let path_is = "reactionless path (q̇_c = −H_bc⁺ H_br q̇_r from the start, on the controller's model)";
-    let when = |t: f64| if t == 0.0 { "at the start".to_string() } else { format!("at t = {} s", sig4(t)) };
+    let instant = |t: f64| if t == 0.0 { "the start".to_string() } else { format!("t = {} s", sig4(t)) };
+    let when = |t: f64| format!("at {}", instant(t));
     match path.end {
         PathEnd::Completed => {}
         PathEnd::Singular => out.push(format!(
@@ -110,7 +111,7 @@ pub fn warnings(sc: &Scenario, q0: &[f64]) -> Vec<String> {
                 "{path_is}: needs `{}` faster than its URDF velocity limit {} {unit}/s from {} (up to {} {unit}/s)",
                 names[i],
                 sig4(lim.velocity),
-                when(s.t).trim_start_matches("at "),
+                instant(s.t),
                 sig4(peak)
             ));
         }

@@ -308,14 +308,9 @@ pub fn run_watched(
 /// The check of `sc`'s driven motion from the plant's start; a check that
 /// cannot run says so.
 pub fn motion_warnings(sc: &Scenario) -> Vec<String> {
-    let checked = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+    runner::guarded_check("the motion check", || {
         runner::initial_state(sc).map(|q0| crate::motion_check::warnings(sc, &q0))
-    }));
-    match checked {
-        Ok(Ok(w)) => w,
-        Ok(Err(e)) => vec![format!("the motion check could not run: {e}")],
-        Err(p) => vec![format!("the motion check could not run: it panicked: {}", runner::panic_message(p.as_ref()))],
-    }
+    })
 }
 
 /// A criterion that reads a mode the run left out (`xtask run --mode rns` of a

@@ -7,9 +7,8 @@ use std::path::{Path, PathBuf};
 /// A robot name (`justin` → the nearest `models/justin.toml` in `dir` or a
 /// folder above it) or a path to a variant file (relative to `dir`).
 pub fn resolve(dir: &Path, robot: &str) -> PathBuf {
-    let p = Path::new(robot);
-    if p.extension().is_some() || p.components().count() > 1 {
-        return dir.join(p);
+    if !is_name(robot) {
+        return dir.join(robot);
     }
     let start = absolute(dir);
     let mut cur = Some(start.as_path());
@@ -21,6 +20,13 @@ pub fn resolve(dir: &Path, robot: &str) -> PathBuf {
         cur = d.parent();
     }
     dir.join("models").join(format!("{robot}.toml"))
+}
+
+/// Whether `robot` is a variant name (`justin`: looked up in models/) rather
+/// than a path (an extension or a folder in it).
+pub fn is_name(robot: &str) -> bool {
+    let p = Path::new(robot);
+    p.extension().is_none() && p.components().count() == 1
 }
 
 /// The variant names in the nearest `models/` folder at or above `dir`.

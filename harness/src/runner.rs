@@ -150,12 +150,18 @@ pub fn run_mode_watched(sc: &Scenario, mode: &str, registry: &Registry, watch: &
 /// at the initial state ([`crate::loop_stability`])? A check that cannot
 /// run says so (and the run goes on).
 fn preflight(sc: &Scenario, mode: &str, registry: &Registry, q0: &[f64]) -> Vec<String> {
-    let checked =
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| crate::loop_stability::check(sc, mode, registry, q0)));
-    match checked {
-        Ok(Ok(l)) => l.warning().into_iter().collect(),
-        Ok(Err(e)) => vec![format!("the sampled-loop check could not run: {e}")],
-        Err(p) => vec![format!("the sampled-loop check could not run: it panicked: {}", panic_message(p.as_ref()))],
+    guarded_check("the sampled-loop check", || {
+        crate::loop_stability::check(sc, mode, registry, q0).map(|l| l.warning().into_iter().collect())
+    })
+}
+
+/// The warnings of a check that must not stop a run: its error, or its
+/// panic, becomes the one warning "`what` could not run: …".
+pub fn guarded_check(what: &str, check: impl FnOnce() -> Result<Vec<String>, String>) -> Vec<String> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(check)) {
+        Ok(Ok(w)) => w,
+        Ok(Err(e)) => vec![format!("{what} could not run: {e}")],
+        Err(p) => vec![format!("{what} could not run: it panicked: {}", panic_message(p.as_ref()))],
     }
 }
 

@@ -699,10 +699,10 @@ pub struct NewArgs {
 /// read from the working directory, becomes relative to specs/ inside the
 /// repository, absolute outside it) and the variant file it resolves to.
 fn robot_field(robot: &str, specs: &Path) -> (String, PathBuf) {
-    let p = Path::new(robot);
-    if p.extension().is_none() && p.components().count() == 1 {
+    if rns_harness::robots::is_name(robot) {
         return (robot.to_string(), rns_harness::robots::resolve(specs, robot));
     }
+    let p = Path::new(robot);
     let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
     let root = crate::workspace_root();
     let field = match abs.strip_prefix(&root) {

@@ -1,6 +1,8 @@
 //! One full control tick on the Justin model: H, c, g, the Gram-eigen SVD of
-//! the 2×10 H_bc, the law, the predicted base reaction, with constant and
-//! with double-diagonalised Kd. The measured state moves along a 3 kHz
+//! the 2×10 H_bc, the law and its diagnostics, with constant and with
+//! double-diagonalised Kd; and the constant-Kd tick followed by its
+//! predicted base reaction (`_predicted`: what the harness runs every tick;
+//! a real-time loop asks for it only when it logs). The measured state moves along a 3 kHz
 //! trajectory (a new state every iteration), so the warm start of the
 //! double diagonalisation sees realistic tick-to-tick changes; the `cold`
 //! case resets it every tick. Times are the thread's CPU time; at the end
@@ -51,8 +53,9 @@ fn setup(mode: &str, kd: KdPolicy) -> (Controller, States) {
 }
 
 /// One tick per call along the 3 kHz path (a new state every call); `cold`
-/// resets the double diagonalisation's warm start first.
-fn tick_call(mode: &str, kd: KdPolicy, cold: bool) -> impl FnMut() {
+/// resets the double diagonalisation's warm start first; `predict` asks for
+/// the predicted base reaction after it, as the harness does on every tick.
+fn tick_call(mode: &str, kd: KdPolicy, cold: bool, predict: bool) -> impl FnMut() {
     let (mut ctl, s) = setup(mode, kd);
     let base = [1e-4, -2e-4];
     let qd_r = [0.5; 7];
@@ -66,6 +69,9 @@ fn tick_call(mode: &str, kd: KdPolicy, cold: bool) -> impl FnMut() {
         }
         let r = Reference { q_r: &s.q_r[i], qd_r: &qd_r, qdd_r: &qdd_r };
         black_box(ctl.tick(i as f64, black_box(&meas), &r).unwrap().tau[0]);
+        if predict {
+            black_box(ctl.predict_base_reaction().unwrap().diagnostics.predicted_base_reaction[0]);
+        }
     }
 }
 
@@ -100,14 +106,15 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("tick");
     g.sample_size(SAMPLES).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(4));
     let cases = [
-        ("justin_rns_constant_kd", "rns", KdPolicy::Constant { kd: vec![20.0; 17] }, false),
-        ("justin_rns_double_diag", "rns", dd(), false),
-        ("justin_rns_double_diag_cold", "rns", dd(), true),
-        ("justin_rns_feedback_double_diag", "rns_feedback", dd(), false),
-        ("justin_rns_return_double_diag", "rns_return", dd(), false),
+        ("justin_rns_constant_kd", "rns", KdPolicy::Constant { kd: vec![20.0; 17] }, false, false),
+        ("justin_rns_constant_kd_predicted", "rns", KdPolicy::Constant { kd: vec![20.0; 17] }, false, true),
+        ("justin_rns_double_diag", "rns", dd(), false, false),
+        ("justin_rns_double_diag_cold", "rns", dd(), true, false),
+        ("justin_rns_feedback_double_diag", "rns_feedback", dd(), false, false),
+        ("justin_rns_return_double_diag", "rns_return", dd(), false, false),
     ];
-    for (name, mode, kd, cold) in cases {
-        let mut call = tick_call(mode, kd, cold);
+    for (name, mode, kd, cold, predict) in cases {
+        let mut call = tick_call(mode, kd, cold, predict);
         g.bench_function(name, |b| b.iter_custom(common::timed(name, &mut call)));
     }
     let mut call = dynamics_call();
@@ -123,10 +130,20 @@ fn bench(c: &mut Criterion) {
         &["justin_dynamics_independent_only"],
         SAMPLES,
     );
+    common::print_ratio(
+        "constant tick with its predicted base reaction / dynamics only",
+        "justin_rns_constant_kd_predicted",
+        &["justin_dynamics_independent_only"],
+        SAMPLES,
+    );
     // The same ratios with each round's parts timed back to back (fresh
     // controllers, warmed up by the first round).
-    let (mut constant, mut warm) =
-        (tick_call("rns", KdPolicy::Constant { kd: vec![20.0; 17] }, false), tick_call("rns", dd(), false));
+    let constant_kd = || KdPolicy::Constant { kd: vec![20.0; 17] };
+    let (mut constant, mut predicted, mut warm) = (
+        tick_call("rns", constant_kd(), false, false),
+        tick_call("rns", constant_kd(), false, true),
+        tick_call("rns", dd(), false, false),
+    );
     let mut dynamics = dynamics_call();
     common::print_paired_ratio(
         "DD tick / constant tick",
@@ -136,6 +153,11 @@ fn bench(c: &mut Criterion) {
     common::print_paired_ratio(
         "constant tick / dynamics only",
         ("justin_rns_constant_kd", &mut constant),
+        &mut [("justin_dynamics_independent_only", &mut dynamics)],
+    );
+    common::print_paired_ratio(
+        "constant tick with its predicted base reaction / dynamics only",
+        ("justin_rns_constant_kd_predicted", &mut predicted),
         &mut [("justin_dynamics_independent_only", &mut dynamics)],
     );
 }

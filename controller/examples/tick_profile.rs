@@ -1,6 +1,7 @@
 //! Run many control ticks of one configuration, for a profiler:
 //! `valgrind --tool=callgrind --toggle-collect='*Controller::tick*'
-//! target/release/examples/tick_profile <constant|dd|dynamics|crba|velocity> [ticks]`
+//! target/release/examples/tick_profile <constant|predicted|dd|dynamics|crba|velocity> [ticks]`
+//! (`predicted`: the constant-Kd tick and its predicted base reaction)
 //! (instruction counts are repeatable on a shared machine; divide by the
 //! tick count). The states are those of the tick bench: a 3 kHz path.
 
@@ -78,6 +79,9 @@ fn main() {
             let meas = Measured { q, qd, base_q: &base, base_qd: &base };
             let r = Reference { q_r, qd_r: &qd_r, qdd_r: &qdd_r };
             acc += ctl.tick(t, black_box(&meas), &r).unwrap().tau[0];
+            if what == "predicted" {
+                acc += ctl.predict_base_reaction().unwrap().diagnostics.predicted_base_reaction[0];
+            }
         }
     }
     println!("{acc}");

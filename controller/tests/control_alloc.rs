@@ -67,7 +67,10 @@ fn tick_does_not_allocate_after_the_first_call() {
                 let tick = |ctl: &mut Controller, s: &State, t: f64| {
                     let meas = Measured { q: &s.0, qd: &s.1, base_q: &base, base_qd: &base };
                     let r = Reference { q_r: &s.2, qd_r: &s.3, qdd_r: &s.4 };
-                    ctl.tick(t, &meas, &r).map(|o| o.tau[0]).unwrap()
+                    ctl.tick(t, &meas, &r).unwrap();
+                    // The predicted base reaction too (the harness records it every tick).
+                    let o = ctl.predict_base_reaction().unwrap();
+                    o.tau[0] + o.diagnostics.predicted_base_reaction[0]
                 };
                 tick(&mut ctl, &states[0], 0.0);
                 let before = count();

@@ -63,7 +63,8 @@ fn feedback_through_the_rns_causes_no_base_reaction() {
             // One tick at rest first: rns_feedback takes p₀ = H_ba q̇_a = 0 there.
             ctl.tick(0.0, &rest, &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r }).unwrap();
             let meas = Measured { q: &q_a, qd: &qd_a, base_q: &z, base_qd: &z };
-            let out = ctl.tick(1e-3, &meas, &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r }).unwrap();
+            ctl.tick(1e-3, &meas, &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r }).unwrap();
+            let out = ctl.predict_base_reaction().unwrap();
             let reaction = held_base_reaction(&m, &q, &qd_a, &out.tau);
             let pred_err = (&reaction - &out.diagnostics.predicted_base_reaction).amax();
             // The deliberate reaction of the range-space return, H_bc r:
@@ -142,7 +143,8 @@ fn a_coupling_across_branches_predicts_the_held_reaction_with_the_dense_factor()
         let mut ctl = Controller::new(m.clone(), cfg).unwrap();
         ctl.reset(&Measured { q: &q_a0, qd: &vec![0.0; q_a.len()], base_q: &z, base_qd: &z });
         let meas = Measured { q: &q_a, qd: &qd_a, base_q: &z, base_qd: &z };
-        let out = ctl.tick(0.0, &meas, &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r }).unwrap();
+        ctl.tick(0.0, &meas, &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r }).unwrap();
+        let out = ctl.predict_base_reaction().unwrap();
         let reaction = held_base_reaction(&m, &q, &qd_a, &out.tau);
         let err = (&reaction - &out.diagnostics.predicted_base_reaction).amax();
         println!("{kd:?}: plant reaction {:?}, prediction off by {err:e}", reaction.as_slice());

@@ -75,7 +75,8 @@ fn rns_feedforward_gives_zero_base_reaction_and_off_does_not() {
                 let init = Measured { q: &q_a0, qd: &vec![0.0; q_a.len()], base_q: &[0.0; 2], base_qd: &[0.0; 2] };
                 ctl.reset(&init);
                 let meas = Measured { q: &q_a, qd: &qd_a, base_q: &[0.0; 2], base_qd: &[0.0; 2] };
-                let out = ctl.tick(0.0, &meas, &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r }).unwrap();
+                ctl.tick(0.0, &meas, &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r }).unwrap();
+                let out = ctl.predict_base_reaction().unwrap();
                 assert!(out.tau_fb.norm() < 1e-9, "no feedback expected, |tau_fb| = {:e}", out.tau_fb.norm());
                 let reaction = held_base_reaction(&m, &full_q(&m, &[0.0; 2], &q_a), &qd_a, &out.tau);
                 // The diagnostic prediction is the same quantity computed inside the law.
@@ -240,7 +241,8 @@ fn singular_H_bc_is_detected_and_damped_not_inverted() {
         let meas = Measured { q: &q_a, qd: &vec![0.0; na], base_q: &z, base_qd: &z };
         let r_idx = actuated_of(&m, &driven);
         let q_r: Vec<f64> = r_idx.iter().map(|&k| q_a[k]).collect();
-        let out = ctl.tick(0.0, &meas, &Reference { q_r: &q_r, qd_r: &vec![0.0; nr], qdd_r: &vec![5.0; nr] }).unwrap();
+        ctl.tick(0.0, &meas, &Reference { q_r: &q_r, qd_r: &vec![0.0; nr], qdd_r: &vec![5.0; nr] }).unwrap();
+        let out = ctl.predict_base_reaction().unwrap();
         let d = &out.diagnostics;
         println!(
             "{} {comp:?}: sigma_min {:e}, condition {:e}, damped {}, |qdd_c| {:.3}",
@@ -304,5 +306,52 @@ fn weighted_pseudo_inverses_still_cancel_the_reaction_and_minimise_their_norm() 
         // measured 1e-15 .. 1e-13 relative; reactions ~1e-13 Nm
         assert!(err < 1e-10, "{weights:?}: q̈_c off by {err:e}");
         assert!(reaction.amax() < 1e-9, "{weights:?}: reaction {:e}", reaction.amax());
+    }
+}
+
+/// The predicted base reaction is computed on request after a tick: NaN in
+/// the tick's output until then (never a stale value), the same bits on a
+/// second request, an error before any tick and after a failed one; and a
+/// tick that asks for it gives the same τ as one that does not.
+#[test]
+fn the_predicted_base_reaction_comes_on_request_after_each_tick() {
+    let Start { m, q_a0, q_r0, .. } = start();
+    let (q_r, qd_r, qdd_r) = reference(&q_r0, true);
+    let r = Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r };
+    let qd: Vec<f64> = (0..q_a0.len()).map(|k| 0.1 * k as f64).collect();
+    let meas = Measured { q: &q_a0, qd: &qd, base_q: &[1e-3, -2e-3], base_qd: &[0.0; 2] };
+    for kd_dd in [false, true] {
+        let mut cfg = justin_config(&m, "rns", DRIVEN, &["torso", "left_arm"]);
+        if kd_dd {
+            cfg.kd = rns_controller::control::KdPolicy::DoubleDiagonalization {
+                zeta: 0.7,
+                from: rns_controller::control::KdFrom::Scaled,
+            };
+        }
+        let (mut asking, mut silent) =
+            (Controller::new(m.clone(), cfg.clone()).unwrap(), Controller::new(m.clone(), cfg).unwrap());
+        let before = asking.predict_base_reaction().unwrap_err().to_string();
+        assert!(before.contains("no tick"), "{before}");
+        for k in 0..3 {
+            let t = k as f64 * 1e-3;
+            let out = asking.tick(t, &meas, &r).unwrap();
+            assert!(out.diagnostics.predicted_base_reaction.iter().all(|x| x.is_nan()), "not NaN before the request");
+            let first = asking.predict_base_reaction().unwrap().clone();
+            let again = asking.predict_base_reaction().unwrap();
+            assert!(first.diagnostics.predicted_base_reaction.iter().all(|x| x.is_finite()));
+            assert_eq!(&first, again, "a second request changed the output");
+            let tau = &silent.tick(t, &meas, &r).unwrap().tau;
+            let same = tau.iter().zip(first.tau.iter()).all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "kd_dd {kd_dd}: τ depends on whether the last tick's reaction was predicted");
+            // The prediction is the feedforward part plus a feedback part
+            // (this state has a PD error), so it differs from it.
+            let d = &first.diagnostics;
+            assert!((&d.predicted_base_reaction - &d.base_reaction_ff).amax() > 1e-6);
+        }
+        // A failed tick leaves nothing to predict.
+        let bad = Measured { q: &q_a0[1..], ..meas };
+        assert!(asking.tick(1.0, &bad, &r).is_err());
+        let after = asking.predict_base_reaction().unwrap_err().to_string();
+        assert!(after.contains("no tick"), "{after}");
     }
 }

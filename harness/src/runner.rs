@@ -300,9 +300,9 @@ fn simulate(
         read(&mut inputs, plant.sensors());
         faults.sense(&mut inputs);
         sc.trajectory.eval(t, &mut q_r, &mut qd_r, &mut qdd_r);
-        let out = ctrl
-            .tick(t, &measured(&inputs), &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r })
+        ctrl.tick(t, &measured(&inputs), &Reference { q_r: &q_r, qd_r: &qd_r, qdd_r: &qdd_r })
             .map_err(|e| e.to_string())?;
+        let out = ctrl.predict_base_reaction().map_err(|e| e.to_string())?;
         base_gravity(&sc.truth, &mut data, plant.as_ref(), &mut g_b);
         let view = TickView {
             layout: &sc.layout,

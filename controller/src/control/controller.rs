@@ -1,7 +1,8 @@
 //! The controller: one control law (a [`ControlLaw`] from the [`Registry`])
 //! on the model it believes in, and the tick every law shares: check the
 //! inputs, load the measured state and the driven reference, let the law
-//! fill the torques, add them, compute the diagnostics. Allocation-free
+//! fill the torques, add them, compute the diagnostics (the predicted base
+//! reaction on request, [`Controller::predict_base_reaction`]). Allocation-free
 //! after the first tick.
 
 use std::sync::Arc;
@@ -24,6 +25,19 @@ pub struct Controller {
     law: Box<dyn ControlLaw>,
     out: Output,
     initialised: bool,
+    /// The state of `out`'s predicted base reaction.
+    prediction: Prediction,
+    /// The time of the last tick.
+    t: f64,
+}
+
+/// Whether the last tick's predicted base reaction is in the output.
+#[derive(Clone, Copy, PartialEq)]
+enum Prediction {
+    /// No tick has finished (or the last one failed).
+    NoTick,
+    Pending,
+    Done,
 }
 
 fn check_len(t: f64, name: &str, v: &[f64], n: usize) -> Result<(), ControlError> {
@@ -104,7 +118,14 @@ impl Controller {
                 sigma_max: 0.0,
             },
         };
-        Ok(Controller { ws: Workspace::new(model, partition, config), law, out, initialised: false })
+        Ok(Controller {
+            ws: Workspace::new(model, partition, config),
+            law,
+            out,
+            initialised: false,
+            prediction: Prediction::NoTick,
+            t: 0.0,
+        })
     }
 
     pub fn model(&self) -> &Arc<Model> {
@@ -180,6 +201,7 @@ impl Controller {
     /// One control tick; allocation-free after the first call (errors
     /// allocate their message).
     pub fn tick(&mut self, t: f64, measured: &Measured, reference: &Reference) -> Result<&Output, ControlError> {
+        self.prediction = Prediction::NoTick;
         self.check_inputs(t, measured, reference)?;
         if !self.initialised {
             self.reset(measured);
@@ -188,6 +210,32 @@ impl Controller {
         let mut tick = Tick { ws: &mut self.ws, t, measured: *measured, reference: *reference, out: &mut self.out };
         self.law.tick(&mut tick)?;
         tick.finish()?;
+        self.t = t;
+        self.prediction = Prediction::Pending;
+        Ok(&self.out)
+    }
+
+    /// The last tick's output with its predicted base reaction
+    /// (`diagnostics.predicted_base_reaction`, NaN after [`Controller::tick`]
+    /// until this is called): computed on the first call after a tick, from
+    /// what the tick left in the workspace (a factor of H_aa; allocation-free).
+    /// A diagnostic, not needed for τ: a loop records it when it logs
+    /// (the harness on every tick). Errors before the first successful tick,
+    /// or if H_aa is not positive definite.
+    pub fn predict_base_reaction(&mut self) -> Result<&Output, ControlError> {
+        match self.prediction {
+            Prediction::Done => {}
+            Prediction::NoTick => {
+                return Err(ControlError::Runtime {
+                    t: self.t,
+                    message: "no tick to predict the base reaction of (the last one failed, or none ran)".into(),
+                })
+            }
+            Prediction::Pending => {
+                self.ws.predict_base_reaction(self.t, &mut self.out)?;
+                self.prediction = Prediction::Done;
+            }
+        }
         Ok(&self.out)
     }
 }

@@ -44,7 +44,8 @@
 //! Euler with `period`). The base rows of eq. (11) are not actuated and are
 //! dropped (e_b = Δξ only enters them).
 //!
-//! Diagnostics: the predicted base reaction is `H_ba q̈*_a + c_b` with the
+//! Diagnostics: the predicted base reaction (on request after a tick,
+//! [`Controller::predict_base_reaction`]: no law needs it for τ) is `H_ba q̈*_a + c_b` with the
 //! accelerations q̈*_a = H_aa⁻¹ (τ − c_a − g_a) that the commanded torque
 //! produces on the controller's model with the base held still (ν_b = 0,
 //! ν̇_b = 0): feedforward *and* feedback. `base_reaction_ff` is the same with
@@ -230,7 +231,8 @@ pub struct Diagnostics {
     pub sigma_min: f64,
     pub condition: f64,
     pub damped: bool,
-    /// Model-predicted base reaction H_bb ν̇_b + H_br q̈_r + H_bc q̈_c + c_b (nb).
+    /// Model-predicted base reaction H_bb ν̇_b + H_br q̈_r + H_bc q̈_c + c_b (nb):
+    /// NaN after a tick until [`Controller::predict_base_reaction`] fills it.
     pub predicted_base_reaction: DVector<f64>,
     /// Commanded compensating acceleration q̈_c^d of eq. (10) (len c; 0 in `off`).
     pub qdd_c: DVector<f64>,

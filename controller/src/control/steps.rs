@@ -660,9 +660,11 @@ impl Tick<'_> {
         })
     }
 
-    /// After the law: τ = τ_ff + τ_fb; the predicted base reaction with the
-    /// base held, q̈*_a = q̈ᵈ_a + H_aa⁻¹ τ_fb; the conditioning of H_bc (for
-    /// every law: the monitor the paper asks for); a non-finite τ is an error.
+    /// After the law: τ = τ_ff + τ_fb; the feedforward part of the base
+    /// reaction, H_ba q̈ᵈ_a + c_b; the conditioning of H_bc (for every law:
+    /// the monitor the paper asks for); a non-finite τ is an error. The
+    /// predicted base reaction itself waits for [`Workspace::predict_base_reaction`]
+    /// (NaN until then).
     pub(crate) fn finish(&mut self) -> Result<(), ControlError> {
         self.coupling_inverse()?;
         self.damping()?;
@@ -674,19 +676,43 @@ impl Tick<'_> {
         }
         let (H, c, nq) = (ws.ind.H.as_slice(), &ws.ind.c.as_slice()[..nb], nb + na);
         let d = &mut out.diagnostics;
-        let (ff, fb) = (d.base_reaction_ff.as_mut_slice(), d.predicted_base_reaction.as_mut_slice());
         // H_ba q̈ᵈ_a + c_b: rows b of H's columns a, each row still summing
         // over k in order.
+        let ff = d.base_reaction_ff.as_mut_slice();
         ff.copy_from_slice(c);
         add_columns(ff, &H[nb * nq..], nq, 0, &ws.qdd_des.as_slice()[nb..]);
-        if ws.dense {
+        d.predicted_base_reaction.as_mut_slice().fill(f64::NAN);
+        d.sigma_min = ws.pinv.sigma_min;
+        d.sigma_max = ws.pinv.sigma_max;
+        d.condition = ws.pinv.condition;
+        d.damped = ws.pinv.damped;
+        out.qd_des.as_mut_slice().copy_from_slice(&ws.qd_des.as_slice()[nb..]);
+        if let Some(k) = out.tau.as_slice().iter().position(|x| !x.is_finite()) {
+            return Err(runtime(self.t, format!("tau[{k}] is not finite")));
+        }
+        Ok(())
+    }
+}
+
+impl Workspace {
+    /// The predicted base reaction of the tick just finished (`out` its
+    /// output, `t` its time), with the base held: H_ba q̈*_a + c_b with
+    /// q̈*_a = q̈ᵈ_a + H_aa⁻¹ τ_fb, i.e. `base_reaction_ff` + H_ba H_aa⁻¹ τ_fb.
+    /// A diagnostic no law needs for τ, so a tick leaves it to whoever
+    /// records it ([`super::Controller::predict_base_reaction`]).
+    pub(crate) fn predict_base_reaction(&mut self, t: f64, out: &mut Output) -> Result<(), ControlError> {
+        let (nb, na) = (self.nb, self.na);
+        let (H, nq) = (self.ind.H.as_slice(), nb + na);
+        let d = &mut out.diagnostics;
+        let (ff, fb) = (d.base_reaction_ff.as_slice(), d.predicted_base_reaction.as_mut_slice());
+        if self.dense {
             // H_ba H_aa⁻¹ τ_fb = (L⁻¹ H_ab)ᵀ (L⁻¹ τ_fb): H_ab's columns are
             // H's columns b from row nb (contiguous).
-            let w = ws.forms.as_mut_slice();
+            let w = self.forms.as_mut_slice();
             for (wb, col) in w.chunks_exact_mut(na).zip(H.chunks_exact(nq)).take(nb) {
                 wb.copy_from_slice(&col[nb..]);
             }
-            let L = factor_aa(&ws.config.kd, &ws.dd, &ws.L_aa);
+            let L = factor_aa(&self.config.kd, &self.dd, &self.L_aa);
             cholesky::forms_through_inverse(L, out.tau_fb.as_slice(), w, fb);
             for (fb, &ff) in fb.iter_mut().zip(ff.iter()) {
                 *fb += ff;
@@ -698,23 +724,15 @@ impl Tick<'_> {
             // τ_fb is one triangular pass, made with the factor (packed on
             // the tree, [`TreeLtl`]: τ_fb as one more row; dense: row by row
             // as the factor's rows are done).
-            let x = ws.x.as_mut_slice();
+            let x = self.x.as_mut_slice();
             x[..nb].fill(0.0);
             x[nb..].copy_from_slice(out.tau_fb.as_slice());
-            if let Err(pivot) = ws.trailing.factor_solve(&ws.ind.H, nb, &mut ws.x) {
-                return Err(runtime(self.t, format!("H_aa is not positive definite (LTL pivot {pivot})")));
+            if let Err(pivot) = self.trailing.factor_solve(&self.ind.H, nb, &mut self.x) {
+                return Err(runtime(t, format!("H_aa is not positive definite (LTL pivot {pivot})")));
             }
-            for ((fb, &ff), &x) in fb.iter_mut().zip(ff.iter()).zip(&ws.x.as_slice()[..nb]) {
+            for ((fb, &ff), &x) in fb.iter_mut().zip(ff.iter()).zip(&self.x.as_slice()[..nb]) {
                 *fb = ff - x;
             }
-        }
-        d.sigma_min = ws.pinv.sigma_min;
-        d.sigma_max = ws.pinv.sigma_max;
-        d.condition = ws.pinv.condition;
-        d.damped = ws.pinv.damped;
-        out.qd_des.as_mut_slice().copy_from_slice(&ws.qd_des.as_slice()[nb..]);
-        if let Some(k) = out.tau.as_slice().iter().position(|x| !x.is_finite()) {
-            return Err(runtime(self.t, format!("tau[{k}] is not finite")));
         }
         Ok(())
     }

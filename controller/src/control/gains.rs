@@ -497,10 +497,12 @@ impl Tracking {
             *t = f / (dq - dp);
             any_large |= !small(*t);
         }
-        for ((t, &f), &dq) in turn.iter_mut().zip(c_p).zip(d_q).filter(|_| any_large) {
-            if !small(*t) {
-                let theta = (dq - dp) / (2.0 * f);
-                *t = if f == 0.0 { 0.0 } else { theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt()) };
+        if any_large {
+            for ((t, &f), &dq) in turn.iter_mut().zip(c_p).zip(d_q) {
+                if !small(*t) {
+                    let theta = (dq - dp) / (2.0 * f);
+                    *t = if f == 0.0 { 0.0 } else { theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt()) };
+                }
             }
         }
         let rate = &mut self.rate[p * n + p + 1..(p + 1) * n];
@@ -519,10 +521,12 @@ impl Tracking {
             *s = tau * *c;
             any_large |= !series(tau);
         }
-        for ((&tau, c), s) in turn.iter().zip(cos.iter_mut()).zip(sin.iter_mut()).filter(|_| any_large) {
-            if !series(tau) {
-                *c = 1.0 / (1.0 + tau * tau).sqrt();
-                *s = tau * *c;
+        if any_large {
+            for ((&tau, c), s) in turn.iter().zip(cos.iter_mut()).zip(sin.iter_mut()) {
+                if !series(tau) {
+                    *c = 1.0 / (1.0 + tau * tau).sqrt();
+                    *s = tau * *c;
+                }
             }
         }
     }

@@ -12,8 +12,9 @@
 //! medians move ±5 %). A cross-check of `cargo bench --bench tick`, which
 //! states the targets.
 
-use rns_controller::control::{Controller, ControllerConfig, KdFrom, KdPolicy, Measured, Reference};
-use rns_controller::Model;
+mod common;
+
+use rns_controller::control::{KdFrom, KdPolicy, Measured, Reference};
 use std::hint::black_box;
 
 /// The time-stamp counter (cycles at its fixed rate), or ns elsewhere.
@@ -36,41 +37,19 @@ const SKIP: usize = 4;
 
 fn main() {
     let ticks: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(300_000);
-    let m = Model::load(format!("{}/../models/justin.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
-    let nb = m.nb();
-    let q0: Vec<f64> = m.pose("arms_extended").unwrap().as_slice()[nb..].to_vec();
-    let na = q0.len();
-    let controller = |kd: KdPolicy| {
-        let cfg = ControllerConfig {
-            law: "rns".into(),
-            driven: vec!["right_arm".into()],
-            compensating: vec!["torso".into(), "left_arm".into()],
-            kp: vec![300.0; na],
-            kd,
-            ..Default::default()
-        };
-        Controller::new(m.clone(), cfg).unwrap()
-    };
+    let (m, q0) = common::justin();
+    let (nb, na) = (m.nb(), q0.len());
     let constant = || KdPolicy::Constant { kd: vec![20.0; na] };
     let mut ctl = [
-        controller(constant()),
-        controller(constant()),
-        controller(KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled }),
+        common::controller(&m, constant()),
+        common::controller(&m, constant()),
+        common::controller(&m, KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled }),
     ];
     let mut d = rns_controller::Data::new(&m);
     let mut ind = rns_controller::IndependentData::new(&m);
-    let (base, qd_r, qdd_r) = ([1e-4, -2e-4], [0.5; 7], [3.0; 7]);
-    // The tick bench's states.
-    const N: usize = 3000;
-    let states: Vec<_> = (0..N)
-        .map(|i| {
-            let t = i as f64 / 3000.0;
-            let q: Vec<f64> = (0..na).map(|k| q0[k] + 0.3 * (2.0 * t + 0.3 * k as f64).sin()).collect();
-            let qd: Vec<f64> = (0..na).map(|k| 0.6 * (2.0 * t + 0.3 * k as f64).cos()).collect();
-            let q_r: Vec<f64> = (3..10).map(|k| q0[k] + 0.3 * (2.0 * t).sin()).collect();
-            (q, qd, q_r)
-        })
-        .collect();
+    let (base, qd_r, qdd_r) = (common::BASE, common::QD_R, common::QDD_R);
+    const N: usize = common::N;
+    let states: Vec<_> = (0..N).map(|i| common::state(&q0, i)).collect();
     let mut times: Vec<Vec<u64>> = vec![Vec::with_capacity(ticks); KINDS.len()];
     let (mut qi, mut qdi) = (vec![0.0; nb + na], vec![0.0; nb + na]);
     let mut sink = 0.0;

@@ -5,44 +5,29 @@
 //! (instruction counts are repeatable on a shared machine; divide by the
 //! tick count). The states are those of the tick bench: a 3 kHz path.
 
-use rns_controller::control::{Controller, ControllerConfig, KdFrom, KdPolicy, Measured, Reference};
-use rns_controller::Model;
+mod common;
+
+use rns_controller::control::{KdFrom, KdPolicy, Measured, Reference};
 use std::hint::black_box;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let what = args.get(1).map(String::as_str).unwrap_or("constant");
     let ticks: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1000);
-    let m = Model::load(format!("{}/../models/justin.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
-    let nb = m.nb();
-    let q0: Vec<f64> = m.pose("arms_extended").unwrap().as_slice()[nb..].to_vec();
-    let na = q0.len();
+    let (m, q0) = common::justin();
+    let (nb, na) = (m.nb(), q0.len());
     let kd = match what {
         "dd" => KdPolicy::DoubleDiagonalization { zeta: 0.7, from: KdFrom::Scaled },
         _ => KdPolicy::Constant { kd: vec![20.0; na] },
     };
-    let cfg = ControllerConfig {
-        law: "rns".into(),
-        driven: vec!["right_arm".into()],
-        compensating: vec!["torso".into(), "left_arm".into()],
-        kp: vec![300.0; na],
-        kd,
-        ..Default::default()
-    };
-    let mut ctl = Controller::new(m.clone(), cfg).unwrap();
+    let mut ctl = common::controller(&m, kd);
     let mut d = rns_controller::Data::new(&m);
     let mut ind = rns_controller::IndependentData::new(&m);
-    let (base, qd_r, qdd_r) = ([1e-4, -2e-4], [0.5; 7], [3.0; 7]);
+    let (base, qd_r, qdd_r) = (common::BASE, common::QD_R, common::QDD_R);
     // The bench's 3000 states of the 3 kHz path, made before the loop (so
     // that a profile of the whole run sees the ticks, not the path).
-    const N: usize = 3000;
-    let path = |i: usize| {
-        let t = i as f64 / 3000.0;
-        let q: Vec<f64> = (0..na).map(|k| q0[k] + 0.3 * (2.0 * t + 0.3 * k as f64).sin()).collect();
-        let qd: Vec<f64> = (0..na).map(|k| 0.6 * (2.0 * t + 0.3 * k as f64).cos()).collect();
-        let q_r: Vec<f64> = (3..10).map(|k| q0[k] + 0.3 * (2.0 * t).sin()).collect();
-        (q, qd, q_r)
-    };
+    const N: usize = common::N;
+    let path = |i: usize| common::state(&q0, i);
     let states: Vec<_> = (0..N.min(ticks)).map(path).collect();
     let (mut qi, mut qdi) = (vec![0.0; nb + na], vec![0.0; nb + na]);
     let mut acc = 0.0;

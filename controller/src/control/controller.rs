@@ -218,7 +218,9 @@ impl Controller {
     /// The last tick's output with its predicted base reaction
     /// (`diagnostics.predicted_base_reaction`, NaN after [`Controller::tick`]
     /// until this is called): computed on the first call after a tick, from
-    /// what the tick left in the workspace (a factor of H_aa; allocation-free).
+    /// what the tick left in the workspace (its H and τ_fb, and H_aa's
+    /// Cholesky factor where a double-diagonalised Kd or the law made one;
+    /// otherwise the trailing LTL factor of H is made here); allocation-free.
     /// A diagnostic, not needed for τ: a loop records it when it logs
     /// (the harness on every tick). Errors before the first successful tick,
     /// or if H_aa is not positive definite.

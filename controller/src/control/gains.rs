@@ -22,8 +22,10 @@
 //! A joint with kp = 0 takes the factor form: Cholesky `M = L Lᵀ`,
 //! `B = L⁻¹ Kp L⁻ᵀ = W Ω² Wᵀ`, `Y = L W Ω^{1/2}` (the form used before).
 //! Either way Q = Λ^{-1/2}Wᵀ P resp. Wᵀ Lᵀ, and Kd is symmetric positive
-//! semi-definite by construction. M's Cholesky factor is computed in both
-//! forms: the caller reuses it.
+//! semi-definite by construction. M's Cholesky factor is computed on
+//! every cold call (the factor form needs it; in the stiffness form it
+//! reports an M that is not positive definite): the caller may reuse it
+//! (`factored`).
 //!
 //! **The cold path.** C (or B) is decomposed by Householder
 //! tridiagonalisation and implicit QL ([`super::eigen::SymmetricEigenQl`]),
@@ -36,8 +38,8 @@
 //! **The warm start.** Kd needs C^{1/2}, not C's eigenvectors, and C moves
 //! little from one 3 kHz tick to the next. The workspace keeps an
 //! orthonormal basis W that follows C's eigenvectors; in it
-//! `Ĉ = Wᵀ C W = Bᵀ B`, `B = Lᵀ P⁻¹ W` (M's Cholesky factor L, computed
-//! anyway), is diagonal up to a small relative coupling
+//! `Ĉ = Wᵀ C W = Vᵀ M V`, `V = P⁻¹ W` (two products, no factor of M), is
+//! diagonal up to a small relative coupling
 //! δ = maxᵢⱼ |Ĉᵢⱼ| / √(ĈᵢᵢĈⱼⱼ). With D = diag(Ĉ), s = √diag(Ĉ) and
 //! `X = diag(s) + F`, X² = Ĉ is the fixed point
 //!
@@ -50,9 +52,13 @@
 //! each step costs one symmetric product F² (n³/2) and gains a factor ρ
 //! (below). The denominators are sums sᵢ + sⱼ, not differences: unlike
 //! eigenvector updates, the iteration does not care about close or
-//! crossing eigenvalues. Then `Kd = 2ζ P W X Wᵀ P`. Per warm tick: n³/2
-//! (Lᵀ P⁻¹ W, triangular) + n³/2 (Bᵀ B) + n³/2 (F²) flops, in
-//! [`dense::gemm`]'s register blocks, against QL's latency-bound 5n³.
+//! crossing eigenvalues. Then `Kd = 2ζ P W X Wᵀ P`. Per warm tick: n³
+//! (Vᵀ M) + n³/2 ((Vᵀ M) V, lower triangle) + n³/2 (F²) multiply-adds, in
+//! [`dense::gemm`]'s register blocks, against QL's latency-bound 5n³. (Ĉ
+//! was `Bᵀ B`, `B = Lᵀ V` with M's Cholesky factor L: a triangular product
+//! instead of a full one, but the factor's chain of pivots, ~1.5 k cycles
+//! on Justin, cost more than the n³/2 it saved; the two round differently,
+//! by a few ε.)
 //!
 //! *Kd on request.* The PD step needs `Kd ė`, not Kd:
 //! [`DoubleDiagonalization::damp`] applies `2ζ P W X Wᵀ P ė` (cold:
@@ -149,7 +155,8 @@ const MAX_TRACKED_RATE: f64 = 0.05;
 /// Workspace of the double diagonalisation for an n × n inertia block.
 #[derive(Clone, Debug)]
 pub struct DoubleDiagonalization {
-    /// Cholesky factor of the last M (lower triangle), reusable by the caller.
+    /// Cholesky factor of M (lower triangle), reusable by the caller: the
+    /// last M's when `factored`.
     pub L: DMatrix<f64>,
     /// Modal frequencies squared, ωᵢ² (unsorted; warm: 1/Ĉᵢᵢ, exact to
     /// second order in the basis' coupling δ).
@@ -163,6 +170,9 @@ pub struct DoubleDiagonalization {
     pub converged: bool,
     /// Whether the last call took the warm path (no eigen-decomposition).
     pub warm: bool,
+    /// Whether `L` holds the last M's Cholesky factor: after a cold call
+    /// (a warm one needs no factor of M).
+    pub factored: bool,
     /// The warm path's a-posteriori bound on the error of C^{1/2} in the
     /// modal norm (0 after a cold call).
     pub error_bound: f64,
@@ -192,9 +202,9 @@ struct Tracking {
     rate: Vec<f64>,
     /// `(P⁻¹ W)ᵀ`, then `S = W X Wᵀ` (lower triangle).
     T: Vec<f64>,
-    /// `Bᵀ = (P⁻¹ W)ᵀ L`, then `G = W X`.
+    /// `Vᵀ M = (P⁻¹ W)ᵀ M`, then `G = W X`.
     G: Vec<f64>,
-    /// C in the basis, `Ĉ = Wᵀ C W = Bᵀ B` (lower triangle).
+    /// C in the basis, `Ĉ = Wᵀ C W = Vᵀ M V` (lower triangle).
     C_hat: Vec<f64>,
     /// X = diag(s) + F ≈ Ĉ^{1/2}: the off-diagonal part F and its square.
     F: Vec<f64>,
@@ -275,22 +285,22 @@ impl Tracking {
     }
 
     /// The warm square root `X = diag(s) + F ≈ Ĉ^{1/2}`, `Ĉ = Wᵀ C W`, from
-    /// the Cholesky factor L of M and p = √kp. Returns the number of F²
-    /// products and the error bound, or None when the bound fails (the
-    /// caller then decomposes C).
+    /// M (column-major) and p = √kp. Returns the number of F² products and
+    /// the error bound, or None when the bound fails (the caller then
+    /// decomposes C).
     #[inline(always)]
-    fn square_root(&mut self, L: &[f64], omega_sq: &mut [f64]) -> Option<(usize, f64)> {
+    fn square_root(&mut self, M: &[f64], omega_sq: &mut [f64]) -> Option<(usize, f64)> {
         let n = self.n;
         let nn = n * n;
-        // T = (P⁻¹ W)ᵀ, Bᵀ = T L, Ĉ = Bᵀ (Bᵀ)ᵀ (lower triangle).
+        // T = Vᵀ = (P⁻¹ W)ᵀ, G = T M, Ĉ = G Tᵀ = Vᵀ M V (lower triangle).
         let (t, ip) = (&mut self.T[..nn], &self.inv_p[..n]);
         for (k, wk) in self.W[..nn].chunks_exact(n).enumerate() {
             for (i, (&w, &ip)) in wk.iter().zip(ip).enumerate() {
                 t[k + i * n] = w * ip;
             }
         }
-        dense::gemm(&self.T, L, &mut self.G, n, Part::Full, Factor::Lower);
-        dense::gemm(&self.G, &self.G, &mut self.C_hat, n, Part::Lower, Factor::Transposed);
+        dense::gemm(&self.T, M, &mut self.G, n, Part::Full, Factor::Full);
+        dense::gemm(&self.G, &self.T, &mut self.C_hat, n, Part::Lower, Factor::Transposed);
         for (i, d) in self.d.iter_mut().enumerate() {
             *d = self.C_hat[i + i * n];
         }
@@ -410,12 +420,12 @@ impl Tracking {
     /// until the next call), then [`Tracking::square_root`]; when it holds,
     /// X = diag(s) + F in `F`.
     #[inline(always)]
-    fn step(&mut self, L: &[f64], omega_sq: &mut [f64]) -> Option<(usize, f64)> {
+    fn step(&mut self, M: &[f64], omega_sq: &mut [f64]) -> Option<(usize, f64)> {
         if self.advance_pending {
             self.advance();
         }
         self.advance_pending = false;
-        let r = self.square_root(L, omega_sq)?;
+        let r = self.square_root(M, omega_sq)?;
         let n = self.n;
         for i in 0..n {
             self.F[i + i * n] += self.s[i];
@@ -560,6 +570,7 @@ impl DoubleDiagonalization {
             omega_sq: DVector::zeros(n),
             iterations: 0,
             converged: true,
+            factored: false,
             B: DMatrix::zeros(n, n),
             Y: DMatrix::zeros(n, n),
             p: DVector::zeros(n),
@@ -647,16 +658,22 @@ impl DoubleDiagonalization {
 
     #[inline(always)]
     fn factor_lanes(&mut self, M: &DMatrix<f64>, kp: &DVector<f64>) -> Result<(), usize> {
-        cholesky::factor(M, &mut self.L)?;
         self.error_bound = 0.0;
         self.warm = false;
+        self.factored = false;
         if !kp.iter().all(|&k| k > 0.0) {
+            // The factor form needs M's Cholesky factor.
+            self.factor_into_L(M)?;
             self.track.valid = false;
             self.factor_form(kp);
             return Ok(());
         }
+        // The warm path needs no factor of M. It holds only where Ĉ = X²
+        // to its bound, X real symmetric, and Ĉ is congruent to M: an M
+        // that is not positive definite (beyond rounding) fails it and
+        // takes the cold path, whose factor reports it.
         let warm = if self.track.valid && self.track.kp == *kp {
-            self.track.step(self.L.as_slice(), self.omega_sq.as_mut_slice())
+            self.track.step(M.as_slice(), self.omega_sq.as_mut_slice())
         } else {
             None
         };
@@ -665,9 +682,21 @@ impl DoubleDiagonalization {
             self.iterations = products;
             self.error_bound = bound;
         } else {
+            // The cold path: M's factor first, for its error on an M that
+            // is not positive definite (the stiffness form reads M itself).
+            self.factor_into_L(M)?;
             self.stiffness_form(M, kp);
             self.track.restart(&self.eig.vectors, kp, self.converged);
         }
+        Ok(())
+    }
+
+    /// M's Cholesky factor into `L` (`factored`), or the failed pivot.
+    #[inline(always)]
+    #[allow(non_snake_case)]
+    fn factor_into_L(&mut self, M: &DMatrix<f64>) -> Result<(), usize> {
+        cholesky::factor(M, &mut self.L)?;
+        self.factored = true;
         Ok(())
     }
 
@@ -862,5 +891,34 @@ mod tests {
         }
         println!("{warm} of 200 ticks warm");
         assert!(warm > 150, "the warm path ran on only {warm} of 200 ticks");
+    }
+
+    /// The warm path makes no factor of M, yet an M that is not positive
+    /// definite in the middle of warm ticks is still an error (the warm
+    /// square root fails on it and the cold path's factor reports it), and
+    /// the ticks after it go on; `factored` says when `L` is M's factor.
+    #[test]
+    fn an_indefinite_m_between_warm_ticks_is_an_error() {
+        let n = 17;
+        let X = DMatrix::from_fn(n, n, |i, j| ((i * 5 + j * 3) % 13) as f64 / 13.0 - 0.4);
+        let kp = DVector::from_fn(n, |i, _| 20.0 + 80.0 * (i % 3) as f64);
+        let mut dd = DoubleDiagonalization::new(n);
+        let M_at = |t: f64| {
+            let Y = DMatrix::from_fn(n, n, |i, j| X[(i, j)] * (1.0 + 0.3 * (t * (1 + i + j) as f64).sin()));
+            &Y * Y.transpose() + DMatrix::identity(n, n) * 0.05
+        };
+        for k in 0..20 {
+            dd.factor(&M_at(k as f64 * 1e-4), &kp).unwrap();
+            assert_eq!(dd.factored, !dd.warm, "tick {k}");
+            if dd.factored {
+                let M = M_at(k as f64 * 1e-4);
+                assert!((&dd.L * dd.L.transpose() - &M).amax() < 1e-12 * M.amax());
+            }
+        }
+        assert!(dd.warm, "the path's ticks should be warm");
+        let mut bad = M_at(20e-4);
+        bad[(n - 1, n - 1)] = -1.0;
+        assert_eq!(dd.factor(&bad, &kp), Err(n - 1));
+        dd.factor(&M_at(21e-4), &kp).unwrap();
     }
 }

@@ -45,7 +45,8 @@ pub struct Workspace {
     kp_dd: DVector<f64>,
     Kd: DMatrix<f64>,
     H_aa: DMatrix<f64>,
-    /// The Cholesky factor of H_aa (double diagonalisation, `rns_feedback`).
+    /// The Cholesky factor of H_aa, made here when no double-diagonalisation
+    /// call made one this tick (`rns_feedback`, the diagnostics).
     L_aa: DMatrix<f64>,
     /// The trailing LTL factor of H (U_aa and U_ba) and a scratch vector
     /// (nq), for the diagnostics when no law needed the Cholesky factor of
@@ -204,12 +205,13 @@ impl Workspace {
     }
 }
 
-/// The Cholesky factor of H_aa: the double diagonalisation's, or the one
-/// made for the laws and diagnostics under constant Kd (`L_aa`).
+/// The Cholesky factor of H_aa: the double diagonalisation's where its
+/// call made one (a cold call), else the one made for the laws and
+/// diagnostics (`L_aa`, [`Tick::dense_factor`]).
 fn factor_aa<'w>(kd: &KdPolicy, dd: &'w DoubleDiagonalization, L_aa: &'w DMatrix<f64>) -> &'w DMatrix<f64> {
     match kd {
-        KdPolicy::DoubleDiagonalization { .. } => &dd.L,
-        KdPolicy::Constant { .. } => L_aa,
+        KdPolicy::DoubleDiagonalization { .. } if dd.factored => &dd.L,
+        _ => L_aa,
     }
 }
 
@@ -568,7 +570,9 @@ impl Tick<'_> {
                 if let Err(pivot) = ws.dd.factor(&ws.H_aa, &ws.kp_dd) {
                     return Err(runtime(self.t, format!("H_aa is not positive definite (Cholesky pivot {pivot})")));
                 }
-                ws.dense = true;
+                // A warm call makes no factor of H_aa (the laws and the
+                // diagnostics that need one then make it).
+                ws.dense = ws.dd.factored;
             }
             ws.damping = true;
         }

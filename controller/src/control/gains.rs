@@ -602,9 +602,10 @@ impl DoubleDiagonalization {
         Ok(())
     }
 
-    /// M's Cholesky factor `L` and Kd's factors for this M (warm: the basis W
-    /// and X ≈ Ĉ^{1/2}; cold: Y), without forming Kd. Errors with the
-    /// Cholesky pivot when M is not positive definite.
+    /// Kd's factors for this M (warm: the basis W and X ≈ Ĉ^{1/2}; cold: Y
+    /// and M's Cholesky factor `L`), without forming Kd. M is symmetric and
+    /// both its triangles are read. Errors with the Cholesky pivot when M
+    /// is not positive definite.
     pub fn factor(&mut self, M: &DMatrix<f64>, kp: &DVector<f64>) -> Result<(), usize> {
         #[cfg(target_arch = "x86_64")]
         if dense::has_avx() {
@@ -693,7 +694,6 @@ impl DoubleDiagonalization {
 
     /// M's Cholesky factor into `L` (`factored`), or the failed pivot.
     #[inline(always)]
-    #[allow(non_snake_case)]
     fn factor_into_L(&mut self, M: &DMatrix<f64>) -> Result<(), usize> {
         cholesky::factor(M, &mut self.L)?;
         self.factored = true;

@@ -100,6 +100,16 @@ pub fn run(args: Args) -> ExitCode {
         ("verify", Box::new(verify)),
         ("report", Box::new(report_check)),
     ];
+    let free_at_start = free_gib(&root);
+    if let Some(g) = free_at_start {
+        println!("disk: {g:.1} GiB free where the build goes (a clean build takes about {CLEAN_BUILD_GIB} GiB)");
+        if g < CLEAN_BUILD_GIB + 1.0 {
+            eprintln!(
+                "warning: only {g:.1} GiB free; a clean build takes about {CLEAN_BUILD_GIB} GiB, and a full disk \
+                 shows as a linker killed by signal 7 (Bus error)"
+            );
+        }
+    }
     let mut timings = Vec::new();
     let mut failed = None;
     for (name, step) in &steps {
@@ -121,10 +131,33 @@ pub fn run(args: Args) -> ExitCode {
     for (name, s, ok) in &timings {
         println!("  {name:<8} {s:>7.1} s {}", if *ok { "ok" } else { "FAILED" });
     }
+    if let (Some(a), Some(b)) = (free_at_start, free_gib(&root)) {
+        println!("  disk: {a:.1} GiB free at the start, {b:.1} GiB at the end");
+    }
     match failed {
         Some(_) => ExitCode::from(1),
         None => ExitCode::SUCCESS,
     }
+}
+
+/// What a clean CI build leaves in `target/` (release and check artefacts,
+/// the tests' binaries, verify's outputs): 3.7-4.2 GiB measured on clean
+/// clones.
+const CLEAN_BUILD_GIB: f64 = 4.5;
+
+/// The space free on the file system of `dir`, in GiB, from POSIX `df -Pk`
+/// (its fourth column, in 1024-byte blocks); `None` where `df` is missing or
+/// prints something else.
+fn free_gib(dir: &Path) -> Option<f64> {
+    let out = Command::new("df").arg("-Pk").arg(dir).output().ok()?;
+    df_free_gib(&String::from_utf8(out.stdout).ok()?)
+}
+
+/// The free space in `df -Pk`'s output (a header line, then one line per
+/// file system), in GiB.
+fn df_free_gib(text: &str) -> Option<f64> {
+    let kib: f64 = text.lines().nth(1)?.split_whitespace().nth(3)?.parse().ok()?;
+    Some(kib / (1024.0 * 1024.0))
 }
 
 /// The API docs build without a warning (a broken or private link, an
@@ -262,5 +295,15 @@ mod tests {
         let (main, tests) = readme_commands(&readme).unwrap();
         assert_eq!(main, "cargo xtask verify");
         assert!(tests.starts_with("cargo test"), "{tests}");
+    }
+
+    #[test]
+    fn the_free_space_is_read_from_dfs_fourth_column() {
+        let text = "Filesystem     1024-blocks     Used Available Capacity Mounted on\n\
+                    /dev/vda         263174212 93323084   2306930      98% /\n";
+        let g = df_free_gib(text).unwrap();
+        assert!((g - 2_306_930.0 / 1_048_576.0).abs() < 1e-12, "{g}");
+        assert_eq!(df_free_gib("Filesystem 1024-blocks Used Available\n"), None);
+        assert_eq!(df_free_gib("header\n/dev/vda 1 2 lots 4% /\n"), None);
     }
 }

@@ -5,47 +5,77 @@
 use std::path::{Path, PathBuf};
 
 /// A robot name (`justin` → the nearest `models/justin.toml` in `dir` or a
-/// folder above it) or a path to a variant file (relative to `dir`).
+/// folder above it; `testbot/testbot_standing` → its
+/// `models/testbot/testbot_standing.toml`) or a path to a variant file
+/// (relative to `dir`).
 pub fn resolve(dir: &Path, robot: &str) -> PathBuf {
     if !is_name(robot) {
         return dir.join(robot);
     }
     let start = absolute(dir);
+    let file = format!("{robot}.toml");
+    let mut nearest = None;
     let mut cur = Some(start.as_path());
     while let Some(d) = cur {
-        let cand = d.join("models").join(format!("{robot}.toml"));
+        let models = d.join("models");
+        let cand = models.join(&file);
         if cand.exists() {
             return cand;
         }
+        if nearest.is_none() && models.is_dir() {
+            nearest = Some(cand);
+        }
         cur = d.parent();
     }
-    dir.join("models").join(format!("{robot}.toml"))
+    // Not found: where the nearest models/ folder would hold it (what an
+    // error names), else under `dir`.
+    nearest.unwrap_or_else(|| dir.join("models").join(file))
 }
 
-/// Whether `robot` is a variant name (`justin`: looked up in models/) rather
-/// than a path (an extension or a folder in it).
+/// Whether `robot` is a variant name, looked up in models/ (`justin`, or
+/// `testbot/testbot_standing` for a variant in a folder of models/), rather
+/// than a path: a path has an extension (`../models/justin.toml`), or starts
+/// at the root, `.` or `..`.
 pub fn is_name(robot: &str) -> bool {
     let p = Path::new(robot);
-    p.extension().is_none() && p.components().count() == 1
+    !robot.is_empty() && p.extension().is_none() && p.components().all(|c| matches!(c, std::path::Component::Normal(_)))
 }
 
-/// The variant names in the nearest `models/` folder at or above `dir`.
+/// The variant names in the nearest `models/` folder at or above `dir`:
+/// its `.toml` files, and those in its folders one level down
+/// (`testbot/testbot_standing`), sorted.
 pub fn known(dir: &Path) -> Vec<String> {
     let start = absolute(dir);
     let mut cur = Some(start.as_path());
     while let Some(d) = cur {
         if let Ok(rd) = std::fs::read_dir(d.join("models")) {
-            let mut v: Vec<String> = rd
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-                .filter_map(|p| p.file_stem().and_then(|s| s.to_str()).map(str::to_string))
-                .collect();
+            let mut v = Vec::new();
+            for p in rd.filter_map(|e| e.ok().map(|e| e.path())) {
+                if p.is_dir() {
+                    let folder = p.file_name().and_then(|s| s.to_str()).unwrap_or_default().to_string();
+                    if let Ok(sub) = std::fs::read_dir(&p) {
+                        v.extend(
+                            sub.filter_map(|e| e.ok().map(|e| e.path()))
+                                .filter_map(|p| variant_stem(&p))
+                                .map(|s| format!("{folder}/{s}")),
+                        );
+                    }
+                } else {
+                    v.extend(variant_stem(&p));
+                }
+            }
             v.sort();
             return v;
         }
         cur = d.parent();
     }
     Vec::new()
+}
+
+/// The name of a variant file (`justin` for `justin.toml`), None for any
+/// other file.
+fn variant_stem(p: &Path) -> Option<String> {
+    p.extension().is_some_and(|x| x == "toml").then(|| p.file_stem().and_then(|s| s.to_str()).map(str::to_string))?
 }
 
 fn absolute(dir: &Path) -> PathBuf {
@@ -80,5 +110,36 @@ pub fn confined(root: &Path, path: &Path) -> Result<(), String> {
         Some(u) => inside(&path.parent().unwrap_or(Path::new(".")).join(u)),
         // The loader reports a variant without a URDF.
         None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_name_has_no_extension_and_only_plain_folders() {
+        for name in ["justin", "ets7-redundant", "testbot/testbot_standing"] {
+            assert!(is_name(name), "{name}");
+        }
+        for path in ["../models/justin.toml", "justin.toml", "./justin", "../justin", "/models/justin", ""] {
+            assert!(!is_name(path), "{path}");
+        }
+    }
+
+    #[test]
+    fn a_name_in_a_folder_of_models_resolves_there_and_is_listed() {
+        let specs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs");
+        let models = specs.join("../models").canonicalize().unwrap();
+        assert_eq!(resolve(&specs, "testbot/testbot_standing"), models.join("testbot/testbot_standing.toml"));
+        assert_eq!(resolve(&specs, "justin"), models.join("justin.toml"));
+        let known = known(&specs);
+        for name in ["justin", "planar2", "testbot/testbot_standing", "testbot/testbot_floating"] {
+            assert!(known.iter().any(|k| k == name), "{name} not in {known:?}");
+        }
+        assert!(known.iter().all(|k| resolve(&specs, k).is_file()), "{known:?}");
+        assert!(known.windows(2).all(|w| w[0] < w[1]), "{known:?}");
+        // A name that is not there: where the nearest models/ would hold it.
+        assert_eq!(resolve(&specs, "testbot/nope"), models.join("testbot/nope.toml"));
     }
 }

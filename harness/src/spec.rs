@@ -28,7 +28,8 @@ use crate::plant::PlantOptions;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Spec {
-    /// Robot variant: a name (`justin` → `models/justin.toml`) or a path relative to the spec file.
+    /// Robot variant: a name (`justin` → `models/justin.toml`, `testbot/testbot_standing` →
+    /// `models/testbot/testbot_standing.toml`) or a path relative to the spec file.
     pub robot: String,
     pub scenario: ScenarioSection,
     /// Parameter overrides for the plant (the "real robot", the truth).

@@ -102,10 +102,10 @@ pub fn run(args: Args) -> ExitCode {
     ];
     let free_at_start = free_gib(&root);
     if let Some(g) = free_at_start {
-        println!("disk: {g:.1} GiB free where the build goes (a clean build takes about {CLEAN_BUILD_GIB} GiB)");
+        println!("disk: {g:.1} GiB free where the build goes (a clean run takes up to about {CLEAN_BUILD_GIB} GiB)");
         if g < CLEAN_BUILD_GIB + 1.0 {
             eprintln!(
-                "warning: only {g:.1} GiB free; a clean build takes about {CLEAN_BUILD_GIB} GiB, and a full disk \
+                "warning: only {g:.1} GiB free; a clean run takes up to about {CLEAN_BUILD_GIB} GiB, and a full disk \
                  shows as a linker killed by signal 7 (Bus error)"
             );
         }
@@ -140,9 +140,9 @@ pub fn run(args: Args) -> ExitCode {
     }
 }
 
-/// What a clean CI build leaves in `target/` (release and check artefacts,
-/// the tests' binaries, verify's outputs): 3.7-4.2 GiB measured on clean
-/// clones.
+/// What a clean CI run takes, with a margin: the free space fell by 2.8 GiB
+/// over the clean-clone run at b10c675, and the clones earlier runs left
+/// behind (sources, `target/`, verify's outputs) held 3.7-4.2 GiB each.
 const CLEAN_BUILD_GIB: f64 = 4.5;
 
 /// The space free on the file system of `dir`, in GiB, from POSIX `df -Pk`

@@ -140,10 +140,13 @@ pub fn run(args: Args) -> ExitCode {
     }
 }
 
-/// What a clean CI run takes, with a margin: the free space fell by 2.8 GiB
-/// over the clean-clone run at b10c675, and the clones earlier runs left
-/// behind (sources, `target/`, verify's outputs) held 3.7-4.2 GiB each.
-const CLEAN_BUILD_GIB: f64 = 4.5;
+/// What a clean CI run takes, with a margin: a clean clone held 2.3 GiB
+/// after its CI run at 996e64f (sources, `target/`, verify's outputs; 3.8
+/// GiB at a2345bd, before the dependencies lost their line tables), and a
+/// first install of Chromium takes 0.4 GiB more outside it. The free space
+/// the step table reports is read after `cargo xtask` built itself, so it
+/// falls by less (1.7 GiB at 996e64f).
+const CLEAN_BUILD_GIB: f64 = 3.0;
 
 /// The space free on the file system of `dir`, in GiB, from POSIX `df -Pk`
 /// (its fourth column, in 1024-byte blocks); `None` where `df` is missing or

@@ -156,7 +156,7 @@ const MAX_TRACKED_RATE: f64 = 0.05;
 #[derive(Clone, Debug)]
 pub struct DoubleDiagonalization {
     /// Cholesky factor of M (lower triangle), reusable by the caller: the
-    /// last M's when `factored`.
+    /// last M's when [`DoubleDiagonalization::factored`].
     pub L: DMatrix<f64>,
     /// Modal frequencies squared, ωᵢ² (unsorted; warm: 1/Ĉᵢᵢ, exact to
     /// second order in the basis' coupling δ).
@@ -170,9 +170,6 @@ pub struct DoubleDiagonalization {
     pub converged: bool,
     /// Whether the last call took the warm path (no eigen-decomposition).
     pub warm: bool,
-    /// Whether `L` holds the last M's Cholesky factor: after a cold call
-    /// (a warm one needs no factor of M).
-    pub factored: bool,
     /// The warm path's a-posteriori bound on the error of C^{1/2} in the
     /// modal norm (0 after a cold call).
     pub error_bound: f64,
@@ -570,7 +567,6 @@ impl DoubleDiagonalization {
             omega_sq: DVector::zeros(n),
             iterations: 0,
             converged: true,
-            factored: false,
             B: DMatrix::zeros(n, n),
             Y: DMatrix::zeros(n, n),
             p: DVector::zeros(n),
@@ -613,6 +609,13 @@ impl DoubleDiagonalization {
             return unsafe { self.factor_avx(M, kp) };
         }
         self.factor_lanes(M, kp)
+    }
+
+    /// Whether `L` holds M's Cholesky factor after a successful
+    /// [`DoubleDiagonalization::factor`]: after a cold call (a warm one makes
+    /// no factor of M).
+    pub fn factored(&self) -> bool {
+        !self.warm
     }
 
     /// `Kd = 2ζ Qᵀ Ω Q` from the last [`DoubleDiagonalization::factor`].
@@ -661,10 +664,9 @@ impl DoubleDiagonalization {
     fn factor_lanes(&mut self, M: &DMatrix<f64>, kp: &DVector<f64>) -> Result<(), usize> {
         self.error_bound = 0.0;
         self.warm = false;
-        self.factored = false;
         if !kp.iter().all(|&k| k > 0.0) {
             // The factor form needs M's Cholesky factor.
-            self.factor_into_L(M)?;
+            cholesky::factor(M, &mut self.L)?;
             self.track.valid = false;
             self.factor_form(kp);
             return Ok(());
@@ -685,18 +687,10 @@ impl DoubleDiagonalization {
         } else {
             // The cold path: M's factor first, for its error on an M that
             // is not positive definite (the stiffness form reads M itself).
-            self.factor_into_L(M)?;
+            cholesky::factor(M, &mut self.L)?;
             self.stiffness_form(M, kp);
             self.track.restart(&self.eig.vectors, kp, self.converged);
         }
-        Ok(())
-    }
-
-    /// M's Cholesky factor into `L` (`factored`), or the failed pivot.
-    #[inline(always)]
-    fn factor_into_L(&mut self, M: &DMatrix<f64>) -> Result<(), usize> {
-        cholesky::factor(M, &mut self.L)?;
-        self.factored = true;
         Ok(())
     }
 
@@ -896,7 +890,7 @@ mod tests {
     /// The warm path makes no factor of M, yet an M that is not positive
     /// definite in the middle of warm ticks is still an error (the warm
     /// square root fails on it and the cold path's factor reports it), and
-    /// the ticks after it go on; `factored` says when `L` is M's factor.
+    /// the ticks after it go on; `factored()` says when `L` is M's factor.
     #[test]
     fn an_indefinite_m_between_warm_ticks_is_an_error() {
         let n = 17;
@@ -909,8 +903,8 @@ mod tests {
         };
         for k in 0..20 {
             dd.factor(&M_at(k as f64 * 1e-4), &kp).unwrap();
-            assert_eq!(dd.factored, !dd.warm, "tick {k}");
-            if dd.factored {
+            assert!(k > 0 || dd.factored(), "the first call is cold and factors M");
+            if dd.factored() {
                 let M = M_at(k as f64 * 1e-4);
                 assert!((&dd.L * dd.L.transpose() - &M).amax() < 1e-12 * M.amax());
             }

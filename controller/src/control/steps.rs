@@ -210,7 +210,7 @@ impl Workspace {
 /// diagnostics (`L_aa`, [`Tick::dense_factor`]).
 fn factor_aa<'w>(kd: &KdPolicy, dd: &'w DoubleDiagonalization, L_aa: &'w DMatrix<f64>) -> &'w DMatrix<f64> {
     match kd {
-        KdPolicy::DoubleDiagonalization { .. } if dd.factored => &dd.L,
+        KdPolicy::DoubleDiagonalization { .. } if dd.factored() => &dd.L,
         _ => L_aa,
     }
 }
@@ -572,7 +572,7 @@ impl Tick<'_> {
                 }
                 // A warm call makes no factor of H_aa (the laws and the
                 // diagnostics that need one then make it).
-                ws.dense = ws.dd.factored;
+                ws.dense = ws.dd.factored();
             }
             ws.damping = true;
         }

@@ -103,7 +103,7 @@ pub fn run(args: Args) -> ExitCode {
     let free_at_start = free_gib(&root);
     if let Some(g) = free_at_start {
         println!("disk: {g:.1} GiB free where the build goes (a clean run takes up to about {CLEAN_BUILD_GIB} GiB)");
-        if g < CLEAN_BUILD_GIB + 1.0 {
+        if g < CLEAN_BUILD_GIB {
             eprintln!(
                 "warning: only {g:.1} GiB free; a clean run takes up to about {CLEAN_BUILD_GIB} GiB, and a full disk \
                  shows as a linker killed by signal 7 (Bus error)"

@@ -52,7 +52,9 @@ pub fn known(dir: &Path) -> Vec<String> {
             let mut v = Vec::new();
             for p in rd.filter_map(|e| e.ok().map(|e| e.path())) {
                 if p.is_dir() {
-                    let folder = p.file_name().and_then(|s| s.to_str()).unwrap_or_default().to_string();
+                    // A folder whose name is not UTF-8 holds no name a spec
+                    // could write.
+                    let Some(folder) = p.file_name().and_then(|s| s.to_str()) else { continue };
                     if let Ok(sub) = std::fs::read_dir(&p) {
                         v.extend(
                             sub.filter_map(|e| e.ok().map(|e| e.path()))
@@ -141,5 +143,22 @@ mod tests {
         assert!(known.windows(2).all(|w| w[0] < w[1]), "{known:?}");
         // A name that is not there: where the nearest models/ would hold it.
         assert_eq!(resolve(&specs, "testbot/nope"), models.join("testbot/nope.toml"));
+    }
+
+    /// A folder of models/ whose name is not UTF-8 is skipped (it was listed
+    /// as `/stem`, a name no spec can write).
+    #[cfg(unix)]
+    #[test]
+    fn a_folder_named_in_no_utf8_is_not_listed() {
+        use std::os::unix::ffi::OsStrExt;
+        let dir = tempfile::tempdir().unwrap();
+        let models = dir.path().join("models");
+        let odd = models.join(std::ffi::OsStr::from_bytes(b"odd\xff"));
+        std::fs::create_dir_all(&odd).unwrap();
+        std::fs::write(models.join("a.toml"), "").unwrap();
+        std::fs::write(odd.join("b.toml"), "").unwrap();
+        std::fs::create_dir_all(models.join("fine")).unwrap();
+        std::fs::write(models.join("fine/c.toml"), "").unwrap();
+        assert_eq!(known(dir.path()), ["a", "fine/c"]);
     }
 }

@@ -15,8 +15,7 @@ pub fn resolve(dir: &Path, robot: &str) -> PathBuf {
     let start = absolute(dir);
     let file = format!("{robot}.toml");
     let mut nearest = None;
-    let mut cur = Some(start.as_path());
-    while let Some(d) = cur {
+    for d in start.ancestors() {
         let models = d.join("models");
         let cand = models.join(&file);
         if cand.exists() {
@@ -25,7 +24,6 @@ pub fn resolve(dir: &Path, robot: &str) -> PathBuf {
         if nearest.is_none() && models.is_dir() {
             nearest = Some(cand);
         }
-        cur = d.parent();
     }
     // Not found: where the nearest models/ folder would hold it (what an
     // error names), else under `dir`.
@@ -45,9 +43,7 @@ pub fn is_name(robot: &str) -> bool {
 /// its `.toml` files, and those in its folders one level down
 /// (`testbot/testbot_standing`), sorted.
 pub fn known(dir: &Path) -> Vec<String> {
-    let start = absolute(dir);
-    let mut cur = Some(start.as_path());
-    while let Some(d) = cur {
+    for d in absolute(dir).ancestors() {
         if let Ok(rd) = std::fs::read_dir(d.join("models")) {
             let mut v = Vec::new();
             for p in rd.filter_map(|e| e.ok().map(|e| e.path())) {
@@ -69,7 +65,6 @@ pub fn known(dir: &Path) -> Vec<String> {
             v.sort();
             return v;
         }
-        cur = d.parent();
     }
     Vec::new()
 }
@@ -77,7 +72,10 @@ pub fn known(dir: &Path) -> Vec<String> {
 /// The name of a variant file (`justin` for `justin.toml`), None for any
 /// other file.
 fn variant_stem(p: &Path) -> Option<String> {
-    p.extension().is_some_and(|x| x == "toml").then(|| p.file_stem().and_then(|s| s.to_str()).map(str::to_string))?
+    if p.extension()? != "toml" {
+        return None;
+    }
+    p.file_stem()?.to_str().map(str::to_string)
 }
 
 fn absolute(dir: &Path) -> PathBuf {

@@ -455,9 +455,15 @@ def resolve_locks(spec, rob, base, tag):
 
 
 def load(name):
+    """Print the model's name, load its URDF and variant, check its inertias
+    and print its joint counts; returns (robot, variant, joint counts)."""
+    print(name)
     rob = Robot(os.path.join(HERE, name + ".urdf"))
     var = Variant(os.path.join(HERE, name + ".toml"), rob)
-    return rob, var
+    check_inertias(rob)
+    c = joint_counts(rob)
+    print("  joints: %s" % c)
+    return rob, var, c
 
 
 def print_order(rob, var):
@@ -475,11 +481,7 @@ def mirrored(a, b):
 
 
 def justin():
-    print("justin")
-    rob, var = load("justin")
-    check_inertias(rob)
-    c = joint_counts(rob)
-    print("  joints: %s" % c)
+    rob, var, c = load("justin")
     check(c.get("revolute", 0) == 20 and c.get("fixed", 0) == 6 and len(c) == 2,
           "justin: expected 20 revolute + 6 fixed joints, found %s" % c)
     print_order(rob, var)
@@ -623,11 +625,7 @@ def planar_g(q, g=9.81):
 
 
 def planar2():
-    print("planar2")
-    rob, var = load("planar2")
-    check_inertias(rob)
-    c = joint_counts(rob)
-    print("  joints: %s" % c)
+    rob, var, c = load("planar2")
     check(c == {"revolute": 3}, "planar2: expected 3 revolute joints, found %s" % c)
     print_order(rob, var)
     for j in rob.joints:
@@ -672,11 +670,7 @@ def planar2():
 # ets7
 # ----------------------------------------------------------------------------
 def ets7():
-    print("ets7")
-    rob, var = load("ets7")
-    check_inertias(rob)
-    c = joint_counts(rob)
-    print("  joints: %s" % c)
+    rob, var, c = load("ets7")
     check(c == {"prismatic": 3, "revolute": 9, "fixed": 1}, "ets7: expected 3 prismatic + 9 revolute + 1 fixed")
     print_order(rob, var)
     check(len(var.base) == 6 and all(b["stiffness"] == 0.0 and b["damping"] == 0.0 for b in var.base),

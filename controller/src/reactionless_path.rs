@@ -36,9 +36,7 @@
 use nalgebra::DVector;
 
 use crate::control::law::ReferenceAt;
-use crate::model::Model;
-use crate::partition::Partition;
-use crate::reduced_coupling::ReducedCoupling;
+use crate::reduced_coupling::{CouplingStart, ReducedCoupling};
 
 /// Longest RK4 step, s.
 pub const MAX_STEP: f64 = 2e-2;
@@ -51,13 +49,7 @@ pub const TOLERANCE: f64 = 1e-6;
 
 /// What the path is integrated from.
 pub struct PathInput<'a> {
-    pub model: &'a Model,
-    pub partition: &'a Partition,
-    /// The nulled base rows (indices into the base coordinates).
-    pub rows: &'a [usize],
-    /// The start (independent coordinates): it also holds every coordinate
-    /// that is neither driven nor compensating.
-    pub q0: &'a [f64],
+    pub from: CouplingStart<'a>,
     /// The driven reference (q_r, q̇_r, q̈_r) at t (driven order).
     pub reference: &'a ReferenceAt<'a>,
     pub t_end: f64,
@@ -148,11 +140,10 @@ fn rk4(
 
 /// Integrate the reactionless path of `input`'s driven reference.
 pub fn integrate(input: &PathInput) -> ReactionlessPath {
-    let p = input.partition;
-    let nr = p.r.len();
-    let mut reduced = ReducedCoupling::new(input.model, input.partition, input.rows, input.q0);
+    let nr = input.from.partition.r.len();
+    let mut reduced = ReducedCoupling::new(&input.from);
     let mut driven = [vec![0.0; nr], vec![0.0; nr], vec![0.0; nr]];
-    let mut q_c = DVector::from_iterator(p.c.len(), p.c.iter().map(|&i| input.q0[i]));
+    let mut q_c = input.from.q_c();
     let (mut t, mut h) = (0.0, MAX_STEP);
     let mut samples = Vec::new();
     loop {

@@ -19,6 +19,28 @@ use crate::model::Model;
 use crate::partition::Partition;
 use crate::{Data, IndependentData};
 
+/// Where a reactionless motion starts, what the reactionless path and the
+/// holonomy plan both start from.
+#[derive(Clone, Copy)]
+pub struct CouplingStart<'a> {
+    pub model: &'a Model,
+    pub partition: &'a Partition,
+    /// The nulled base rows N (indices into the base coordinates); the
+    /// other base coordinates are free.
+    pub rows: &'a [usize],
+    /// The start (independent coordinates, base and actuated): it also
+    /// holds every coordinate that is neither driven nor compensating.
+    pub q0: &'a [f64],
+}
+
+impl CouplingStart<'_> {
+    /// q_c at the start.
+    pub fn q_c(&self) -> DVector<f64> {
+        let c = &self.partition.c;
+        DVector::from_iterator(c.len(), c.iter().map(|&i| self.q0[i]))
+    }
+}
+
 /// Ĥ_Nc and Ĥ_Nr at any (q_c, q_r), for one model, partition and N.
 pub struct ReducedCoupling<'a> {
     model: &'a Model,
@@ -32,10 +54,9 @@ pub struct ReducedCoupling<'a> {
 }
 
 impl<'a> ReducedCoupling<'a> {
-    /// `rows`: the nulled base rows (indices into the base coordinates);
-    /// the other base coordinates are free. `q0`: the start (independent
-    /// coordinates), which holds every coordinate not compensating or driven.
-    pub fn new(model: &'a Model, partition: &'a Partition, rows: &'a [usize], q0: &[f64]) -> ReducedCoupling<'a> {
+    /// At `from`'s start, for its model, partition and nulled rows.
+    pub fn new(from: &CouplingStart<'a>) -> ReducedCoupling<'a> {
+        let CouplingStart { model, partition, rows, q0 } = *from;
         let free = (0..model.nb()).filter(|k| !rows.contains(k)).collect();
         ReducedCoupling {
             model,

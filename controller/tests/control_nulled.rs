@@ -162,6 +162,7 @@ fn the_reference_coupling_momentum_is_the_free_floating_momentum() {
 fn the_holonomy_plan_is_reactionless_and_returns_nearer_home() {
     use rns_controller::control::holonomy_plan::{plan, PlanInput};
     use rns_controller::partition::Partition;
+    use rns_controller::reduced_coupling::CouplingStart;
     let m = model("ets7-redundant");
     let nb = m.nb();
     let q0 = m.pose("ready").unwrap().clone();
@@ -171,10 +172,7 @@ fn the_holonomy_plan_is_reactionless_and_returns_nearer_home() {
     let preview = Preview { period: 1e-3, ticks: 3000, reference: &reference, identity: None };
     let rows = [3, 4, 5];
     let input = PlanInput {
-        model: &m,
-        partition: &p,
-        rows: &rows,
-        q0: q0.as_slice(),
+        from: CouplingStart { model: &m, partition: &p, rows: &rows, q0: q0.as_slice() },
         preview: &preview,
         basis: 6,
         starts: 4,
@@ -239,6 +237,7 @@ fn a_plan_is_shared_by_equal_inputs_only() {
     use rns_controller::control::holonomy_plan::{self, PlanInput};
     use rns_controller::control::plan_cache;
     use rns_controller::partition::Partition;
+    use rns_controller::reduced_coupling::CouplingStart;
     let m = model("ets7-redundant");
     let q0 = m.pose("ready").unwrap().as_slice().to_vec();
     let p = Partition::new(&m, &["arm_wrist"], &["arm_proximal"]).unwrap();
@@ -250,10 +249,7 @@ fn a_plan_is_shared_by_equal_inputs_only() {
     let anonymous = Preview { identity: None, ..preview };
     let rows = [3, 4, 5];
     let input = |preview, q0| PlanInput {
-        model: &m,
-        partition: &p,
-        rows: &rows,
-        q0,
+        from: CouplingStart { model: &m, partition: &p, rows: &rows, q0 },
         preview,
         basis: 2,
         starts: 1,

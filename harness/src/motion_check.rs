@@ -21,6 +21,7 @@
 use rns_controller::control::config;
 use rns_controller::model::JointType;
 use rns_controller::reactionless_path::{self, PathEnd, PathInput, ReactionlessPath};
+use rns_controller::reduced_coupling::CouplingStart;
 use rns_controller::Partition;
 
 use crate::fmt::sig4;
@@ -44,10 +45,7 @@ fn checked(sc: &Scenario, q0: &[f64]) -> Option<(Partition, ReactionlessPath)> {
     let trajectory = &sc.trajectory;
     let reference = |t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]| trajectory.eval(t, q, qd, qdd);
     let path = reactionless_path::integrate(&PathInput {
-        model,
-        partition: &partition,
-        rows: &rows,
-        q0,
+        from: CouplingStart { model, partition: &partition, rows: &rows, q0 },
         reference: &reference,
         t_end: motion_end.min(sc.ticks as f64 * sc.period),
         sigma_threshold: sc.config.sigma_threshold,

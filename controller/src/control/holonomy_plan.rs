@@ -55,9 +55,7 @@ use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::law::Preview;
-use crate::model::Model;
-use crate::partition::Partition;
-use crate::reduced_coupling::ReducedCoupling;
+use crate::reduced_coupling::{CouplingStart, ReducedCoupling};
 
 /// RK4 step of the planning rollouts, s.
 const STEP: f64 = 5e-3;
@@ -95,12 +93,7 @@ pub struct Plan {
 
 /// What a plan is computed from.
 pub struct PlanInput<'a> {
-    pub model: &'a Model,
-    pub partition: &'a Partition,
-    /// The nulled base rows (indices into the base coordinates).
-    pub rows: &'a [usize],
-    /// The start: full independent coordinates (base and actuated).
-    pub q0: &'a [f64],
+    pub from: CouplingStart<'a>,
     pub preview: &'a Preview<'a>,
     pub basis: usize,
     pub starts: usize,
@@ -124,8 +117,8 @@ impl<'a> Kinematics<'a> {
     fn new(input: &'a PlanInput<'a>) -> Kinematics<'a> {
         Kinematics {
             input,
-            reduced: ReducedCoupling::new(input.model, input.partition, input.rows, input.q0),
-            n_prev: DVector::zeros(input.partition.c.len()),
+            reduced: ReducedCoupling::new(&input.from),
+            n_prev: DVector::zeros(input.from.partition.c.len()),
             singular: None,
         }
     }
@@ -195,9 +188,8 @@ impl Kinematics<'_> {
     /// The path for coefficients `a` from t0 to t1 with step h: the states at
     /// every step (the first is the start), and the largest |s|.
     fn rollout(&mut self, a: &[f64], t0: f64, t1: f64, h: f64) -> (Vec<DVector<f64>>, f64) {
-        let p = self.input.partition;
-        let nr = p.r.len();
-        let mut q_c = DVector::from_iterator(p.c.len(), p.c.iter().map(|&i| self.input.q0[i]));
+        let nr = self.input.from.partition.r.len();
+        let mut q_c = self.input.from.q_c();
         self.n_prev.fill(0.0);
         let steps = ((t1 - t0) / h).round().max(1.0) as usize;
         let h = (t1 - t0) / steps as f64;
@@ -230,8 +222,7 @@ impl Kinematics<'_> {
     /// home), RK4 over `RETURN_TIME` (steps of at most `RETURN_ARC` rad and
     /// `RETURN_STEP` s); returns q_c − home.
     fn returned(&mut self, x: &DVector<f64>, q_r_end: &[f64]) -> DVector<f64> {
-        let p = self.input.partition;
-        let home = DVector::from_iterator(p.c.len(), p.c.iter().map(|&i| self.input.q0[i]));
+        let home = self.input.from.q_c();
         let zero = vec![0.0; q_r_end.len()];
         let mut x = x.clone();
         let f = |y: &DVector<f64>, this: &mut Self| {
@@ -270,12 +261,12 @@ fn motion_window(p: &Preview, nr: usize) -> Option<(f64, f64)> {
 
 /// The plan, or why there is none.
 pub fn plan(input: &PlanInput) -> Result<Plan, String> {
-    let p = input.partition;
+    let p = input.from.partition;
     let (nc, nr) = (p.c.len(), p.r.len());
-    if nc != input.rows.len() + 1 {
+    if nc != input.from.rows.len() + 1 {
         return Err(format!(
             "the holonomy plan needs exactly one redundant compensating direction: {nc} compensating joints against {} nulled rows",
-            input.rows.len()
+            input.from.rows.len()
         ));
     }
     let Some((t0, t1)) = motion_window(input.preview, nr) else {

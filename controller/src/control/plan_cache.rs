@@ -27,10 +27,10 @@ fn key(input: &PlanInput) -> Option<String> {
     let identity = input.preview.identity?;
     Some(format!(
         "{identity}\n{:?}\n{:?}\n{:?}\n{:?}\n{:?} {} {} {} {} {:?}",
-        input.model,
-        input.partition,
-        input.rows,
-        input.q0,
+        input.from.model,
+        input.from.partition,
+        input.from.rows,
+        input.from.q0,
         input.preview.period,
         input.preview.ticks,
         input.basis,

@@ -123,6 +123,7 @@ use super::track::TrackedReference;
 use super::{CompensatingReference, ControlError, PinvWeights, Tick, VelocityTerm};
 use crate::error::FieldError;
 use crate::partition::Partition;
+use crate::reduced_coupling::CouplingStart;
 
 /// When the range-space return acts.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -444,10 +445,7 @@ impl ControlLaw for RnsReturn {
         }
         let rows = super::config::nulled_rows(ctx.model, ctx.config);
         let input = PlanInput {
-            model: ctx.model,
-            partition: ctx.partition,
-            rows: &rows,
-            q0: ctx.q0,
+            from: CouplingStart { model: ctx.model, partition: ctx.partition, rows: &rows, q0: ctx.q0 },
             preview: ctx.preview,
             basis: self.params.plan_basis,
             starts: self.params.plan_starts,
